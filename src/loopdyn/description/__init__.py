@@ -1,0 +1,1 @@
+"""Robot descriptions: files -> validated plain dataclasses (no Pinocchio here)."""

@@ -1,0 +1,51 @@
+"""Plain, frozen descriptions of a parallel robot: what an assembly file says."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..spatial import Mat3, Pose, Vec3
+
+
+@dataclass(frozen=True)
+class PlatformInertia:
+    """Mass [kg], mass center [m] in platform axes, inertia about it [kg·m²] in platform axes."""
+
+    mass: float
+    com: Vec3
+    inertia: Mat3
+
+
+@dataclass(frozen=True)
+class LegDescription:
+    """One leg: a URDF serial chain placed in the world and closed on the platform.
+
+    ``urdf_text`` is the leg's URDF; ``urdf_name`` the file name it is exported under and
+    ``urdf_path`` where it was read from (for messages), if anywhere.
+    """
+
+    name: str
+    urdf_text: str
+    urdf_name: str
+    base: Pose  # root link frame -> world
+    end_frame: str
+    end_in_platform: Pose  # end_frame -> platform
+    actuated_joint: str
+    q_home: np.ndarray
+    urdf_path: Path | None = None
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """A whole parallel robot: six legs, the platform, gravity and the home pose."""
+
+    name: str
+    gravity: Vec3
+    platform: PlatformInertia
+    home: Pose  # platform frame -> world at home
+    legs: tuple[LegDescription, ...]
+    source: str = ""  # file or shipped name it came from, for messages
+    parametric_text: str | None = field(default=None, repr=False)

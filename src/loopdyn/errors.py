@@ -1,0 +1,63 @@
+"""The one error family of loopdyn: every error raised on purpose is a LoopdynError."""
+
+from __future__ import annotations
+
+
+class LoopdynError(Exception):
+    """Base class for every error loopdyn raises on purpose."""
+
+
+class InputError(LoopdynError):
+    """A file or value given by the user is malformed or inconsistent.
+
+    Attributes:
+        path: The file concerned (or ``None`` for values given in code).
+        where: The row, key or element inside it (or ``None``).
+        reason: What is wrong, in one line.
+    """
+
+    def __init__(self, path: object | None, where: str | None, reason: str) -> None:
+        parts = [str(p) for p in (path, where) if p is not None]
+        prefix = ": ".join(parts)
+        super().__init__(f"{prefix}: {reason}" if prefix else reason)
+        self.path, self.where, self.reason = path, where, reason
+
+
+class ModelError(LoopdynError):
+    """A robot description is well formed but does not make a valid robot."""
+
+
+class AssemblyError(ModelError):
+    """The legs do not close on the platform at the home pose."""
+
+    def __init__(self, leg: str, residual: float) -> None:
+        super().__init__(
+            f"leg {leg}: q_home does not close the loop at home (residual {residual:.3e}, "
+            "must be below 1e-9)"
+        )
+        self.leg, self.residual = leg, residual
+
+
+class TrajectoryError(LoopdynError):
+    """A trajectory sample the robot cannot follow. ``t`` is the time sample [s]."""
+
+    def __init__(self, t: float, message: str, *, index: int | None = None) -> None:
+        where = f"t={t:.6g} s" if index is None else f"sample {index} (t={t:.6g} s)"
+        super().__init__(f"{where}: {message}")
+        self.t, self.index = t, index
+
+
+class WorkspaceError(TrajectoryError):
+    """The platform pose is out of reach: some leg cannot close its loop."""
+
+
+class JointLimitError(TrajectoryError):
+    """A leg joint is past its limit."""
+
+
+class SingularConfigurationError(TrajectoryError):
+    """The configuration is singular or near-singular (conditioning beyond the threshold)."""
+
+
+class BranchLostError(TrajectoryError):
+    """The assembly branch could not be followed continuously."""

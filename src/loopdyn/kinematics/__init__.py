@@ -1,0 +1,1 @@
+"""Leg inverse kinematics, Jacobians, the twist-shaping matrix T and forward kinematics."""

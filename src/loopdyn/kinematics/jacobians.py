@@ -1,0 +1,79 @@
+"""Leg Jacobians J_J (Eq. 12.13), the twist-shaping matrix T (Eq. 12.20), L_J (Eq. 12.25).
+
+Twists are the seed's: ``t_M = [ω; ċ_M]``, world axes, ċ_M the velocity of the
+platform mass center C_M.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model.robot import ParallelRobot
+from ..spatial import Array, Mat6
+
+
+@dataclass(frozen=True)
+class Jacobians:
+    """Velocity maps of the robot at one configuration.
+
+    Attributes:
+        J: (6, 6, 6) leg Jacobians J_J, leg-major.
+        J_inv: (6, 6, 6) their inverses.
+        T: (6, 6) twist-shaping matrix, t_M = T q̇ (Eq. 12.20).
+        T_inv: (6, 6); row J is e_kᵀ J_J⁻¹.
+        L: (6, 6, 6) L_J = J_J⁻¹ T (Eq. 12.25), θ̇_J = L_J q̇ (Eq. 12.17).
+    """
+
+    J: Array
+    J_inv: Array
+    T: Mat6
+    T_inv: Mat6
+    L: Array
+
+
+def characteristic_length(robot: ParallelRobot) -> float:
+    """Mean distance from C_M to the legs' end frames at home [m] (scales conditioning)."""
+    tips = [robot.tip_target(leg, robot.home).translation for leg in robot.legs]
+    c = robot.com_world(robot.home)
+    return float(np.mean([np.linalg.norm(p - c) for p in tips]))
+
+
+def leg_jacobians(robot: ParallelRobot, theta: Array) -> Array:
+    """(6, 6, 6) stack of J_J at leg joint values ``theta`` (6 legs × 6 joints)."""
+    return np.array([leg.jacobian(q) for leg, q in zip(robot.legs, theta)])
+
+
+def jacobians(robot: ParallelRobot, theta: Array) -> Jacobians:
+    """J_J, J_J⁻¹, T, T⁻¹ and L_J at leg joint values ``theta``.
+
+    Raises:
+        numpy.linalg.LinAlgError: A leg Jacobian or T⁻¹ is exactly singular (callers
+            turn this, and ill conditioning, into SingularConfigurationError).
+    """
+    J = leg_jacobians(robot, theta)
+    J_inv = np.linalg.inv(J)
+    ks = [leg.k for leg in robot.legs]
+    T_inv = np.array([J_inv[j, k, :] for j, k in enumerate(ks)])
+    T = np.linalg.inv(T_inv)
+    L = J_inv @ T
+    return Jacobians(J, J_inv, T, T_inv, L)
+
+
+def scaled_condition(robot: ParallelRobot, jac: Jacobians, length: float) -> tuple[float, Array]:
+    """Dimensionless 2-norm condition numbers of T and of each J_J.
+
+    Angular rows are scaled by ``length`` and columns of prismatic joints / revolute
+    actuators so that every entry is dimensionless.
+    """
+    s_rows = np.array([length] * 3 + [1.0] * 3)
+    prism = robot.actuated_prismatic
+    T_hat = (s_rows[:, None] * jac.T) * np.where(prism, 1.0, 1.0 / length)[None, :]
+    cond_T = float(np.linalg.cond(T_hat))
+    leg_cond = np.empty(6)
+    r = np.array([1.0] * 3 + [1.0 / length] * 3)
+    for j, leg in enumerate(robot.legs):
+        c = np.where(leg.prismatic, length, 1.0)
+        leg_cond[j] = np.linalg.cond((r[:, None] * jac.J[j]) * c[None, :])
+    return cond_T, leg_cond

@@ -1,0 +1,1 @@
+"""Pinocchio models of the legs and the assembled parallel robot."""

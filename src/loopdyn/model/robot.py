@@ -1,0 +1,86 @@
+"""The assembled parallel robot: six leg models closed on one platform (read-only)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pinocchio as pin
+
+from ..description.schema import RobotDescription
+from ..errors import AssemblyError, ModelError
+from ..spatial import Mat3, Pose, Vec3
+from .leg import LegModel
+
+HOME_TOLERANCE = 1e-9  # [m, rad] closure residual allowed for q_home at home
+
+
+class ParallelRobot:
+    """Legs, platform and gravity of a six-legged parallel robot.
+
+    Attributes:
+        name, description: From the robot description.
+        legs: The six :class:`LegModel` in leg order.
+        gravity: [m/s²] world axes.
+        mass: Platform mass [kg], including links rigidly fixed to the legs' end frames.
+        com: Platform mass center C_M in platform axes [m] (same inclusion).
+        inertia: Platform inertia about C_M, platform axes [kg·m²].
+        declared_com: ``platform.com`` as written in the description (where the
+            external wrench is applied).
+        home: Platform pose at home; ``q_home``: the six legs' joint values there.
+    """
+
+    def __init__(self, desc: RobotDescription) -> None:
+        if len(desc.legs) != 6:
+            raise ModelError(f"{desc.source}: expected six legs, got {len(desc.legs)}")
+        self.description = desc
+        self.name = desc.name
+        self.gravity = np.array(desc.gravity, dtype=float)
+        self.legs = tuple(LegModel.from_description(leg, self.gravity) for leg in desc.legs)
+        if any(leg.chain.friction for leg in self.legs):
+            warnings.warn(f"{desc.source}: joint friction is not modelled (version 1); "
+                          "only damping is used", stacklevel=2)
+        p = desc.platform
+        total = pin.Inertia(p.mass, np.array(p.com, dtype=float), np.array(p.inertia, dtype=float))
+        for leg in self.legs:
+            total += leg.platform_inertia
+        self.mass = float(total.mass)
+        self.com = np.array(total.lever)
+        self.inertia = np.array(total.inertia)
+        self.declared_com = np.array(p.com, dtype=float)
+        for leg in self.legs:
+            leg.set_platform_com(self.com)
+        self.home = desc.home
+        self.q_home = np.array([leg.q_home for leg in desc.legs])
+        self._check_home()
+        from ..kinematics.jacobians import characteristic_length
+
+        self.length = characteristic_length(self)  # [m] scales condition numbers
+
+    def _check_home(self) -> None:
+        for leg, q in zip(self.legs, self.q_home):
+            target = self.tip_target(leg, self.home)
+            residual = float(np.linalg.norm(leg.closure_error(q, target)))
+            if not residual < HOME_TOLERANCE:
+                raise AssemblyError(leg.name, residual)
+
+    @staticmethod
+    def tip_target(leg: LegModel, pose: Pose) -> pin.SE3:
+        """Where ``end_frame`` of ``leg`` must be for the platform at ``pose``."""
+        return pin.SE3(np.array(pose.R), np.array(pose.p)) * leg.end_in_platform
+
+    def com_world(self, pose: Pose) -> Vec3:
+        """Position of C_M in the world for platform pose ``pose`` [m]."""
+        return pose.p + pose.R @ self.com
+
+    def inertia_world(self, pose: Pose) -> Mat3:
+        """Platform inertia about C_M in world axes [kg·m²]."""
+        return pose.R @ self.inertia @ pose.R.T
+
+    @property
+    def actuated_prismatic(self) -> np.ndarray:
+        """True for legs whose actuated joint is prismatic (efforts in N, else N·m)."""
+        return np.array([leg.prismatic[leg.k] for leg in self.legs])
+
+    def __repr__(self) -> str:
+        return f"ParallelRobot({self.name!r}, mass={self.mass:.4g} kg)"

@@ -1,0 +1,139 @@
+"""Poses, rotations and the twist conventions of loopdyn.
+
+Conventions (see the README table):
+- ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (URDF rpy), rotation platform -> world.
+- Twists inside loopdyn follow the seed: angular part first, ``t = [omega; c_dot]``,
+  world axes, the linear part being the velocity of a named point.
+- Pinocchio motions are linear first ``[v; omega]``; :func:`seed_from_pin` swaps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Vec3 = NDArray[np.float64]
+Vec6 = NDArray[np.float64]
+Mat3 = NDArray[np.float64]
+Mat6 = NDArray[np.float64]
+Array = NDArray[np.float64]
+
+
+def skew(v: Vec3) -> Mat3:
+    """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def rotation_from_rpy(rpy: Vec3) -> Mat3:
+    """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy = (roll, pitch, yaw)`` [rad]."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def rpy_from_rotation(R: Mat3) -> Vec3:
+    """Inverse of :func:`rotation_from_rpy`, pitch in [-pi/2, pi/2]."""
+    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def euler_rate_matrix(rpy: Vec3) -> Mat3:
+    """E(rpy) with ``omega_world = E @ d(rpy)/dt`` for ``R = Rz Ry Rx``."""
+    _, p, y = (float(a) for a in rpy)
+    cp, sp, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    # columns: roll axis Rz Ry ex, pitch axis Rz ey, yaw axis ez
+    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
+
+
+def euler_rate_matrix_dot(rpy: Vec3, rpy_dot: Vec3) -> Mat3:
+    """Time derivative of :func:`euler_rate_matrix` along ``rpy_dot``."""
+    _, p, y = (float(a) for a in rpy)
+    _, pd, yd = (float(a) for a in rpy_dot)
+    cp, sp, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [-sy * yd * cp - cy * sp * pd, -cy * yd, 0.0],
+            [cy * yd * cp - sy * sp * pd, -sy * yd, 0.0],
+            [-cp * pd, 0.0, 0.0],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid pose: ``p`` [m] origin in world axes, ``R`` rotation frame -> world."""
+
+    p: Vec3
+    R: Mat3
+
+    def __post_init__(self) -> None:
+        p = np.array(self.p, dtype=float).reshape(3)
+        R = np.array(self.R, dtype=float).reshape(3, 3)
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(R))):
+            raise ValueError("pose has non-finite entries")
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
+            raise ValueError("R is not a rotation matrix")
+        p.flags.writeable = False
+        R.flags.writeable = False
+        object.__setattr__(self, "p", p)
+        object.__setattr__(self, "R", R)
+
+    @classmethod
+    def from_xyz_rpy(cls, xyz: Vec3, rpy: Vec3) -> "Pose":
+        return cls(np.asarray(xyz, dtype=float), rotation_from_rpy(np.asarray(rpy, dtype=float)))
+
+    @classmethod
+    def identity(cls) -> "Pose":
+        return cls(np.zeros(3), np.eye(3))
+
+    @property
+    def rpy(self) -> Vec3:
+        return rpy_from_rotation(self.R)
+
+    def __mul__(self, other: "Pose") -> "Pose":
+        return Pose(self.p + self.R @ other.p, self.R @ other.R)
+
+    def inverse(self) -> "Pose":
+        return Pose(-self.R.T @ self.p, self.R.T)
+
+    def apply(self, x: Vec3) -> Vec3:
+        return self.p + self.R @ np.asarray(x, dtype=float)
+
+    def homogeneous(self) -> NDArray[np.float64]:
+        H = np.eye(4)
+        H[:3, :3], H[:3, 3] = self.R, self.p
+        return H
+
+
+def seed_from_pin(v: Array) -> Array:
+    """Reorder a linear-first 6-vector (or 6xN matrix) to angular-first."""
+    return np.concatenate([v[3:6], v[0:3]], axis=0)
+
+
+def pin_from_seed(v: Array) -> Array:
+    """Reorder an angular-first 6-vector (or 6xN matrix) to linear-first."""
+    return np.concatenate([v[3:6], v[0:3]], axis=0)
+
+
+def orthonormal_from_z(z: Vec3, hint: Vec3 | None = None) -> Mat3:
+    """A rotation whose third column is ``z`` (normalised); first column near ``hint``."""
+    z = np.asarray(z, dtype=float)
+    z = z / np.linalg.norm(z)
+    h = np.array([1.0, 0.0, 0.0]) if hint is None else np.asarray(hint, dtype=float)
+    x = h - z * (z @ h)
+    if np.linalg.norm(x) < 1e-6:
+        x = np.array([0.0, 1.0, 0.0]) - z * z[1]
+        if np.linalg.norm(x) < 1e-6:
+            x = np.array([0.0, 0.0, 1.0]) - z * z[2]
+    x = x / np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
