@@ -1,2 +1,59 @@
-"""loopdyn: dynamics of robots with kinematic loops, on Pinocchio (Angeles, ch. 12)."""
+"""loopdyn: dynamics of robots with kinematic loops, on Pinocchio (Angeles, ch. 12).
+
+The public names; everything else is reached by module path.
+"""
+
+from .dynamics.parallel import (
+    PlatformState,
+    SampleDynamics,
+    inverse_dynamics,
+    sample_dynamics,
+)
+from .errors import (
+    AssemblyError,
+    BranchLostError,
+    InputError,
+    JointLimitError,
+    LoopdynError,
+    ModelError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
+from .inverse import InverseResult, inverse_trajectory
+from .io.csvfiles import Trajectory, read_trajectory
+from .kinematics.ik import forward_kinematics, solve_legs
+from .kinematics.jacobians import Jacobians, jacobians
+from .loading import load, load_description
+from .model.robot import ParallelRobot
+from .spatial import Pose
+
 __version__ = "0.1.0"
+
+__all__ = [
+    "AssemblyError",
+    "BranchLostError",
+    "InputError",
+    "InverseResult",
+    "Jacobians",
+    "JointLimitError",
+    "LoopdynError",
+    "ModelError",
+    "ParallelRobot",
+    "PlatformState",
+    "Pose",
+    "SampleDynamics",
+    "SingularConfigurationError",
+    "Trajectory",
+    "TrajectoryError",
+    "WorkspaceError",
+    "forward_kinematics",
+    "inverse_dynamics",
+    "inverse_trajectory",
+    "jacobians",
+    "load",
+    "load_description",
+    "read_trajectory",
+    "sample_dynamics",
+    "solve_legs",
+]

@@ -39,12 +39,23 @@ class AssemblyError(ModelError):
 
 
 class TrajectoryError(LoopdynError):
-    """A trajectory sample the robot cannot follow. ``t`` is the time sample [s]."""
+    """A trajectory sample the robot cannot follow.
 
-    def __init__(self, t: float, message: str, *, index: int | None = None) -> None:
-        where = f"t={t:.6g} s" if index is None else f"sample {index} (t={t:.6g} s)"
-        super().__init__(f"{where}: {message}")
-        self.t, self.index = t, index
+    Attributes:
+        t: Time of the sample [s]; ``index``: its 0-based index, if known;
+        source: The trajectory file, if any; ``message``: what is wrong.
+    """
+
+    def __init__(self, t: float, message: str, *, index: int | None = None,
+                 source: object | None = None) -> None:
+        where = f"t={t:.6g} s" if index is None else f"sample {index + 1} (t={t:.6g} s)"
+        prefix = f"{source}: " if source is not None else ""
+        super().__init__(f"{prefix}{where}: {message}")
+        self.t, self.index, self.source, self.message = t, index, source, message
+
+    def at(self, index: int, source: object | None) -> "TrajectoryError":
+        """The same error, naming the sample index and the file."""
+        return type(self)(self.t, self.message, index=index, source=source)
 
 
 class WorkspaceError(TrajectoryError):

@@ -1,0 +1,80 @@
+"""Inverse dynamics along a whole platform trajectory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dynamics.parallel import PlatformState, inverse_dynamics
+from .errors import TrajectoryError
+from .io.csvfiles import Trajectory
+from .io.derivatives import with_derivatives
+from .kinematics.ik import solve_legs
+from .model.robot import ParallelRobot
+from .spatial import Array, Pose
+
+DEFAULT_MAX_CONDITION = 1e4
+"""Scaled condition number of T or a leg Jacobian beyond which a pose is refused.
+
+At 1e4 a relative error of 1e-4 in the geometry or the data may change the efforts by
+order one, and the efforts of a shipped robot are some 1e3 times their home values."""
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """Efforts along a trajectory: ``efforts`` (n, 6) in leg order [N or N·m].
+
+    ``q, qd`` are the actuated joint values and rates (n, 6); ``theta`` all leg joint
+    values (n, 6, 6); ``condition`` the scaled condition number of T per sample.
+    """
+
+    t: Array
+    efforts: Array
+    q: Array
+    qd: Array
+    theta: Array
+    condition: Array
+
+
+def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
+                       wrench: Array | None = None, method: str = "textbook",
+                       max_condition: float | None = DEFAULT_MAX_CONDITION,
+                       progress: Callable[[int, int], None] | None = None) -> InverseResult:
+    """Actuator efforts for every sample of ``traj`` (Eq. 12.31 per sample).
+
+    The assembly branch is followed from home (q_home) to the first sample along the
+    straight path, then from sample to sample. Derivatives missing from ``traj`` come
+    from :func:`loopdyn.io.derivatives.with_derivatives`.
+
+    Raises:
+        WorkspaceError, JointLimitError, SingularConfigurationError: naming the sample.
+    """
+    from .kinematics.jacobians import scaled_condition
+
+    traj = with_derivatives(traj)
+    n = len(traj)
+    efforts = np.empty((n, 6))
+    q = np.empty((n, 6))
+    qd = np.empty((n, 6))
+    theta_all = np.empty((n, 6, 6))
+    cond = np.empty(n)
+    prev_pose, prev_theta = robot.home, robot.q_home
+    for i in range(n):
+        t_s = float(traj.t[i])
+        try:
+            pose = Pose.from_xyz_rpy(traj.xyz[i], traj.rpy[i])
+            theta = solve_legs(robot, pose, previous=prev_pose, guess=prev_theta, t=t_s)
+            state = PlatformState(pose, traj.omega[i], traj.v[i], traj.domega[i], traj.a[i])
+            phi, motion, jac = inverse_dynamics(robot, state, theta, wrench=wrench,
+                                                method=method, t_s=t_s,
+                                                max_condition=max_condition)
+        except TrajectoryError as err:
+            raise err.at(i, traj.source) from None
+        efforts[i], q[i], qd[i], theta_all[i] = phi, motion.q, motion.qd, theta
+        cond[i] = scaled_condition(robot, jac, robot.length)[0]
+        prev_pose, prev_theta = pose, theta
+        if progress is not None:
+            progress(i + 1, n)
+    return InverseResult(traj.t.copy(), efforts, q, qd, theta_all, cond)

@@ -1,0 +1,1 @@
+"""Files: trajectory and effort CSVs, derivatives of sampled trajectories."""

@@ -1,0 +1,47 @@
+"""``load(ROBOT)``: a shipped name, a parametric ``.toml`` file or an assembly ``.json``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .description.assembly import load_assembly
+from .description.parametric import load_parametric
+from .description.schema import RobotDescription
+from .description.shipped import SHIPPED, load_shipped
+from .errors import InputError
+from .model.robot import ParallelRobot
+
+
+def load_description(robot: str | Path) -> RobotDescription:
+    """The description behind a ROBOT argument (no Pinocchio model built).
+
+    Raises:
+        InputError: Unknown name, missing or malformed file.
+    """
+    text = str(robot)
+    if text in SHIPPED:
+        return load_shipped(text)
+    path = Path(text)
+    if path.suffix.lower() == ".toml":
+        if not path.is_file():
+            raise InputError(path, None, "no such file")
+        return load_parametric(path)
+    if path.suffix.lower() == ".json":
+        if not path.is_file():
+            raise InputError(path, None, "no such file")
+        return load_assembly(path)
+    if path.is_dir() and (path / "assembly.json").is_file():
+        return load_assembly(path / "assembly.json")
+    raise InputError(text, None, "not a shipped robot (" + ", ".join(SHIPPED)
+                     + "), a parametric .toml file or an assembly .json file")
+
+
+def load(robot: str | Path | RobotDescription) -> ParallelRobot:
+    """Build the robot: parse, validate, model every leg, check the loops close at home.
+
+    Raises:
+        InputError: A malformed description or leg URDF (file and element named).
+        AssemblyError: ``q_home`` does not close a loop at ``home``.
+    """
+    desc = robot if isinstance(robot, RobotDescription) else load_description(robot)
+    return ParallelRobot(desc)
