@@ -1,0 +1,192 @@
+"""The ``loopdyn`` command line: ``inverse``, ``export``, ``info``.
+
+``main(argv)`` returns the exit status: 0 on success, 2 on bad input (one line on
+stderr naming the file and the row or time sample), 130 on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError, LoopdynError
+
+
+class _Progress:
+    """A one-line progress counter on stderr, only when stderr is a terminal."""
+
+    def __init__(self, label: str, quiet: bool) -> None:
+        self.label = label
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.last = 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self.last > 0.2 or done == total:
+            self.last = now
+            sys.stderr.write(f"\r{self.label}: {done}/{total} samples ({100 * done // total}%)")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _check_output(out: Path, inputs: Sequence[str | Path]) -> None:
+    for item in inputs:
+        p = Path(item)
+        if p.exists() and out.exists() and out.resolve() == p.resolve():
+            raise InputError(out, None, "the output file is also an input; refusing to overwrite")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(out, None, f"output folder {folder} does not exist")
+    if out.is_dir():
+        raise InputError(out, None, "is a folder, expected a file name")
+
+
+def _cmd_inverse(args: argparse.Namespace) -> int:
+    from .inverse import inverse_trajectory
+    from .io.csvfiles import read_trajectory, write_efforts
+    from .loading import load
+
+    out = Path(args.output)
+    _check_output(out, [args.trajectory, args.robot])
+    traj = read_trajectory(args.trajectory)
+    robot = load(args.robot)
+    wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
+                                max_condition=args.max_condition,
+                                progress=_Progress("inverse", args.quiet))
+    write_efforts(out, result.t, result.efforts, result.q, result.qd)
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .description.assembly import write_assembly
+    from .loading import load
+
+    robot = load(args.robot)  # validates everything before anything is written
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise InputError(out, None, "exists and is not a folder")
+    if out.is_dir() and (out / "assembly.json").exists() and args.robot and Path(
+            args.robot).resolve() == (out / "assembly.json").resolve():
+        raise InputError(out, None, "is the folder of the input assembly; refusing to overwrite")
+    path = write_assembly(robot.description, out)
+    if not args.quiet:
+        print(f"wrote {path} and {len(robot.legs)} leg URDFs in {path.parent / 'legs'}")
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from .loading import load
+
+    robot = load(args.robot)
+    print(robot_summary(robot))
+    return 0
+
+
+def robot_summary(robot: object) -> str:
+    """The text of ``loopdyn info``."""
+    from .kinematics.jacobians import jacobians, scaled_condition
+    from .model.robot import ParallelRobot
+
+    assert isinstance(robot, ParallelRobot)
+    legs = robot.legs
+    n_links = 2 + 5 * len(legs)  # base, platform, five links between six joints per leg
+    n_joints = 6 * len(legs)
+    loops = n_joints - n_links + 1  # Eq. 12.9
+    dof = 6 * (n_links - 1) - 5 * n_joints  # Grübler-Kutzbach, one-dof joints
+    leg_mass = sum(float(sum(leg.model.inertias[j].mass for j in range(1, 6))) for leg in legs)
+    jac = jacobians(robot, robot.q_home)
+    cond_T, cond_legs = scaled_condition(robot, jac, robot.length)
+    lines = [
+        f"robot: {robot.name}  ({robot.description.source})",
+        f"gravity: {np.round(robot.gravity, 6).tolist()} m/s^2",
+        f"home: xyz {np.round(robot.home.p, 6).tolist()} m, "
+        f"rpy {np.round(robot.home.rpy, 6).tolist()} rad",
+        f"bodies: {n_links} (base, platform, {n_links - 2} leg links)",
+        f"joints: {n_joints} one-dof joints ({len(legs)} actuated)",
+    ]
+    for j, leg in enumerate(legs):
+        parts = []
+        for i, (name, kind) in enumerate(zip(leg.joint_names, leg.joint_kinds)):
+            parts.append(f"{name} ({kind}{', actuated' if i == leg.k else ''})")
+        lines.append(f"  leg {j + 1} {leg.name}: " + ", ".join(parts))
+    lines += [
+        f"independent loops (Euler, Eq. 12.9): j - l + 1 = {n_joints} - {n_links} + 1 = {loops}",
+        f"dof (Gruebler-Kutzbach): 6(l - 1) - 5j = 6*{n_links - 1} - 5*{n_joints} = {dof}",
+        f"mass: {robot.mass + leg_mass:.6g} kg moving (platform {robot.mass:.6g} kg, "
+        f"legs {leg_mass:.6g} kg)",
+        f"conditioning at home (2-norm, dimensionless with length {robot.length:.4g} m): "
+        f"T {cond_T:.4g}, leg Jacobians {cond_legs.min():.4g} to {cond_legs.max():.4g}",
+    ]
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .inverse import DEFAULT_MAX_CONDITION
+
+    robot_help = ("a shipped robot (flight-simulator, seed-sru, servo-rus), a parametric "
+                  ".toml file or an assembly .json file")
+    p = argparse.ArgumentParser(prog="loopdyn", description="Dynamics of parallel robots "
+                                "(Angeles, ch. 12) on Pinocchio.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    inv = sub.add_parser("inverse", help="actuator efforts along a platform trajectory "
+                         "(Eq. 12.31)")
+    inv.add_argument("robot", metavar="ROBOT", help=robot_help)
+    inv.add_argument("trajectory", metavar="TRAJ.csv", help="platform trajectory CSV")
+    inv.add_argument("-o", "--output", required=True, metavar="EFFORTS.csv")
+    inv.add_argument("--wrench", nargs=6, type=float, metavar=("FX", "FY", "FZ", "MX", "MY",
+                     "MZ"), help="constant external wrench at the platform mass center, "
+                     "world axes [N, N m]")
+    inv.add_argument("--method", choices=("textbook", "recursive"), default="textbook",
+                     help="textbook: Eqs. 12.27-12.31 (default); recursive: RNEA per leg")
+    inv.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
+                     help="refuse poses whose scaled condition number exceeds this "
+                     f"(default {DEFAULT_MAX_CONDITION:g})")
+    inv.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    inv.set_defaults(func=_cmd_inverse)
+
+    exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
+    exp.add_argument("robot", metavar="ROBOT", help=robot_help)
+    exp.add_argument("-o", "--output", required=True, metavar="DIR")
+    exp.add_argument("--quiet", action="store_true")
+    exp.set_defaults(func=_cmd_export)
+
+    info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
+    info.add_argument("robot", metavar="ROBOT", help=robot_help)
+    info.set_defaults(func=_cmd_info)
+    return p
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"loopdyn: warning: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    old = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        return int(args.func(args))
+    except LoopdynError as err:
+        text = " ".join(str(err).split())
+        print(f"loopdyn: {text}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("loopdyn: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        warnings.showwarning = old
+
+
+def entry_point() -> None:
+    sys.exit(main())
