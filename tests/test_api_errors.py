@@ -1,0 +1,102 @@
+"""The API raises one error family with specific types; layering of the package."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import loopdyn
+from loopdyn.cli import _Progress
+from loopdyn.description.parametric import load_parametric
+from loopdyn.description.shipped import shipped_text
+from loopdyn.io.csvfiles import Trajectory
+
+SRC = Path(__file__).resolve().parent.parent / "src" / "loopdyn"
+
+
+def _poses(*rows: tuple[float, ...]) -> Trajectory:
+    a = np.array(rows, dtype=float)
+    z = np.zeros((len(a), 3))
+    return Trajectory(a[:, 0], a[:, 1:4], a[:, 4:7], z, z, z, z, source="api")
+
+
+def test_trajectory_rejects_non_increasing_time() -> None:
+    with pytest.raises(loopdyn.InputError, match="strictly increasing"):
+        _poses((0, 0, 0, 1.7, 0, 0, 0), (0, 0, 0, 1.7, 0, 0, 0))
+
+
+def test_workspace_error_names_sample_and_leg() -> None:
+    robot = loopdyn.load("servo-rus")
+    traj = _poses(*[(0.1 * k, 0, 0, 0.15 + 0.02 * k, 0, 0, 0) for k in range(5)])
+    with pytest.raises((loopdyn.WorkspaceError, loopdyn.JointLimitError), match=r"sample \d"
+                       ) as info:
+        loopdyn.inverse_trajectory(robot, traj)
+    assert info.value.index is not None and info.value.t == pytest.approx(0.1 * info.value.index)
+
+
+def test_joint_limit_error_type() -> None:
+    robot = loopdyn.load("flight-simulator")
+    traj = _poses(*[(0.1 * k, 0, 0, 1.7 + 0.1 * k, 0, 0, 0) for k in range(7)])
+    with pytest.raises(loopdyn.JointLimitError, match="leg1_slide"):
+        loopdyn.inverse_trajectory(robot, traj)
+
+
+def test_singular_configuration_error_type() -> None:
+    text = (shipped_text("flight-simulator")
+            .replace("universal_range = [-0.7, 0.7]", "universal_range = [-3.0, 3.0]")
+            .replace("spherical_range = [-0.8, 0.8]", "spherical_range = [-3.0, 3.0]")
+            .replace("stroke = [1.55, 2.35]", "stroke = [0.5, 4.0]"))
+    robot = loopdyn.load(load_parametric("wide.toml", text=text))
+    traj = _poses(*[(0.1 * k, 0, 0, 1.7, 0, 0, y) for k, y in
+                    enumerate(np.linspace(0, np.pi / 2, 12))])
+    with pytest.raises(loopdyn.SingularConfigurationError, match="near-singular"):
+        loopdyn.inverse_trajectory(robot, traj)
+    # with the check off the same poses are computed up to just before the singularity
+    ok = loopdyn.inverse_trajectory(robot, _poses(*[(0.1 * k, 0, 0, 1.7, 0, 0, y) for k, y in
+                                                    enumerate(np.linspace(0, 1.2, 5))]))
+    assert np.all(np.isfinite(ok.efforts))
+
+
+def test_all_errors_are_loopdyn_errors() -> None:
+    for cls in (loopdyn.InputError, loopdyn.AssemblyError, loopdyn.WorkspaceError,
+                loopdyn.JointLimitError, loopdyn.SingularConfigurationError,
+                loopdyn.BranchLostError, loopdyn.ModelError):
+        assert issubclass(cls, loopdyn.LoopdynError)
+
+
+def test_progress_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True, raising=False)
+    bar = _Progress("inverse", quiet=False)
+    for k in range(1, 11):
+        bar(k, 10)
+    assert "inverse: 10/10 samples (100%)" in capsys.readouterr().err
+    quiet = _Progress("inverse", quiet=True)
+    quiet(10, 10)
+    assert capsys.readouterr().err == ""
+
+
+def _imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            names.add(("." * node.level) + (node.module or ""))
+    return names
+
+
+def test_descriptions_do_not_import_pinocchio_and_core_does_not_import_io_or_cli() -> None:
+    for path in (SRC / "description").glob("*.py"):
+        assert not any(n.startswith("pinocchio") for n in _imports(path)), path
+    for folder in ("description", "model", "kinematics", "dynamics"):
+        for path in (SRC / folder).glob("*.py"):
+            relative = [n for n in _imports(path) if n.startswith(".")]
+            bad = [n for n in relative if n.lstrip(".").startswith(("io", "cli", "inverse"))]
+            assert not bad, (path, bad)
