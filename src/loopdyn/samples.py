@@ -1,8 +1,9 @@
 """The shipped sample trajectories: smooth mixes of heave, surge, roll, pitch and yaw.
 
-Each channel is ``A · e(t) · sin(2π f t + φ)`` with ``e`` the quintic ramp
-10τ³ − 15τ⁴ + 6τ⁵ (τ = t/1 s, clipped to 1), so the motion starts at home at rest
-(position, velocity and acceleration zero at t = 0). Derivatives are exact.
+Each channel is ``A · e(t) · sin(2π f t + φ)`` with ``e`` the septic ramp
+35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ (τ = t/1 s, clipped to 1), so the motion starts at home at rest
+(position, velocity, acceleration and jerk zero at t = 0) and its jerk is continuous.
+Derivatives are exact.
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ AMPLITUDES: dict[str, dict[str, tuple[float, float, float]]] = {
 def _ramp(t: Array, t_ramp: float) -> tuple[Array, Array, Array]:
     s = np.clip(t / t_ramp, 0.0, 1.0)
     inside = (t < t_ramp).astype(float)
-    e = 10 * s**3 - 15 * s**4 + 6 * s**5
-    de = (30 * s**2 - 60 * s**3 + 30 * s**4) / t_ramp * inside
-    dde = (60 * s - 180 * s**2 + 120 * s**3) / t_ramp**2 * inside
+    e = 35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7
+    de = (140 * s**3 - 420 * s**4 + 420 * s**5 - 140 * s**6) / t_ramp * inside
+    dde = (420 * s**2 - 1680 * s**3 + 2100 * s**4 - 840 * s**5) / t_ramp**2 * inside
     return e, de, dde
 
 
