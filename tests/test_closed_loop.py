@@ -12,6 +12,7 @@ must give back the platform acceleration ṫ_M and the leg joint accelerations �
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import tomllib
@@ -167,6 +168,52 @@ def perturbed_description(name: str, seed: int, rel: float = 0.03):
     return load_parametric(f"{name}-perturbed.toml", text=text)
 
 
+def with_end_masses(name: str, seed: int):
+    """A shipped robot whose leg end links (moving with the last joint, so rigidly with
+    the platform) carry mass off their origin: the platform mass center C_M then differs
+    from the declared one where the external wrench is applied."""
+    rng = np.random.default_rng(seed)
+    desc = loopdyn.load_description(name)
+    legs = []
+    for j, leg in enumerate(desc.legs):
+        m = 0.05 * desc.platform.mass * (1 + 0.3 * j)
+        o = [float(x) for x in rng.normal(size=3) * 0.05]
+        m = float(m)
+        inertial = (f'<inertial><origin xyz="{o[0]!r} {o[1]!r} {o[2]!r}" rpy="0.1 0.2 0.3"/>'
+                    f'<mass value="{m!r}"/><inertia ixx="{0.01 * m!r}" ixy="0" ixz="0" '
+                    f'iyy="{0.012 * m!r}" iyz="0" izz="{0.015 * m!r}"/></inertial>')
+        tag = f'<link name="{leg.end_frame}">'
+        assert tag in leg.urdf_text
+        legs.append(dataclasses.replace(leg, urdf_text=leg.urdf_text.replace(tag, tag + inertial)))
+    return dataclasses.replace(desc, legs=tuple(legs), name=f"{name}-end-masses")
+
+
+def spatial_inertia(model: pin.Model, data: pin.Data, q: np.ndarray,
+                    root: pin.SE3 = pin.SE3.Identity()) -> np.ndarray:
+    """Σ over bodies of their 6x6 spatial inertia at the world origin, world axes."""
+    pin.forwardKinematics(model, data, q)
+    out = np.zeros((6, 6))
+    for i in range(1, model.njoints):
+        out += (root * data.oMi[i]).act(model.inertias[i]).matrix()
+    return out
+
+
+def reference_spatial_inertia(robot: loopdyn.ParallelRobot, pose: loopdyn.Pose,
+                              theta: np.ndarray) -> np.ndarray:
+    """The same from the description alone: the platform's declared inertia and every
+    leg URDF parsed by Pinocchio's own URDF reader, placed at the leg's base pose."""
+    p = robot.description.platform
+    plat = pin.SE3(np.array(pose.R), np.array(pose.p)).act(
+        pin.Inertia(p.mass, np.array(p.com, dtype=float), np.array(p.inertia, dtype=float)))
+    out = plat.matrix()
+    for leg, q in zip(robot.description.legs, theta):
+        model = pin.buildModelFromXML(leg.urdf_text)
+        assert model.nq == 6
+        base = pin.SE3(np.array(leg.base.R), np.array(leg.base.p))
+        out += spatial_inertia(model, model.createData(), q, base)
+    return out
+
+
 # --------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
 def trees(robots) -> dict[str, treemod.TreeModel]:
@@ -182,6 +229,15 @@ def perturbed() -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
     return out
 
 
+@pytest.fixture(scope="module")
+def end_masses() -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
+    out = {}
+    for i, name in enumerate(SHIPPED):
+        robot = loopdyn.load(with_end_masses(name, seed=2000 + i))
+        out[name] = (robot, treemod.build_tree(robot))
+    return out
+
+
 # --------------------------------------------------------------------------- tests
 def test_tree_carries_all_the_mass(robots, trees):
     """The tree's bodies add up to the platform plus every link of the leg URDFs."""
@@ -190,6 +246,25 @@ def test_tree_carries_all_the_mass(robots, trees):
         total = sum(tree.model.inertias[i].mass for i in range(1, tree.model.njoints))
         expected = robot.description.platform.mass + urdf_masses(robot)
         assert total == pytest.approx(expected, rel=1e-12), name
+
+
+def test_tree_inertia_is_the_described_robot(robots, trees, perturbed, end_masses):
+    """The tree's whole spatial inertia (mass, first and second moments, world axes) at a
+    random configuration equals the platform's plus every leg URDF's as read by
+    Pinocchio's URDF parser: no body lost, duplicated or misplaced, including the mass
+    fixed to the leg end frames that loopdyn moves to the platform."""
+    rng = np.random.default_rng(3)
+    cases = [(r, trees[n]) for n, r in robots.items()]
+    cases += list(perturbed.values()) + list(end_masses.values())
+    for robot, tree in cases:
+        pose = random_pose(robot, rng)
+        theta = loopdyn.solve_legs(robot, pose)
+        q, _ = treemod.tree_state(tree, pose, np.zeros(3), np.zeros(3), theta,
+                                  np.zeros((6, 6)))
+        got = spatial_inertia(tree.model, tree.data, q)
+        want = reference_spatial_inertia(robot, pose, theta)
+        err = np.abs(got - want).max() / np.abs(want).max()
+        assert err < 1e-11, f"{robot.name}: spatial inertia off by {err:.2e}"
 
 
 @pytest.mark.parametrize("method", ["textbook", "recursive"])
@@ -253,6 +328,19 @@ def test_perturbed_geometry_reproduces_motion(perturbed, method):
             e_p, e_l = closed_loop_errors(robot, tree, state, wrench, method)
             assert e_p < REL_TOL, f"{name}: platform acceleration off by {e_p:.2e}"
             assert e_l < REL_TOL, f"{name}: leg joint accelerations off by {e_l:.2e}"
+
+
+def test_end_frame_masses_reproduce_motion(end_masses):
+    """Mass on the leg end links (moved to the platform: C_M ≠ declared com), with an
+    external wrench applied at the declared com."""
+    rng = np.random.default_rng(43)
+    for name, (robot, tree) in end_masses.items():
+        assert np.linalg.norm(robot.com - robot.declared_com) > 1e-2 * robot.length
+        for method in ("textbook", "recursive"):
+            state = random_state(robot, rng)
+            e_p, e_l = closed_loop_errors(robot, tree, state, random_wrench(robot, rng), method)
+            assert e_p < REL_TOL, f"{name} {method}: platform acceleration off by {e_p:.2e}"
+            assert e_l < REL_TOL, f"{name} {method}: leg joint accelerations off by {e_l:.2e}"
 
 
 def _check_tree_closes(robot: loopdyn.ParallelRobot, tree: treemod.TreeModel,
