@@ -171,7 +171,8 @@ def _se3(pose: Pose) -> pin.SE3:
 
 def _near_home(robot: loopdyn.ParallelRobot, rng: np.random.Generator, dp: float = 0.02,
                dr: float = 0.05) -> Pose:
-    return Pose(robot.home.p + rng.normal(0.0, dp, 3), robot.home.R @ pin.exp3(rng.normal(0.0, dr, 3)))
+    return Pose(robot.home.p + rng.normal(0.0, dp, 3),
+                robot.home.R @ pin.exp3(rng.normal(0.0, dr, 3)))
 
 
 def _random_state(robot, rng) -> loopdyn.PlatformState:
@@ -358,7 +359,7 @@ def _free_flyer_acceleration(pose: Pose, omega, v_origin, ddq_ff) -> tuple[np.nd
     return R @ ddq_ff[3:6], R @ (ddq_ff[:3] + np.cross(wb, vb))
 
 
-def _urdf_tree(robot: loopdyn.ParallelRobot, arm_model: pin.Model, arm: Arm) -> UrdfTree:
+def _urdf_tree(arm_model: pin.Model, arm: Arm) -> UrdfTree:
     bases, _, eip = _layout(arm)
     legs = [(arm_model, bases[i], eip[i], END, ACTUATED) for i in range(6)]
     return UrdfTree(legs, pin.Inertia(PLATFORM_MASS, PLATFORM_COM, PLATFORM_INERTIA), GRAVITY)
@@ -369,7 +370,7 @@ def test_constrained_dynamics_on_urdf_tree_with_wrench(robot: loopdyn.ParallelRo
     """loopdyn's efforts, on a tree built from Pinocchio's URDF models, give back the
     prescribed platform motion; an external wrench (f, m) at the declared platform mass
     center, world axes, enters as the free flyer's generalized force."""
-    tree = _urdf_tree(robot, arm.model, arm)
+    tree = _urdf_tree(arm.model, arm)
     rng = np.random.default_rng(13)
     worst = 0.0
     for n in range(5):
@@ -389,16 +390,17 @@ def test_constrained_dynamics_on_urdf_tree_with_wrench(robot: loopdyn.ParallelRo
         dw, a = _free_flyer_acceleration(s.pose, s.omega, s.v, ddq[:6])
         worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
         # and the leg joints accelerate as loopdyn says they do
+        scale = max(1.0, np.abs(motion.theta_dd).max())
         for k in range(6):
             for j, iv in enumerate(tree.legs_v[k]):
-                assert abs(ddq[iv] - motion.theta_dd[k][j]) < 1e-7 * max(1.0, np.abs(motion.theta_dd).max())
+                assert abs(ddq[iv] - motion.theta_dd[k][j]) < 1e-7 * scale
     assert worst < TOL_DYN
 
 
 def test_static_efforts_hold_the_robot(robot: loopdyn.ParallelRobot, arm: Arm) -> None:
     """At rest, the efforts are what holds the arms and the platform against gravity:
     the closed-loop tree stays at rest (zero acceleration everywhere)."""
-    tree = _urdf_tree(robot, arm.model, arm)
+    tree = _urdf_tree(arm.model, arm)
     rng = np.random.default_rng(17)
     for _ in range(3):
         pose = _near_home(robot, rng)
@@ -448,7 +450,7 @@ def test_nonzero_friction_warns_once_and_damping_counts(tmp_path: Path, urdf_pat
 
     damped = pin.buildModelFromXML(text)
     assert np.allclose(damped.damping, [damping.get(j, 0.0) for j in JOINTS])
-    tree = _urdf_tree(robot, damped, arm)
+    tree = _urdf_tree(damped, arm)
     rng = np.random.default_rng(19)
     worst = 0.0
     for _ in range(3):

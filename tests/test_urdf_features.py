@@ -181,7 +181,8 @@ def _placed(urdf: str, xyz, rpy) -> str:
     fmt = lambda v: " ".join(repr(float(x)) for x in v)  # noqa: E731
     return (head + '<robot name="leg">\n  <link name="world"/>\n'
             '  <joint name="world_to_base" type="fixed"><parent link="world"/>'
-            f'<child link="base_link"/><origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/></joint>\n' + body)
+            f'<child link="base_link"/><origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/></joint>\n'
+            + body)
 
 
 class PinLeg:
@@ -518,7 +519,8 @@ FLAP = """<link name="flap"/>
 BAD_URDFS = {
     "malformed_xml": (LEG.replace("</robot>", "").replace('<link name="l5">', '<link name="l5"'),
                       ["line"]),
-    "five_movable": (LEG.replace('<joint name="j6" type="revolute">', '<joint name="j6" type="fixed">'),
+    "five_movable": (LEG.replace('<joint name="j6" type="revolute">',
+                                 '<joint name="j6" type="fixed">'),
                      ["'tip'", "5 movable"]),
     "seven_movable": (LEG.replace('<parent link="l6"/><child link="flange"/>',
                                   '<parent link="l6b"/><child link="flange"/>')
