@@ -28,6 +28,7 @@ from loopdyn.model import tree as treemod
 
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 REL_TOL = 1e-8
+PASSIVE_DAMPING = {"flight-simulator": 20.0, "seed-sru": 0.2, "servo-rus": 0.001}  # N·m·s/rad
 N_STATES = 3
 
 
@@ -148,8 +149,9 @@ def anchor_points(table: dict) -> np.ndarray:
 
 
 def perturbed_description(name: str, seed: int, rel: float = 0.03):
-    """A shipped robot with every anchor moved by ~rel × its radius (seeded) and the
-    platform mass center moved off the axis: an asymmetric robot."""
+    """A shipped robot with every anchor moved by ~rel × its radius (seeded), the
+    platform mass center moved off the axis (an asymmetric robot), and passive-joint
+    damping."""
     rng = np.random.default_rng(seed)
     data = tomllib.loads(shipped_text(name))
     for key in ("base", "platform"):
@@ -163,6 +165,8 @@ def perturbed_description(name: str, seed: int, rel: float = 0.03):
     com = np.array(data["platform"].get("com", [0.0, 0.0, 0.0]), dtype=float)
     scale = float(np.mean(np.linalg.norm(anchor_points(data["platform"])[:, :2], axis=1)))
     data["platform"]["com"] = (com + rng.normal(size=3) * 0.05 * scale).tolist()
+    # damping on the passive joints too (the shipped robots have none there)
+    data["leg"]["passive_damping"] = PASSIVE_DAMPING[name]
     data["name"] = f"{name}-perturbed"
     text = toml_dumps(data)
     return load_parametric(f"{name}-perturbed.toml", text=text)
@@ -315,6 +319,7 @@ def test_perturbed_geometry_is_asymmetric(perturbed):
         lengths = np.linalg.norm(tips - bases, axis=1)
         assert np.ptp(lengths) > 1e-3 * lengths.mean(), name
         assert np.linalg.norm(robot.com[:2]) > 1e-3 * robot.length, name
+        assert all((leg.damping > 0).all() for leg in robot.legs), name
 
 
 @pytest.mark.parametrize("method", ["textbook", "recursive"])
