@@ -24,6 +24,7 @@ the tolerances (1e-8 relative) sit between the two.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -239,10 +240,33 @@ def test_textbook_and_recursive_agree(robots):
 
 
 # --------------------------------------------------------------------------- (e)
+PASSIVE_DAMPING = {"flight-simulator": 20.0, "seed-sru": 0.2, "servo-rus": 0.001}  # N·m·s/rad
+
+
+@pytest.fixture(scope="module")
+def passive_damped() -> dict[str, loopdyn.ParallelRobot]:
+    """The shipped robots with damping on every passive joint as well."""
+    import tomllib
+
+    from loopdyn.description.parametric import load_parametric
+    from loopdyn.description.shipped import shipped_text
+
+    out = {}
+    for name in SHIPPED:
+        text = shipped_text(name)
+        assert tomllib.loads(text)["leg"].get("passive_damping", 0.0) == 0.0
+        text = re.sub(r"(?m)^passive_damping\s*=.*$", "", text)
+        text = text.replace("\n[leg]", f"\n[leg]\npassive_damping = {PASSIVE_DAMPING[name]!r}", 1)
+        out[name] = loopdyn.load(load_parametric(f"{name}-damped.toml", text=text))
+        assert all((leg.damping > 0).all() for leg in out[name].legs)
+    return out
+
+
+@pytest.mark.parametrize("variant", ["shipped", "passive-damped"])
 @pytest.mark.parametrize("name", SHIPPED)
-def test_power_balance_along_trajectory(robots, name):
+def test_power_balance_along_trajectory(robots, passive_damped, name, variant):
     """Σ φ_J q̇_J + (f·ẋ + m·ω) − Σ_J Σ_i d_Ji θ̇_Ji² = d/dt (K + V) of platform and legs."""
-    robot = robots[name]
+    robot = robots[name] if variant == "shipped" else passive_damped[name]
     rng = np.random.default_rng(17)
     wrench = random_wrench(robot, rng)  # constant (f, m) at the declared mass center
     f, m = wrench[:3], wrench[3:]
