@@ -369,17 +369,20 @@ def _check_tree_closes(robot: loopdyn.ParallelRobot, tree: treemod.TreeModel,
         v2 = c.joint2_placement.actInv(data.v[ff]).vector
         dv = v1 - v2
         err = (np.linalg.norm(dv[:3]) + L * np.linalg.norm(dv[3:])) / vscale
-        assert err < 1e-12, f"leg {j + 1}: end-frame velocity mismatch {err:.2e}"
+        assert err < 1e-11, f"leg {j + 1}: end-frame velocity mismatch {err:.2e}"
     # the same with Pinocchio's constraint Jacobian: J_c v = 0
     pin.computeJointJacobians(model, data, q)
     Jc = pin.getConstraintsJacobian(model, data, tree.constraints, tree.constraint_datas)
     r = (Jc @ v).reshape(6, 6)
     err = (np.linalg.norm(r[:, :3]) + L * np.linalg.norm(r[:, 3:])) / vscale
-    assert err < 1e-12, f"constraint Jacobian residual {err:.2e}"
+    assert err < 1e-11, f"constraint Jacobian residual {err:.2e}"
 
 
 def test_tree_velocity_closes(robots, trees, perturbed):
-    """Leg joint rates θ̇_J = J_J⁻¹ t_M (Eq. 12.13) move every leg end with the platform."""
+    """Leg joint rates θ̇_J = J_J⁻¹ t_M (Eq. 12.13) move every leg end with the platform.
+
+    The legs are solved to a closure residual of 1e-12 (loopdyn's IK tolerance), so the
+    positions and velocities close to ~1e-12 (measured ≤ 1.3e-12); the bound is 1e-11."""
     rng = np.random.default_rng(31)
     for name, robot in robots.items():
         for _ in range(2):
