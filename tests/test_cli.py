@@ -193,7 +193,8 @@ def test_q_home_that_does_not_close(tmp_path: Path, capsys: pytest.CaptureFixtur
     doc["legs"][4]["q_home"][2] += 1e-6
     asm.write_text(json.dumps(doc))
     traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "leg5", "residual")
+    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "assembly.json", "leg5",
+         "residual")
 
 
 def test_malformed_csv_names_line_and_column(tmp_path: Path, capsys: pytest.CaptureFixture[str]

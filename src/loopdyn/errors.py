@@ -30,12 +30,13 @@ class ModelError(LoopdynError):
 class AssemblyError(ModelError):
     """The legs do not close on the platform at the home pose."""
 
-    def __init__(self, leg: str, residual: float) -> None:
+    def __init__(self, leg: str, residual: float, source: object | None = None) -> None:
+        prefix = f"{source}: " if source else ""
         super().__init__(
-            f"leg {leg}: q_home does not close the loop at home (residual {residual:.3e}, "
-            "must be below 1e-9)"
+            f"{prefix}leg {leg}: q_home does not close the loop at home (residual "
+            f"{residual:.3e}, must be below 1e-9)"
         )
-        self.leg, self.residual = leg, residual
+        self.leg, self.residual, self.source = leg, residual, source
 
 
 class TrajectoryError(LoopdynError):

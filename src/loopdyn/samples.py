@@ -49,10 +49,16 @@ def channel(t: Array, amp: float, freq: float, phase: float, t_ramp: float = 1.0
     return f, df, ddf
 
 
-def sample_trajectory(name: str, home: Pose, *, duration: float = 4.0, rate: float = 100.0
-                      ) -> Trajectory:
-    """The sample trajectory of a shipped robot about its home pose, with derivatives."""
-    t = np.arange(int(round(duration * rate)) + 1) / rate
+def sample_trajectory(name: str, home: Pose, *, duration: float = 4.0, rate: float = 100.0,
+                      times: Array | None = None) -> Trajectory:
+    """The sample trajectory of a shipped robot about its home pose, with derivatives.
+
+    Sampled at ``rate`` [Hz] over ``duration`` [s], or at the given ``times``.
+    """
+    if times is None:
+        t = np.arange(int(round(duration * rate)) + 1) / rate
+    else:
+        t = np.atleast_1d(np.asarray(times, dtype=float))
     spec = AMPLITUDES[name]
     vals = {c: channel(t, *spec.get(c, (0.0, 1.0, 0.0))) for c in _CHANNELS}
     xyz = np.column_stack([vals[c][0] for c in "xyz"]) + home.p

@@ -129,9 +129,15 @@ class LegModel:
             pin.framesForwardKinematics(model, data, q)
             e = pin.log6(data.oMf[f].actInv(target)).vector
             err = float(np.linalg.norm(e))
-            if err < tol:
-                return q, err, it
             J = pin.computeFrameJacobian(model, data, q, f, pin.LOCAL)
+            if err < tol:
+                # one more Newton step takes the residual to round-off, so that the
+                # joint values are a smooth function of the pose (integrators need it)
+                try:
+                    q = q + np.linalg.solve(J, e)
+                except np.linalg.LinAlgError:
+                    pass
+                return q, err, it
             try:
                 dq = np.linalg.solve(J, e)
             except np.linalg.LinAlgError:

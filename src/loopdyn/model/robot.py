@@ -62,7 +62,7 @@ class ParallelRobot:
             target = self.tip_target(leg, self.home)
             residual = float(np.linalg.norm(leg.closure_error(q, target)))
             if not residual < HOME_TOLERANCE:
-                raise AssemblyError(leg.name, residual)
+                raise AssemblyError(leg.name, residual, self.description.source or None)
 
     @staticmethod
     def tip_target(leg: LegModel, pose: Pose) -> pin.SE3:

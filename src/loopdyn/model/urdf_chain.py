@@ -140,7 +140,8 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
             raise InputError(source, f"joint '{j.name}'", "zero or invalid axis")
         lower, upper = -np.inf, np.inf
         if j.type != "continuous" and j.limit is not None:
-            lower, upper = _as_float(j.limit.lower, -np.inf), _as_float(j.limit.upper, np.inf)
+            # the URDF specification's defaults for a <limit> without lower/upper are 0
+            lower, upper = _as_float(j.limit.lower, 0.0), _as_float(j.limit.upper, 0.0)
             if lower > upper:
                 raise InputError(source, f"joint '{j.name}'", f"limit lower {lower} > upper {upper}")
         damping = 0.0
