@@ -1,4 +1,4 @@
-"""The ``loopdyn`` command line: ``inverse``, ``export``, ``info``.
+"""The ``loopdyn`` command line: ``inverse``, ``simulate``, ``export``, ``info``.
 
 ``main(argv)`` returns the exit status: 0 on success, 2 on bad input (one line on
 stderr naming the file and the row or time sample), 130 on Ctrl-C.
@@ -21,8 +21,8 @@ from .errors import InputError, LoopdynError
 class _Progress:
     """A one-line progress counter on stderr, only when stderr is a terminal."""
 
-    def __init__(self, label: str, quiet: bool) -> None:
-        self.label = label
+    def __init__(self, label: str, quiet: bool, unit: str = "samples") -> None:
+        self.label, self.unit = label, unit
         self.enabled = not quiet and sys.stderr.isatty()
         self.last = 0.0
 
@@ -32,7 +32,7 @@ class _Progress:
         now = time.monotonic()
         if now - self.last > 0.2 or done == total:
             self.last = now
-            sys.stderr.write(f"\r{self.label}: {done}/{total} samples ({100 * done // total}%)")
+            sys.stderr.write(f"\r{self.label}: {done}/{total} {self.unit} ({100 * done // total}%)")
             if done == total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
@@ -64,6 +64,46 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
                                 max_condition=args.max_condition,
                                 progress=_Progress("inverse", args.quiet))
     write_efforts(out, result.t, result.efforts, result.q, result.qd)
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .dynamics.parallel import PlatformState
+    from .io.csvfiles import read_efforts, trajectory_text
+    from .fileutil import write_atomic
+    from .kinematics.ik import solve_legs
+    from .loading import load
+    from .simulate import simulate
+    from .spatial import Pose
+
+    out = Path(args.output)
+    _check_output(out, [args.efforts, args.robot])
+    efforts = read_efforts(args.efforts)
+    robot = load(args.robot)
+    start = None
+    if args.start is not None or args.start_twist is not None:
+        pose = robot.home if args.start is None else Pose.from_xyz_rpy(args.start[:3],
+                                                                      args.start[3:])
+        solve_legs(robot, pose, t=float(efforts.t[0]))  # refuses an unreachable start
+        twist = np.zeros(6) if args.start_twist is None else np.array(args.start_twist)
+        start = PlatformState(pose, twist[:3], twist[3:], np.zeros(3), np.zeros(3))
+    t_out = None
+    if args.rate is not None:
+        if not args.rate > 0:
+            raise InputError(None, "--rate", f"must be positive, got {args.rate}")
+        n = int(np.floor((efforts.t[-1] - efforts.t[0]) * args.rate + 1e-9)) + 1
+        t_out = efforts.t[0] + np.arange(n) / args.rate
+    wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    result = simulate(robot, efforts, t_out=t_out, start=start, wrench=wrench,
+                      integrator=args.integrator, rtol=args.rtol, atol=args.atol, dt=args.dt,
+                      interpolation=args.interpolation, max_condition=args.max_condition,
+                      progress=_Progress("simulate", args.quiet, unit="‰"))
+    if result.trajectory is not None and (result.stopped is None or args.keep_partial):
+        extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
+        extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
+        write_atomic(out, trajectory_text(result.trajectory, extra))
+    if result.stopped is not None:
+        raise result.stopped.at_source(efforts.source)
     return 0
 
 
@@ -154,6 +194,35 @@ def build_parser() -> argparse.ArgumentParser:
                      f"(default {DEFAULT_MAX_CONDITION:g})")
     inv.add_argument("--quiet", action="store_true", help="no progress on stderr")
     inv.set_defaults(func=_cmd_inverse)
+
+    sim = sub.add_parser("simulate", help="platform motion produced by actuator efforts "
+                         "(Eq. 12.32)")
+    sim.add_argument("robot", metavar="ROBOT", help=robot_help)
+    sim.add_argument("efforts", metavar="EFFORTS.csv", help="efforts CSV: t, f1, ..., f6")
+    sim.add_argument("-o", "--output", required=True, metavar="TRAJ.csv")
+    sim.add_argument("--start", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH",
+                     "YAW"), help="start pose (default: home)")
+    sim.add_argument("--start-twist", nargs=6, type=float, metavar=("WX", "WY", "WZ", "VX",
+                     "VY", "VZ"), help="start angular velocity and dp/dt, world axes "
+                     "(default: at rest)")
+    sim.add_argument("--wrench", nargs=6, type=float, metavar=("FX", "FY", "FZ", "MX", "MY",
+                     "MZ"), help="constant external wrench at the platform mass center")
+    sim.add_argument("--integrator", choices=("dop853", "rk45", "radau", "rk4"),
+                     default="dop853", help="adaptive dop853 (default), rk45, radau, or "
+                     "fixed-step rk4")
+    sim.add_argument("--rtol", type=float, default=1e-9, help="adaptive: relative tolerance")
+    sim.add_argument("--atol", type=float, default=1e-11, help="adaptive: absolute tolerance")
+    sim.add_argument("--dt", type=float, default=1e-3, help="rk4: step [s] (default 1e-3)")
+    sim.add_argument("--rate", type=float, help="output rate [Hz] (default: at the effort "
+                     "sample times)")
+    sim.add_argument("--interpolation", choices=("cubic", "linear"), default="cubic",
+                     help="efforts between samples: cubic spline (default) or linear")
+    sim.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
+                     help="stop when the scaled condition number reaches this")
+    sim.add_argument("--keep-partial", action="store_true", help="when an event stops the "
+                     "run, write the trajectory up to it (the exit status is still 2)")
+    sim.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sim.set_defaults(func=_cmd_simulate)
 
     exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
     exp.add_argument("robot", metavar="ROBOT", help=robot_help)

@@ -58,6 +58,10 @@ class TrajectoryError(LoopdynError):
         """The same error, naming the sample index and the file."""
         return type(self)(self.t, self.message, index=index, source=source)
 
+    def at_source(self, source: object | None) -> "TrajectoryError":
+        """The same error, naming the file (for errors at a time between samples)."""
+        return type(self)(self.t, self.message, index=self.index, source=source)
+
 
 class WorkspaceError(TrajectoryError):
     """The platform pose is out of reach: some leg cannot close its loop."""

@@ -256,3 +256,31 @@ def sample_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
     motion = leg_motion(robot, theta, jac, t, tdot)
     return _textbook(robot, state, jac, motion, external_wrench(robot, state.pose, wrench),
                      gravity_wrench(robot))
+
+
+def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array, phi: Vec6, *,
+                     wrench: Array | None = None, t_s: float = 0.0,
+                     max_condition: float | None = None
+                     ) -> tuple[Vec6, LegMotion, Jacobians, Mat6]:
+    """Platform acceleration ṫ_M = [ω̇; c̈_M] produced by efforts φ (Eq. 12.32).
+
+    Inverse dynamics is affine in the platform acceleration: with q̈ = T⁻¹(ṫ_M − Ṫ q̇)
+    (Eq. 12.21), Eq. 12.31 reads φ = M T⁻¹ ṫ_M + c, c being the efforts this state
+    needs at ṫ_M = 0 (Coriolis, gravity, damping, wrench). Hence ṫ_M = T M⁻¹ (φ − c),
+    with c from the recursive path (RNEA per leg) and M from Eq. 12.27a; this is
+    Eq. 12.32b mapped by Eq. 12.21, with no Ṫ or N formed.
+
+    Args:
+        twist: t_M = [ω; ċ_M] at C_M, world axes.
+        theta: Leg joint values at ``pose``.
+    Returns:
+        (ṫ_M, leg motion at that acceleration, Jacobians, M).
+    """
+    state0 = platform_state_from_twist(robot, pose, twist, np.zeros(6))
+    c, _, jac = inverse_dynamics(robot, state0, theta, wrench=wrench, method="recursive",
+                                 t_s=t_s, max_condition=max_condition)
+    M = mass_matrix(robot, pose, theta, jac)
+    qdd_free = np.linalg.solve(M, np.asarray(phi, dtype=float) - c)
+    tdot = jac.T @ qdd_free
+    motion = leg_motion(robot, theta, jac, twist, tdot)
+    return tdot, motion, jac, M

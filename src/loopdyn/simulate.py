@@ -1,0 +1,392 @@
+"""Forward dynamics in time: the state-variable model (Eq. 12.32) integrated.
+
+State. The platform pose and twist, y = [c_M (3), quaternion x, y, z, w (4), ω (3),
+ċ_M (3)], rather than the actuated joint values q and rates. Both carry the same
+information (Eq. 12.20 maps one twist to the other), but every evaluation of the model
+needs the legs' joint values: from the pose they come from six independent leg inverse
+kinematics (a few Newton steps on a six-joint chain, warm-started), while from q they
+would need the forward kinematics of the whole platform, a coupled 6-D Newton problem
+whose every iteration solves all six legs anyway. The loops close by construction
+(each leg is solved for the pose to 1e-12), so there is no drift to stabilise. The
+equations integrated are Eq. 12.32 mapped by Eq. 12.21: ṫ_M = T M⁻¹(φ − c) (see
+:func:`loopdyn.dynamics.parallel.forward_dynamics`); the quaternion follows
+q̇ = ½ (ω, 0) ⊗ q and is renormalised at every evaluation.
+
+Efforts between samples: a cubic spline with not-a-knot ends through the effort
+samples (``interpolation="cubic"``, default), or linear interpolation
+(``"linear"``, the right choice for a zero-order-hold log); efforts are not
+extrapolated: the run covers the efforts' time span.
+
+Integrators: scipy's adaptive ``RK45``, ``DOP853`` or ``Radau`` (``rtol``, ``atol``
+exposed), stepped one step at a time so that a run stopped by an event keeps what it
+computed, or a fixed-step classical Runge-Kutta ``rk4`` (``dt``) for real-time use.
+
+Events stop the run cleanly at the time they occur (located by bisection on the
+step's dense output): a leg joint reaches its limit, the scaled condition number of T
+or of a leg Jacobian exceeds ``max_condition``, or a leg cannot reach the pose (the
+platform leaves the workspace).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy import integrate, interpolate, optimize
+
+from .dynamics.parallel import (
+    PlatformState,
+    forward_dynamics,
+    platform_state_from_twist,
+    platform_twist,
+)
+from .errors import (
+    JointLimitError,
+    LoopdynError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
+from .inverse import DEFAULT_MAX_CONDITION
+from .io.csvfiles import Efforts, Trajectory
+from .kinematics.ik import LIMIT_SLACK, solve_legs
+from .kinematics.jacobians import scaled_condition
+from .model.robot import ParallelRobot
+from .spatial import Array, Pose
+
+ADAPTIVE = {"rk45": integrate.RK45, "dop853": integrate.DOP853, "radau": integrate.Radau}
+INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
+
+WrenchInput = Array | Callable[[float, PlatformState], Array] | None
+Controller = Callable[[float, Array, Array], Array]
+"""Feedback efforts ``u(t, q, qd)`` added to the open-loop efforts (actuator space)."""
+
+
+def _quat_from_R(R: Array) -> Array:
+    return np.array(pin.Quaternion(np.array(R)).coeffs())  # x, y, z, w
+
+
+def _R_from_quat(q: Array) -> Array:
+    q = q / np.linalg.norm(q)
+    return np.array(pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix())
+
+
+def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[[float], Array]:
+    """φ(t) from effort samples (see the module docstring)."""
+    t, f = efforts.t, efforts.f
+    if len(t) < 2:
+        raise LoopdynError(f"{efforts.source}: at least two effort samples are needed")
+    if interpolation == "cubic" and len(t) >= 4:
+        spline = interpolate.CubicSpline(t, f, axis=0, bc_type="not-a-knot")
+        return lambda s: spline(s)
+    if interpolation not in ("cubic", "linear"):
+        raise ValueError(f"interpolation must be 'cubic' or 'linear', got {interpolation!r}")
+    return lambda s: np.array([np.interp(s, t, f[:, j]) for j in range(6)])
+
+
+@dataclass
+class SimulationResult:
+    """Platform trajectory at the output times, with the actuated joints.
+
+    ``trajectory`` has the full derivative group (``None`` if an event stopped the run
+    before the first output time); ``q, qd`` are (n, 6); ``stopped`` is the event that
+    ended the run early (``None`` when it ran to the end) and ``t_end`` the time the run
+    ended; ``closure_error`` the largest loop-closure residual seen [m, rad].
+    """
+
+    trajectory: Trajectory | None
+    q: Array
+    qd: Array
+    theta: Array
+    stopped: TrajectoryError | None = None
+    closure_error: float = 0.0
+    evaluations: int = 0
+    t_end: float = 0.0
+
+
+@dataclass
+class _Cache:
+    pose: Pose
+    theta: Array
+
+
+@dataclass
+class Simulator:
+    """The state-variable model of one robot under given efforts and wrench."""
+
+    robot: ParallelRobot
+    phi: Callable[[float], Array]
+    wrench: WrenchInput = None
+    max_condition: float | None = DEFAULT_MAX_CONDITION
+    controller: Controller | None = None
+    evaluations: int = 0
+    closure_error: float = 0.0
+    _last: _Cache = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._last = _Cache(self.robot.home, self.robot.q_home)
+
+    # --- state <-> pose ---------------------------------------------------------------
+    def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
+        r = pose.R @ self.robot.com
+        c = pose.p + r
+        return np.concatenate([c, _quat_from_R(pose.R), omega, v_origin + np.cross(omega, r)])
+
+    def pose_of(self, y: Array) -> Pose:
+        R = _R_from_quat(y[3:7])
+        return Pose(y[0:3] - R @ self.robot.com, R)
+
+    def legs(self, y: Array, t: float) -> tuple[Pose, Array]:
+        """Pose and leg joint values for state ``y``, following the branch."""
+        pose = self.pose_of(y)
+        theta = solve_legs(self.robot, pose, previous=self._last.pose, guess=self._last.theta,
+                           t=t, check=False)
+        self._last = _Cache(pose, theta)
+        return pose, theta
+
+    def _wrench(self, t: float, pose: Pose, y: Array) -> Array | None:
+        if self.wrench is None or not callable(self.wrench):
+            return self.wrench
+        state = platform_state_from_twist(self.robot, pose, y[7:13], np.zeros(6))
+        return np.asarray(self.wrench(t, state), dtype=float)
+
+    def efforts(self, t: float, theta: Array, twist: Array) -> Array:
+        """Open-loop efforts at ``t`` plus the controller's, if any."""
+        phi = np.asarray(self.phi(t), dtype=float)
+        if self.controller is None:
+            return phi
+        from .kinematics.jacobians import jacobians
+
+        jac = jacobians(self.robot, theta)
+        ks = np.array([leg.k for leg in self.robot.legs])
+        q = theta[np.arange(6), ks]
+        return phi + np.asarray(self.controller(t, q, jac.T_inv @ twist), dtype=float)
+
+    def derivative(self, t: float, y: Array) -> Array:
+        """dy/dt (Eq. 12.32 in the pose-twist state)."""
+        self.evaluations += 1
+        pose, theta = self.legs(y, t)
+        twist = y[7:13]
+        tdot, _, _, _ = forward_dynamics(self.robot, pose, twist, theta,
+                                         self.efforts(t, theta, twist),
+                                         wrench=self._wrench(t, pose, y), t_s=t)
+        w, qv, qw = twist[:3], y[3:6], y[6]
+        dquat = 0.5 * np.concatenate([qw * w + np.cross(w, qv), [-(w @ qv)]])
+        return np.concatenate([twist[3:], dquat, tdot])
+
+    # --- events -----------------------------------------------------------------------
+    def margins(self, t: float, y: Array) -> tuple[float, float, Array]:
+        """(joint-limit margin, log condition margin, theta): negative means an event."""
+        pose, theta = self.legs(y, t)
+        lim = np.inf
+        for j, leg in enumerate(self.robot.legs):
+            lim = min(lim, float(np.min(np.minimum(theta[j] - leg.lower, leg.upper - theta[j]))))
+        cond = 0.0
+        if self.max_condition is not None:
+            from .kinematics.jacobians import jacobians
+
+            try:
+                jac = jacobians(self.robot, theta)
+                cond_T, cond_legs = scaled_condition(self.robot, jac, self.robot.length)
+                cond = np.log(self.max_condition) - np.log(max(cond_T, cond_legs.max()))
+            except np.linalg.LinAlgError:
+                cond = -np.inf
+        for leg, q in zip(self.robot.legs, theta):
+            err = np.linalg.norm(leg.closure_error(q, self.robot.tip_target(leg, pose)))
+            self.closure_error = max(self.closure_error, float(err))
+        return lim + LIMIT_SLACK, cond if self.max_condition is not None else np.inf, theta
+
+    def event_error(self, t: float, y: Array) -> TrajectoryError:
+        """The error describing why state ``y`` at ``t`` ends the run."""
+        from .kinematics.jacobians import jacobians
+
+        _, theta = self.legs(y, t)
+        lim, cond, _ = self.margins(t, y)
+        if lim <= cond:
+            worst = (np.inf, 0, 0, 0.0)
+            for j, leg in enumerate(self.robot.legs):
+                for i in range(6):
+                    for bound in (leg.lower[i], leg.upper[i]):
+                        gap = abs(theta[j, i] - bound)
+                        if gap < worst[0]:
+                            worst = (gap, j, i, bound)
+            _, j, i, bound = worst
+            leg = self.robot.legs[j]
+            return JointLimitError(t, f"leg {j + 1} joint {leg.joint_names[i]} reached its "
+                                   f"limit {bound:.6g} (limits [{leg.lower[i]:.6g}, "
+                                   f"{leg.upper[i]:.6g}])")
+        jac = jacobians(self.robot, theta)
+        cond_T, cond_legs = scaled_condition(self.robot, jac, self.robot.length)
+        if cond_T >= cond_legs.max():
+            where = f"platform near-singular: condition number of T {cond_T:.3g}"
+        else:
+            where = (f"leg {int(np.argmax(cond_legs)) + 1} near-singular: condition number "
+                     f"of its Jacobian {cond_legs.max():.3g}")
+        return SingularConfigurationError(t, f"{where} reached {self.max_condition:.3g}")
+
+
+def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], *,
+             t_span: tuple[float, float] | None = None, t_out: Array | None = None,
+             start: PlatformState | None = None, wrench: WrenchInput = None,
+             integrator: str = "dop853", rtol: float = 1e-9, atol: float = 1e-11,
+             dt: float = 1e-3, interpolation: str = "cubic",
+             max_condition: float | None = DEFAULT_MAX_CONDITION,
+             controller: Controller | None = None,
+             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    """Motion produced by actuator efforts, from ``start`` (default: home at rest).
+
+    Args:
+        efforts: Effort samples (interpolated, see the module docstring) or a function
+            φ(t) -> (6,) [N or N·m].
+        t_span: Start and end time (default: the effort samples' span).
+        t_out: Output times (default: the effort sample times inside ``t_span``).
+        wrench: External (f, m) at the platform mass center, world axes: constant, or a
+            function of (t, PlatformState).
+        integrator: ``dop853`` (default), ``rk45``, ``radau`` (adaptive), or ``rk4``
+            (fixed step ``dt``).
+        controller: Optional feedback ``u(t, q, qd)`` added to the efforts.
+    Returns:
+        The trajectory; when an event stops the run, ``stopped`` holds it and the
+        trajectory ends at the event time.
+    Raises:
+        LoopdynError: Bad arguments (too few samples, an unknown integrator).
+    """
+    if integrator not in INTEGRATORS:
+        raise LoopdynError(f"integrator must be one of {', '.join(INTEGRATORS)}")
+    if isinstance(efforts, Efforts):
+        phi = effort_function(efforts, interpolation)
+        span = (float(efforts.t[0]), float(efforts.t[-1]))
+        default_out = efforts.t
+    else:
+        phi = efforts
+        if t_span is None:
+            raise LoopdynError("t_span is needed when efforts are a function")
+        span, default_out = t_span, None
+    if t_span is not None:
+        span = (float(t_span[0]), float(t_span[1]))
+    if t_out is None:
+        t_out = default_out if default_out is not None else np.linspace(*span, 101)
+    t_out = np.asarray(t_out, dtype=float)
+    t_out = t_out[(t_out >= span[0] - 1e-12) & (t_out <= span[1] + 1e-12)]
+    sim = Simulator(robot, phi, wrench, max_condition, controller)
+    start = start or PlatformState.at_rest(robot.home)
+    y0 = sim.state_from(start.pose, np.asarray(start.omega, float), np.asarray(start.v, float))
+    ys: list[Array] = []
+    stopped: TrajectoryError | None = None
+    t_end = span[1]
+    k_out = 0
+
+    def record_until(t_hi: float, dense: Callable[[float], Array]) -> None:
+        nonlocal k_out
+        while k_out < len(t_out) and t_out[k_out] <= t_hi + 1e-12:
+            ys.append(dense(t_out[k_out]))
+            k_out += 1
+
+    def check_events(t_lo: float, t_hi: float, dense: Callable[[float], Array]) -> float | None:
+        lim, cond, _ = sim.margins(t_hi, dense(t_hi))
+        if lim >= 0.0 and cond >= 0.0:
+            return None
+        def g(s: float) -> float:
+            a, b, _ = sim.margins(s, dense(s))
+            return min(a, b)
+        lo_val = g(t_lo)
+        if lo_val < 0.0:
+            return t_lo
+        return optimize.brentq(g, t_lo, t_hi, xtol=1e-10, rtol=1e-12)
+
+    try:
+        sim.margins(span[0], y0)
+        if integrator == "rk4":
+            t, y = span[0], y0
+            n_steps = int(np.ceil((span[1] - span[0]) / dt - 1e-9))
+            h = (span[1] - span[0]) / max(n_steps, 1)
+            record_until(t, lambda s: y0)
+            for step in range(n_steps):
+                f = sim.derivative
+                k1 = f(t, y)
+                k2 = f(t + h / 2, y + h / 2 * k1)
+                k3 = f(t + h / 2, y + h / 2 * k2)
+                k4 = f(t + h, y + h * k3)
+                y_new = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                t_new = span[0] + (step + 1) * h
+                y_old, t_old = y, t
+                dense = _hermite(t_old, y_old, k1, t_new, y_new, f(t_new, y_new))
+                hit = check_events(t_old, t_new, dense)
+                if hit is not None:
+                    record_until(hit, dense)
+                    t_end, stopped = hit, sim.event_error(hit, dense(hit))
+                    break
+                record_until(t_new, dense)
+                t, y = t_new, y_new
+                if progress is not None:
+                    progress(step + 1, n_steps)
+        else:
+            solver = ADAPTIVE[integrator](sim.derivative, span[0], y0, span[1], rtol=rtol,
+                                          atol=atol)
+            record_until(span[0], lambda s: y0)
+            while solver.status == "running":
+                t_old = solver.t
+                message = solver.step()
+                if solver.status == "failed":
+                    raise LoopdynError(f"t={solver.t:.6g} s: integration failed: {message}")
+                dense = solver.dense_output()
+                hit = check_events(t_old, solver.t, dense)
+                if hit is not None:
+                    record_until(hit, dense)
+                    t_end, stopped = hit, sim.event_error(hit, dense(hit))
+                    break
+                record_until(solver.t, dense)
+                if progress is not None:
+                    done = int(1000 * (solver.t - span[0]) / (span[1] - span[0]))
+                    progress(done, 1000)
+    except WorkspaceError as err:
+        stopped = err
+        t_end = err.t
+    return _result(sim, t_out[: len(ys)], ys, stopped, t_end)
+
+
+def _hermite(t0: float, y0: Array, f0: Array, t1: float, y1: Array, f1: Array
+             ) -> Callable[[float], Array]:
+    """Cubic Hermite interpolant over one fixed step (dense output for rk4)."""
+    h = t1 - t0
+
+    def dense(t: float) -> Array:
+        s = (t - t0) / h
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * y0 + h10 * h * f0 + h01 * y1 + h11 * h * f1
+
+    return dense
+
+
+def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError | None,
+            t_end: float) -> SimulationResult:
+    robot = sim.robot
+    n = len(ys)
+    xyz, rpy = np.empty((n, 3)), np.empty((n, 3))
+    omega, v, domega, a = (np.empty((n, 3)) for _ in range(4))
+    q, qd = np.empty((n, 6)), np.empty((n, 6))
+    theta_all = np.empty((n, 6, 6))
+    rpy_prev = None
+    for i, y in enumerate(ys):
+        pose, theta = sim.legs(y, float(t[i]))
+        twist = y[7:13]
+        tdot, motion, _, _ = forward_dynamics(robot, pose, twist, theta,
+                                              sim.efforts(float(t[i]), theta, twist),
+                                              wrench=sim._wrench(float(t[i]), pose, y))
+        st = platform_state_from_twist(robot, pose, twist, tdot)
+        r = pose.rpy
+        if rpy_prev is not None:  # keep angles continuous (unwrapped)
+            r = rpy_prev + np.angle(np.exp(1j * (r - rpy_prev)))
+        rpy_prev = r
+        xyz[i], rpy[i] = pose.p, r
+        omega[i], v[i], domega[i], a[i] = st.omega, st.v, st.domega, st.a
+        q[i], qd[i], theta_all[i] = motion.q, motion.qd, theta
+        err = max(np.linalg.norm(leg.closure_error(th, robot.tip_target(leg, pose)))
+                  for leg, th in zip(robot.legs, theta))
+        sim.closure_error = max(sim.closure_error, float(err))
+    traj = Trajectory(t, xyz, rpy, omega, v, domega, a, source="simulation") if n else None
+    return SimulationResult(traj, q, qd, theta_all, stopped, sim.closure_error,
+                            sim.evaluations, t_end)
