@@ -46,6 +46,13 @@ def _bad(capsys: pytest.CaptureFixture[str], argv: list[str], out: Path, *needle
     return lines[0]
 
 
+def _bad_inverse(tmp_path: Path, capsys: pytest.CaptureFixture[str], robot: str,
+                 *needles: str) -> str:
+    """``_bad`` for ``inverse ROBOT`` on a short trajectory, writing e.csv."""
+    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
+    return _bad(capsys, ["inverse", robot, str(traj), "-o", str(out)], out, *needles)
+
+
 def test_inverse_shipped_sample_matches_api(tmp_path: Path) -> None:
     traj_path = REPO / "urdf" / "flight-simulator" / "trajectory.csv"
     out = tmp_path / "efforts.csv"
@@ -131,17 +138,14 @@ def test_derivatives_from_spline_fit_approach_exact_ones(tmp_path: Path) -> None
 def test_malformed_toml(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text("name = 'x'\narchitecture = \n")
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(bad), str(traj), "-o", str(out)], out, "bad.toml", "TOML")
+    _bad_inverse(tmp_path, capsys, str(bad), "bad.toml", "TOML")
 
 
 def test_toml_unknown_key_names_nearest(tmp_path: Path, capsys: pytest.CaptureFixture[str]
                                         ) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text(shipped_text("flight-simulator").replace("stroke =", "strok ="))
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(bad), str(traj), "-o", str(out)], out, "leg.strok",
-         "did you mean 'stroke'")
+    _bad_inverse(tmp_path, capsys, str(bad), "leg.strok", "did you mean 'stroke'")
 
 
 def _exported(tmp_path: Path, name: str = "flight-simulator") -> Path:
@@ -152,18 +156,14 @@ def _exported(tmp_path: Path, name: str = "flight-simulator") -> Path:
 def test_malformed_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     asm = _exported(tmp_path)
     asm.write_text(asm.read_text()[:-20])
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "assembly.json",
-         "malformed JSON")
+    _bad_inverse(tmp_path, capsys, str(asm), "assembly.json", "malformed JSON")
 
 
 def test_malformed_urdf(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     asm = _exported(tmp_path)
     leg = asm.parent / "legs" / "leg3.urdf"
     leg.write_text(leg.read_text().replace("</robot>", ""))
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "leg3.urdf",
-         "malformed XML")
+    _bad_inverse(tmp_path, capsys, str(asm), "leg3.urdf", "malformed XML")
 
 
 def test_unknown_actuated_joint(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -171,9 +171,7 @@ def test_unknown_actuated_joint(tmp_path: Path, capsys: pytest.CaptureFixture[st
     doc = json.loads(asm.read_text())
     doc["legs"][1]["actuated_joint"] = "leg2_slid"
     asm.write_text(json.dumps(doc))
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "leg2.urdf",
-         "leg2_slid", "leg2_slide")
+    _bad_inverse(tmp_path, capsys, str(asm), "leg2.urdf", "leg2_slid", "leg2_slide")
 
 
 def test_wrong_joint_count(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -182,9 +180,7 @@ def test_wrong_joint_count(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     text = leg.read_text()
     start = text.index('<joint name="leg1_s3" type="revolute">')
     leg.write_text(text[:start] + text[start:].replace('type="revolute"', 'type="fixed"', 1))
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "leg1.urdf",
-         "5 movable joints, expected 6")
+    _bad_inverse(tmp_path, capsys, str(asm), "leg1.urdf", "5 movable joints, expected 6")
 
 
 def test_q_home_that_does_not_close(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -192,9 +188,7 @@ def test_q_home_that_does_not_close(tmp_path: Path, capsys: pytest.CaptureFixtur
     doc = json.loads(asm.read_text())
     doc["legs"][4]["q_home"][2] += 1e-6
     asm.write_text(json.dumps(doc))
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", str(asm), str(traj), "-o", str(out)], out, "assembly.json", "leg5",
-         "residual")
+    _bad_inverse(tmp_path, capsys, str(asm), "assembly.json", "leg5", "residual")
 
 
 def test_malformed_csv_names_line_and_column(tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -289,9 +283,7 @@ def test_missing_output_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 
 def test_unknown_robot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    traj, out = _short_trajectory(tmp_path), tmp_path / "e.csv"
-    _bad(capsys, ["inverse", "flight-simulatr", str(traj), "-o", str(out)], out,
-         "flight-simulatr", "flight-simulator")
+    _bad_inverse(tmp_path, capsys, "flight-simulatr", "flight-simulatr", "flight-simulator")
 
 
 def test_failure_leaves_previous_output_untouched(tmp_path: Path,

@@ -13,7 +13,6 @@ must give back the platform acceleration ṫ_M and the leg joint accelerations �
 from __future__ import annotations
 
 import dataclasses
-import json
 import re
 import tomllib
 
@@ -26,6 +25,8 @@ from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
 from loopdyn.model import tree as treemod
 
+from helpers import anchor_points, random_pose, random_state, toml_dumps
+
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 REL_TOL = 1e-8
 PASSIVE_DAMPING = {"flight-simulator": 20.0, "seed-sru": 0.2, "servo-rus": 0.001}  # N·m·s/rad
@@ -33,26 +34,6 @@ N_STATES = 3
 
 
 # --------------------------------------------------------------------------- helpers
-def random_pose(robot: loopdyn.ParallelRobot, rng: np.random.Generator,
-                size: float = 0.03, angle: float = 0.05) -> loopdyn.Pose:
-    """Home moved by ~size·L in translation and ~angle rad in rotation."""
-    p = robot.home.p + rng.normal(size=3) * size * robot.length
-    R = pin.exp3(rng.normal(size=3) * angle) @ robot.home.R
-    return loopdyn.Pose(p, R)
-
-
-def random_state(robot: loopdyn.ParallelRobot, rng: np.random.Generator
-                 ) -> loopdyn.PlatformState:
-    L = robot.length
-    return loopdyn.PlatformState(
-        random_pose(robot, rng),
-        omega=rng.normal(size=3) * 0.5,  # [rad/s]
-        v=rng.normal(size=3) * 0.3 * L,  # [m/s]
-        domega=rng.normal(size=3) * 2.0,  # [rad/s²]
-        a=rng.normal(size=3) * 1.0 * L,  # [m/s²]
-    )
-
-
 def random_wrench(robot: loopdyn.ParallelRobot, rng: np.random.Generator) -> np.ndarray:
     """(f, m): a force of ~30 % of the platform weight and a moment of ~that × L."""
     w = robot.mass * 9.81 * 0.3
@@ -114,38 +95,6 @@ def urdf_masses(robot: loopdyn.ParallelRobot) -> float:
     for leg in robot.description.legs:
         total += sum(float(m) for m in re.findall(r'<mass\s+value="([^"]+)"', leg.urdf_text))
     return total
-
-
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(float(v))
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    raise TypeError(type(v))
-
-
-def toml_dumps(data: dict) -> str:
-    """Minimal TOML writer for the parametric schema (scalars, arrays, one table level)."""
-    lines = [f"{k} = {toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines.append(f"\n[{k}]")
-            lines += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
-    return "\n".join(lines) + "\n"
-
-
-def anchor_points(table: dict) -> np.ndarray:
-    if "points" in table:
-        return np.array(table["points"], dtype=float)
-    ang = np.radians(table["angles_deg"])
-    r, z = table["radius"], table.get("z", 0.0)
-    return np.column_stack([r * np.cos(ang), r * np.sin(ang), np.full(6, z)])
 
 
 def perturbed_description(name: str, seed: int, rel: float = 0.03):
@@ -224,22 +173,24 @@ def trees(robots) -> dict[str, treemod.TreeModel]:
     return {name: treemod.build_tree(r) for name, r in robots.items()}
 
 
-@pytest.fixture(scope="module")
-def perturbed() -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
+def robots_and_trees(describe, seed: int
+                     ) -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
+    """Each shipped robot as ``describe(name, seed=seed + i)`` makes it, with its tree."""
     out = {}
     for i, name in enumerate(SHIPPED):
-        robot = loopdyn.load(perturbed_description(name, seed=1000 + i))
+        robot = loopdyn.load(describe(name, seed=seed + i))
         out[name] = (robot, treemod.build_tree(robot))
     return out
+
+
+@pytest.fixture(scope="module")
+def perturbed() -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
+    return robots_and_trees(perturbed_description, 1000)
 
 
 @pytest.fixture(scope="module")
 def end_masses() -> dict[str, tuple[loopdyn.ParallelRobot, treemod.TreeModel]]:
-    out = {}
-    for i, name in enumerate(SHIPPED):
-        robot = loopdyn.load(with_end_masses(name, seed=2000 + i))
-        out[name] = (robot, treemod.build_tree(robot))
-    return out
+    return robots_and_trees(with_end_masses, 2000)
 
 
 # --------------------------------------------------------------------------- tests

@@ -25,16 +25,16 @@ The actuators also overcome their damping: φ_J = (statics) + d_J q̇_J, q̇_J b
 
 from __future__ import annotations
 
-import json
 import tomllib
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 import loopdyn
 from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
+
+from helpers import anchor_points, random_state, seed_T, toml_dumps
 
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 BODIES = {"UPS": ("cross", "cylinder", "rod", "ball"), "RUS": ("crank", "cross", "rod", "ball"),
@@ -43,37 +43,6 @@ REL_TOL = 1e-9
 
 
 # --------------------------------------------------------------------------- helpers
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(float(v))
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }"
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    raise TypeError(type(v))
-
-
-def toml_dumps(data: dict) -> str:
-    lines = [f"{k} = {toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines.append(f"\n[{k}]")
-            lines += [f"{kk} = {toml_value(vv)}" for kk, vv in v.items()]
-    return "\n".join(lines) + "\n"
-
-
-def anchor_points(table: dict) -> np.ndarray:
-    if "points" in table:
-        return np.array(table["points"], dtype=float)
-    ang = np.radians(table["angles_deg"])
-    r, z = table["radius"], table.get("z", 0.0)
-    return np.column_stack([r * np.cos(ang), r * np.sin(ang), np.full(6, z)])
-
-
 class Massless:
     """A shipped robot with every leg body of zero mass (and zero inertia)."""
 
@@ -176,7 +145,7 @@ class Massless:
         return lever * f + self.d_act * qd
 
     def sru_efforts(self, s, wrench, theta) -> np.ndarray:
-        T, Z, Y = seed_T(self.robot, theta, self.kinematics(s)[0])
+        T, Y, Z, _ = seed_T(self.robot, theta, self.kinematics(s)[0])
         _, w, c_dot, _, _ = self.kinematics(s)
         t = np.concatenate([w, c_dot])
         qd = (Y @ t) / np.diag(Z)  # ζ_J q̇_J = y_Jᵀ t_M
@@ -185,36 +154,6 @@ class Massless:
     def efforts(self, s, wrench, theta) -> np.ndarray:
         return {"UPS": self.ups_efforts, "RUS": self.rus_efforts,
                 "SRU": self.sru_efforts}[self.arch](s, wrench, theta)
-
-
-def joint_frames(leg, q):
-    """World centres o_i and unit axes e_i of the leg's six joints (Pinocchio placements)."""
-    pin.forwardKinematics(leg.model, leg.data, q)
-    o = np.array([leg.data.oMi[i].translation for i in range(1, 7)])
-    e = np.array([leg.data.oMi[i].rotation @ leg.model.joints[i].extract().axis
-                  for i in range(1, 7)])
-    return o, e
-
-
-def seed_T(robot, theta, c):
-    """T = Y⁻¹ Z of Example 12.4.1 (Eqs. 12.34a-b), r_i = c_M − o_i."""
-    Y, zeta = np.empty((6, 6)), np.empty(6)
-    for j, leg in enumerate(robot.legs):
-        o, e = joint_frames(leg, theta[j])
-        r1, r4, r5 = c - o[0], c - o[3], c - o[4]
-        u = np.cross(np.cross(e[4], r5 - r1), np.cross(e[5], r5 - r1))
-        zeta[j] = u @ np.cross(e[3], r4 - r1)  # Eq. 12.34a
-        Y[j] = np.concatenate([-np.cross(r1, u), u])  # Eq. 12.34b
-    Z = np.diag(zeta)
-    return np.linalg.solve(Y, Z), Z, Y
-
-
-def random_state(robot, rng) -> loopdyn.PlatformState:
-    L = robot.length
-    pose = loopdyn.Pose(robot.home.p + rng.normal(size=3) * 0.03 * L,
-                        pin.exp3(rng.normal(size=3) * 0.05) @ robot.home.R)
-    return loopdyn.PlatformState(pose, rng.normal(size=3) * 0.5, rng.normal(size=3) * 0.3 * L,
-                                 rng.normal(size=3) * 2.0, rng.normal(size=3) * L)
 
 
 # --------------------------------------------------------------------------- tests

@@ -37,14 +37,18 @@ import pinocchio as pin
 import pytest
 
 import loopdyn
-from loopdyn.model.tree import (
-    actuation_vector,
-    build_tree,
-    constrained_forward,
-    platform_acceleration,
-    tree_state,
-)
 from loopdyn.spatial import Pose
+
+from helpers import (
+    UrdfTree,
+    free_flyer_acceleration,
+    near_home,
+    pose_json,
+    rel_error,
+    state_near_home,
+    worst_loopdyn_tree_error,
+    worst_urdf_tree_error,
+)
 
 JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
           "wrist_2_joint", "wrist_3_joint")
@@ -64,7 +68,6 @@ PLATFORM_MASS = 2.0
 PLATFORM_COM = np.array([0.01, -0.02, 0.03])
 PLATFORM_INERTIA = np.array([[0.020, 0.001, 0.0], [0.001, 0.025, 0.0], [0.0, 0.0, 0.040]])
 GRAVITY = np.array([0.0, 0.0, -9.81])
-PROX = pin.ProximalSettings(1e-14, 1e-12, 50)
 TOL_DYN = 1e-8  # relative, on the platform acceleration
 
 
@@ -116,11 +119,6 @@ def _layout(arm: Arm) -> tuple[list[pin.SE3], pin.SE3, list[pin.SE3]]:
     return bases, home, [home.actInv(e) for e in ends]
 
 
-def _pose_json(T: pin.SE3) -> dict:
-    return {"xyz": [float(v) for v in T.translation],
-            "rpy": [float(v) for v in pin.rpy.matrixToRpy(T.rotation)]}
-
-
 def _write_assembly(folder: Path, urdf_text: str, arm: Arm) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "ur5.urdf").write_text(urdf_text, encoding="utf-8")
@@ -131,10 +129,10 @@ def _write_assembly(folder: Path, urdf_text: str, arm: Arm) -> Path:
         "gravity": GRAVITY.tolist(),
         "platform": {"mass": PLATFORM_MASS, "com": PLATFORM_COM.tolist(),
                      "inertia": PLATFORM_INERTIA.tolist()},
-        "home": _pose_json(home),
+        "home": pose_json(home),
         "legs": [
-            {"name": f"arm{i + 1}", "urdf": "ur5.urdf", "base": _pose_json(bases[i]),
-             "end_frame": END, "end_in_platform": _pose_json(eip[i]),
+            {"name": f"arm{i + 1}", "urdf": "ur5.urdf", "base": pose_json(bases[i]),
+             "end_frame": END, "end_in_platform": pose_json(eip[i]),
              "actuated_joint": ACTUATED, "q_home": Q_HOME[i].tolist()}
             for i in range(6)
         ],
@@ -167,18 +165,6 @@ def robot(assembly: Path) -> loopdyn.ParallelRobot:
 
 def _se3(pose: Pose) -> pin.SE3:
     return pin.SE3(np.array(pose.R), np.array(pose.p))
-
-
-def _near_home(robot: loopdyn.ParallelRobot, rng: np.random.Generator, dp: float = 0.02,
-               dr: float = 0.05) -> Pose:
-    return Pose(robot.home.p + rng.normal(0.0, dp, 3),
-                robot.home.R @ pin.exp3(rng.normal(0.0, dr, 3)))
-
-
-def _random_state(robot, rng) -> loopdyn.PlatformState:
-    pose = _near_home(robot, rng)
-    omega, v, domega, a = (rng.normal(0.0, 0.5, 3) for _ in range(4))
-    return loopdyn.PlatformState(pose, omega, v, domega, a)
 
 
 # --- the arm itself ------------------------------------------------------------------
@@ -231,7 +217,7 @@ def test_ik_near_home_against_urdf_fk(robot: loopdyn.ParallelRobot, arm: Arm) ->
     rng = np.random.default_rng(7)
     bases, _, eip = _layout(arm)
     for _ in range(5):
-        pose = _near_home(robot, rng, 0.03, 0.08)
+        pose = near_home(robot, rng, 0.03, 0.08)
         theta = loopdyn.solve_legs(robot, pose)
         for i in range(6):
             got = arm.end_pose(theta[i], bases[i])
@@ -243,120 +229,11 @@ def test_ik_near_home_against_urdf_fk(robot: loopdyn.ParallelRobot, arm: Arm) ->
 # --- dynamics -------------------------------------------------------------------------
 
 
-def _rel(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1.0))
-
-
 @pytest.mark.parametrize("method", ["textbook", "recursive"])
 def test_constrained_dynamics_on_loopdyn_tree(robot: loopdyn.ParallelRobot, method: str) -> None:
-    tree = build_tree(robot)  # no massless leg body in the UR5: no min_inertia needed
-    rng = np.random.default_rng(11)
-    worst = 0.0
-    for _ in range(5):
-        s = _random_state(robot, rng)
-        theta = loopdyn.solve_legs(robot, s.pose)
-        phi, motion, _ = loopdyn.inverse_dynamics(robot, s, theta, method=method)
-        q, v = tree_state(tree, s.pose, s.omega, s.v, theta, motion.theta_d)
-        ddq = constrained_forward(tree, q, v, actuation_vector(robot, tree, phi, v))
-        dw, a = platform_acceleration(s.pose, s.omega, s.v, ddq[:6])
-        worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
+    # build_tree(robot): no massless leg body in the UR5, no min_inertia needed
+    worst = worst_loopdyn_tree_error(robot, method, np.random.default_rng(11), n_states=5)
     assert worst < TOL_DYN
-
-
-class UrdfTree:
-    """The closed-loop robot built here from Pinocchio's URDF models of the legs.
-
-    The platform is a free-flyer carrying only the declared platform inertia; each leg
-    is Pinocchio's URDF model of its file (last body as Pinocchio builds it, so the
-    links after the last joint are where the URDF puts them), root joint placed at the
-    leg's base; a 6-D constraint ties each leg's end frame to the platform at
-    end_in_platform. Damping as parsed by Pinocchio.
-    """
-
-    def __init__(self, legs: list[tuple[pin.Model, pin.SE3, pin.SE3, str, str]],
-                 platform: pin.Inertia, gravity: np.ndarray) -> None:
-        model = pin.Model()
-        model.gravity = pin.Motion(np.asarray(gravity, float), np.zeros(3))
-        ff = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "platform")
-        model.appendBodyToJoint(ff, platform, pin.SE3.Identity())
-        self.constraints, self.legs_q, self.legs_v, self.act_v = [], [], [], []
-        damping = [np.zeros(6)]
-        for k, (lm, base, eip, end, actuated) in enumerate(legs):
-            ids = {0: 0}
-            for j in range(1, lm.njoints):
-                parent = ids[lm.parents[j]]
-                placement = lm.jointPlacements[j]
-                if lm.parents[j] == 0:
-                    placement = base * placement
-                ids[j] = model.addJoint(parent, lm.joints[j], placement, f"leg{k}/{lm.names[j]}")
-                model.appendBodyToJoint(ids[j], lm.inertias[j], pin.SE3.Identity())
-            jids = [ids[j] for j in range(1, lm.njoints)]
-            self.legs_q.append([(model.joints[i].idx_q, model.joints[i].nq) for i in jids])
-            self.legs_v.append([model.joints[i].idx_v for i in jids])
-            self.act_v.append(model.joints[ids[lm.getJointId(actuated)]].idx_v)
-            frame = lm.frames[lm.getFrameId(end)]
-            self.constraints.append(pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D, model, ids[frame.parentJoint], pin.SE3(frame.placement),
-                ff, eip, pin.ReferenceFrame.LOCAL))
-            damping.append(np.array(lm.damping))
-        self.model, self.data = model, model.createData()
-        self.damping = np.concatenate(damping)
-        self.cdatas = [c.createData() for c in self.constraints]
-        pin.initConstraintDynamics(self.model, self.data, self.constraints, self.cdatas)
-
-    def state(self, pose: Pose, omega, v_origin, theta, theta_d) -> tuple[np.ndarray, np.ndarray]:
-        q = np.zeros(self.model.nq)
-        v = np.zeros(self.model.nv)
-        q[:3] = pose.p
-        q[3:7] = pin.Quaternion(np.array(pose.R)).coeffs()
-        v[:3], v[3:6] = pose.R.T @ v_origin, pose.R.T @ omega  # free flyer: local frame
-        for k in range(6):
-            for j, ((iq, nq), iv) in enumerate(zip(self.legs_q[k], self.legs_v[k])):
-                if nq == 2:  # continuous joint: (cos, sin)
-                    q[iq:iq + 2] = np.cos(theta[k][j]), np.sin(theta[k][j])
-                else:
-                    q[iq] = theta[k][j]
-                v[iv] = theta_d[k][j]
-        return q, v
-
-    def forward(self, q, v, phi, wrench_at_origin_local=None) -> np.ndarray:
-        tau = -self.damping * v
-        for k in range(6):
-            tau[self.act_v[k]] += phi[k]
-        if wrench_at_origin_local is not None:
-            tau[:6] += wrench_at_origin_local
-        return np.array(pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraints,
-                                               self.cdatas, PROX))
-
-    def closure(self, q: np.ndarray) -> float:
-        """Largest loop-closure error at q [m, rad]."""
-        pin.forwardKinematics(self.model, self.data, q)
-        worst = 0.0
-        for c in self.constraints:
-            a = self.data.oMi[c.joint1_id] * c.joint1_placement
-            b = self.data.oMi[c.joint2_id] * c.joint2_placement
-            worst = max(worst, float(np.linalg.norm(pin.log6(a.actInv(b)).vector)))
-        return worst
-
-    def constraint_velocity(self, q: np.ndarray, v: np.ndarray) -> float:
-        """Largest relative velocity across a loop closure (world axes) [m/s, rad/s]."""
-        pin.forwardKinematics(self.model, self.data, q, v)
-        worst = 0.0
-        for c in self.constraints:
-            ends = []
-            for jid, placement in ((c.joint1_id, c.joint1_placement),
-                                   (c.joint2_id, c.joint2_placement)):
-                frame = self.data.oMi[jid] * placement
-                ends.append(frame.act(placement.actInv(self.data.v[jid])))  # world axes
-            worst = max(worst, float(np.linalg.norm((ends[0] - ends[1]).vector)))
-        return worst
-
-
-def _free_flyer_acceleration(pose: Pose, omega, v_origin, ddq_ff) -> tuple[np.ndarray, np.ndarray]:
-    """World ω̇ and d²p/dt² from a free flyer's local-frame (v, ω) derivative."""
-    R = pose.R
-    vb, wb = R.T @ v_origin, R.T @ omega
-    return R @ ddq_ff[3:6], R @ (ddq_ff[:3] + np.cross(wb, vb))
 
 
 def _urdf_tree(arm_model: pin.Model, arm: Arm) -> UrdfTree:
@@ -374,7 +251,7 @@ def test_constrained_dynamics_on_urdf_tree_with_wrench(robot: loopdyn.ParallelRo
     rng = np.random.default_rng(13)
     worst = 0.0
     for n in range(5):
-        s = _random_state(robot, rng)
+        s = state_near_home(robot, rng)
         wrench = rng.normal(0.0, 20.0, 6) if n % 2 else None
         theta = loopdyn.solve_legs(robot, s.pose)
         phi, motion, _ = loopdyn.inverse_dynamics(robot, s, theta, wrench=wrench)
@@ -387,8 +264,8 @@ def test_constrained_dynamics_on_urdf_tree_with_wrench(robot: loopdyn.ParallelRo
             r = s.pose.R @ PLATFORM_COM  # origin -> application point, world axes
             gen = np.r_[s.pose.R.T @ f, s.pose.R.T @ (m + np.cross(r, f))]
         ddq = tree.forward(q, v, phi, gen)
-        dw, a = _free_flyer_acceleration(s.pose, s.omega, s.v, ddq[:6])
-        worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
+        dw, a = free_flyer_acceleration(s.pose, s.omega, s.v, ddq[:6])
+        worst = max(worst, rel_error(np.r_[dw, a], np.r_[s.domega, s.a]))
         # and the leg joints accelerate as loopdyn says they do
         scale = max(1.0, np.abs(motion.theta_dd).max())
         for k in range(6):
@@ -403,7 +280,7 @@ def test_static_efforts_hold_the_robot(robot: loopdyn.ParallelRobot, arm: Arm) -
     tree = _urdf_tree(arm.model, arm)
     rng = np.random.default_rng(17)
     for _ in range(3):
-        pose = _near_home(robot, rng)
+        pose = near_home(robot, rng)
         theta = loopdyn.solve_legs(robot, pose)
         phi, _, _ = loopdyn.inverse_dynamics(robot, loopdyn.PlatformState.at_rest(pose), theta)
         q, v = tree.state(pose, np.zeros(3), np.zeros(3), theta, np.zeros((6, 6)))
@@ -451,14 +328,5 @@ def test_nonzero_friction_warns_once_and_damping_counts(tmp_path: Path, urdf_pat
     damped = pin.buildModelFromXML(text)
     assert np.allclose(damped.damping, [damping.get(j, 0.0) for j in JOINTS])
     tree = _urdf_tree(damped, arm)
-    rng = np.random.default_rng(19)
-    worst = 0.0
-    for _ in range(3):
-        s = _random_state(robot, rng)
-        theta = loopdyn.solve_legs(robot, s.pose)
-        phi, motion, _ = loopdyn.inverse_dynamics(robot, s, theta)
-        q, v = tree.state(s.pose, s.omega, s.v, theta, motion.theta_d)
-        ddq = tree.forward(q, v, phi)
-        dw, a = _free_flyer_acceleration(s.pose, s.omega, s.v, ddq[:6])
-        worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
+    worst = worst_urdf_tree_error(robot, tree, np.random.default_rng(19), n_states=3)
     assert worst < TOL_DYN

@@ -22,16 +22,9 @@ import loopdyn
 from loopdyn import samples
 from loopdyn.spatial import skew
 
+from helpers import joint_frames, seed_T
+
 N_POSES = 5
-
-
-def joint_frames(leg, q):
-    """World centres o_i and unit axes e_i of the leg's six joints."""
-    pin.forwardKinematics(leg.model, leg.data, q)
-    o = np.array([leg.data.oMi[i].translation for i in range(1, 7)])
-    e = np.array([leg.data.oMi[i].rotation @ leg.model.joints[i].extract().axis
-                  for i in range(1, 7)])
-    return o, e
 
 
 def seed_leg_jacobian(o, e, c):
@@ -39,20 +32,6 @@ def seed_leg_jacobian(o, e, c):
     r = c - o
     lever = [r[0], r[0], r[0], r[3], r[4], r[4]]
     return np.vstack([e.T, np.column_stack([np.cross(e[i], lever[i]) for i in range(6)])])
-
-
-def seed_T(robot, theta, c):
-    """T = Y⁻¹ Z (Eqs. 12.34a-b), with Y, Z and the u_J."""
-    Y, zeta, U = np.empty((6, 6)), np.empty(6), np.empty((6, 3))
-    for j, leg in enumerate(robot.legs):
-        o, e = joint_frames(leg, theta[j])
-        r1, r4, r5 = c - o[0], c - o[3], c - o[4]
-        u = np.cross(np.cross(e[4], r5 - r1), np.cross(e[5], r5 - r1))
-        zeta[j] = u @ np.cross(e[3], r4 - r1)  # Eq. 12.34a
-        Y[j] = np.concatenate([-np.cross(r1, u), u])  # Eq. 12.34b
-        U[j] = u
-    Z = np.diag(zeta)
-    return np.linalg.solve(Y, Z), Y, Z, U
 
 
 def seed_J_inverse(o, e, c):
@@ -88,6 +67,17 @@ def poses(robot, rng):
     return out
 
 
+def leg_frames_at_poses(robot, rng):
+    """For each of ``poses``, each leg: (j, loopdyn.jacobians, c_M, o, e)."""
+    for pose in poses(robot, rng):
+        theta = loopdyn.solve_legs(robot, pose)
+        jac = loopdyn.jacobians(robot, theta)
+        c = robot.com_world(pose)
+        for j, leg in enumerate(robot.legs):
+            o, e = joint_frames(leg, theta[j])
+            yield j, jac, c, o, e
+
+
 def test_leg_geometry_is_that_of_fig_12_2(sru):
     """Assumptions of the closed form: the first three axes meet (spherical, r1 = r2 = r3),
     the last two meet (universal, r5 = r6), e_1..e_3 and e_5 ⊥ e_6 orthogonal, and the
@@ -112,14 +102,9 @@ def test_leg_jacobian_is_the_seeds(sru):
     loopdyn takes C_M from the leg's own end frame, the seed side from the platform pose;
     the two differ by the loop-closure residual of the IK (≤ 1e-12), hence 1e-11."""
     rng = np.random.default_rng(6)
-    for pose in poses(sru, rng):
-        theta = loopdyn.solve_legs(sru, pose)
-        jac = loopdyn.jacobians(sru, theta)
-        c = sru.com_world(pose)
-        for j, leg in enumerate(sru.legs):
-            o, e = joint_frames(leg, theta[j])
-            J = seed_leg_jacobian(o, e, c)
-            np.testing.assert_allclose(jac.J[j], J, rtol=0, atol=1e-11 * np.abs(J).max())
+    for j, jac, c, o, e in leg_frames_at_poses(sru, rng):
+        J = seed_leg_jacobian(o, e, c)
+        np.testing.assert_allclose(jac.J[j], J, rtol=0, atol=1e-11 * np.abs(J).max())
 
 
 def test_T_is_Y_inverse_Z(sru):
@@ -157,25 +142,20 @@ def test_closed_form_leg_jacobian_inverse(sru):
     L = sru.length
     col_scale = np.array([1.0] * 3 + [L] * 3)[None, :]  # twist columns in rad/s
     worst = 0.0
-    for pose in poses(sru, rng):
-        theta = loopdyn.solve_legs(sru, pose)
-        jac = loopdyn.jacobians(sru, theta)
-        c = sru.com_world(pose)
-        for j, leg in enumerate(sru.legs):
-            o, e = joint_frames(leg, theta[j])
-            Jinv = seed_J_inverse(o, e, c)
-            ref = np.linalg.inv(jac.J[j])
-            err = np.abs((Jinv - ref) * col_scale).max() / np.abs(ref * col_scale).max()
-            worst = max(worst, err)
-            assert err < 1e-10, f"leg {j + 1}: closed-form J⁻¹ off by {err:.2e}"
-            np.testing.assert_allclose(jac.J_inv[j] * col_scale, ref * col_scale, rtol=0,
-                                       atol=1e-12 * np.abs(ref * col_scale).max())
-            # U_J K_J = J_J with U_J = [1 O; O_J1 − C_M 1] (twist transfer O_J1 → C_M)
-            K_inv = Jinv @ np.block([[np.eye(3), np.zeros((3, 3))],
-                                     [-skew(c - o[0]), np.eye(3)]])
-            K = np.linalg.inv(K_inv)
-            assert np.abs(K[3:, :3]).max() < 1e-10 * np.abs(K).max()  # K_21 = O
-            Uj = np.block([[np.eye(3), np.zeros((3, 3))], [skew(o[0]) - skew(c), np.eye(3)]])
-            np.testing.assert_allclose(Uj @ K, jac.J[j], rtol=0,
-                                       atol=1e-10 * np.abs(jac.J[j]).max())
+    for j, jac, c, o, e in leg_frames_at_poses(sru, rng):
+        Jinv = seed_J_inverse(o, e, c)
+        ref = np.linalg.inv(jac.J[j])
+        err = np.abs((Jinv - ref) * col_scale).max() / np.abs(ref * col_scale).max()
+        worst = max(worst, err)
+        assert err < 1e-10, f"leg {j + 1}: closed-form J⁻¹ off by {err:.2e}"
+        np.testing.assert_allclose(jac.J_inv[j] * col_scale, ref * col_scale, rtol=0,
+                                   atol=1e-12 * np.abs(ref * col_scale).max())
+        # U_J K_J = J_J with U_J = [1 O; O_J1 − C_M 1] (twist transfer O_J1 → C_M)
+        K_inv = Jinv @ np.block([[np.eye(3), np.zeros((3, 3))],
+                                 [-skew(c - o[0]), np.eye(3)]])
+        K = np.linalg.inv(K_inv)
+        assert np.abs(K[3:, :3]).max() < 1e-10 * np.abs(K).max()  # K_21 = O
+        Uj = np.block([[np.eye(3), np.zeros((3, 3))], [skew(o[0]) - skew(c), np.eye(3)]])
+        np.testing.assert_allclose(Uj @ K, jac.J[j], rtol=0,
+                                   atol=1e-10 * np.abs(jac.J[j]).max())
     print(f"worst closed-form J⁻¹ error (scaled) {worst:.1e}")

@@ -33,14 +33,14 @@ import pinocchio as pin
 import pytest
 
 import loopdyn
-from loopdyn.model.tree import (
-    actuation_vector,
-    build_tree,
-    constrained_forward,
-    platform_acceleration,
-    tree_state,
+
+from helpers import (
+    UrdfTree,
+    near_home,
+    pose_json,
+    worst_loopdyn_tree_error,
+    worst_urdf_tree_error,
 )
-from loopdyn.spatial import Pose
 
 LEG = """<?xml version="1.0"?>
 <robot name="leg">
@@ -162,7 +162,6 @@ PLATFORM_COM = np.array([0.0, 0.01, 0.03])
 PLATFORM_INERTIA = np.array([[0.5, 0.0, 0.01], [0.0, 0.55, 0.0], [0.01, 0.0, 0.9]])
 GRAVITY = np.array([0.3, -0.2, -9.7])  # not along z: the legs must use the file's gravity
 HOME_RPY = np.array([0.05, -0.03, 0.1])
-PROX = pin.ProximalSettings(1e-14, 1e-12, 50)
 TOL_DYN = 1e-8
 
 
@@ -215,11 +214,6 @@ class PinLeg:
         return np.array(J), self.model.inertias[6].matrix()
 
 
-def _pose_json(T: pin.SE3) -> dict:
-    return {"xyz": [float(v) for v in T.translation],
-            "rpy": [float(v) for v in pin.rpy.matrixToRpy(T.rotation)]}
-
-
 def _home() -> pin.SE3:
     """Platform home: above the mean of the tips, tilted a little."""
     tips = [PinLeg(LEG, *b).tip_pose(Q_HOME[i]) for i, b in enumerate(_bases())]
@@ -240,14 +234,14 @@ def _write(folder: Path, texts: list[str] | None = None, **leg_override) -> Path
         eip = home.actInv(PinLeg(LEG, xyz, rpy).tip_pose(Q_HOME[i]))
         entry = {"name": f"leg{i + 1}", "urdf": f"legs/leg{i + 1}.urdf",
                  "base": {"xyz": xyz, "rpy": rpy}, "end_frame": END,
-                 "end_in_platform": _pose_json(eip), "actuated_joint": ACTUATED,
+                 "end_in_platform": pose_json(eip), "actuated_joint": ACTUATED,
                  "q_home": Q_HOME[i].tolist()}
         entry.update(leg_override.get(f"leg{i + 1}", {}))
         legs.append(entry)
     doc = {"format": "loopdyn-assembly/1", "name": "feature-legs", "gravity": GRAVITY.tolist(),
            "platform": {"mass": PLATFORM_MASS, "com": PLATFORM_COM.tolist(),
                         "inertia": PLATFORM_INERTIA.tolist()},
-           "home": _pose_json(home), "legs": legs}
+           "home": pose_json(home), "legs": legs}
     path = folder / "assembly.json"
     path.write_text(json.dumps(doc, indent=2), encoding="utf-8")
     return path
@@ -384,8 +378,7 @@ def test_assembly_closes_and_ik_matches_urdf(robot: loopdyn.ParallelRobot,
     rng = np.random.default_rng(104)
     eip = [home.actInv(ref.tip_pose(Q_HOME[i])) for i, ref in enumerate(pin_legs)]
     for _ in range(4):
-        pose = Pose(robot.home.p + rng.normal(0, 0.03, 3),
-                    robot.home.R @ pin.exp3(rng.normal(0, 0.06, 3)))
+        pose = near_home(robot, rng, 0.03, 0.06)
         theta = loopdyn.solve_legs(robot, pose)
         target = pin.SE3(np.array(pose.R), np.array(pose.p))
         for i, ref in enumerate(pin_legs):
@@ -395,101 +388,21 @@ def test_assembly_closes_and_ik_matches_urdf(robot: loopdyn.ParallelRobot,
         assert np.abs(theta - Q_HOME).max() < 0.5
 
 
-def _state(robot, rng) -> loopdyn.PlatformState:
-    pose = Pose(robot.home.p + rng.normal(0, 0.02, 3),
-                robot.home.R @ pin.exp3(rng.normal(0, 0.05, 3)))
-    omega, v, domega, a = (rng.normal(0.0, 0.5, 3) for _ in range(4))
-    return loopdyn.PlatformState(pose, omega, v, domega, a)
-
-
-def _rel(a, b) -> float:
-    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1.0))
-
-
 @pytest.mark.parametrize("method", ["textbook", "recursive"])
 def test_constrained_dynamics_on_loopdyn_tree(robot: loopdyn.ParallelRobot, method: str) -> None:
-    tree = build_tree(robot)  # every moving leg body has mass (l1 through l1_motor)
-    rng = np.random.default_rng(105)
-    worst = 0.0
-    for _ in range(5):
-        s = _state(robot, rng)
-        theta = loopdyn.solve_legs(robot, s.pose)
-        phi, motion, _ = loopdyn.inverse_dynamics(robot, s, theta, method=method)
-        q, v = tree_state(tree, s.pose, s.omega, s.v, theta, motion.theta_d)
-        ddq = constrained_forward(tree, q, v, actuation_vector(robot, tree, phi, v))
-        dw, a = platform_acceleration(s.pose, s.omega, s.v, ddq[:6])
-        worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
+    # build_tree(robot): every moving leg body has mass (l1 through l1_motor)
+    worst = worst_loopdyn_tree_error(robot, method, np.random.default_rng(105), n_states=5)
     assert worst < TOL_DYN
-
-
-class UrdfTree:
-    """Closed-loop tree from the Pinocchio URDF models: free-flyer platform with the
-    declared inertia only, six legs as Pinocchio builds them (body 6 included), 6-D
-    constraints at the end frames, URDF damping."""
-
-    def __init__(self, pin_legs: list[PinLeg], eip: list[pin.SE3]) -> None:
-        model = pin.Model()
-        model.gravity = pin.Motion(GRAVITY, np.zeros(3))
-        ff = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "platform")
-        model.appendBodyToJoint(ff, pin.Inertia(PLATFORM_MASS, PLATFORM_COM, PLATFORM_INERTIA),
-                                pin.SE3.Identity())
-        self.joints, self.constraints, damping = [], [], [np.zeros(6)]
-        for k, ref in enumerate(pin_legs):
-            lm, ids = ref.model, {0: 0}
-            for j in range(1, lm.njoints):
-                ids[j] = model.addJoint(ids[lm.parents[j]], lm.joints[j], lm.jointPlacements[j],
-                                        f"leg{k}/{lm.names[j]}")
-                model.appendBodyToJoint(ids[j], lm.inertias[j], pin.SE3.Identity())
-            self.joints.append([ids[j] for j in range(1, 7)])
-            frame = lm.frames[ref.tip]
-            self.constraints.append(pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D, model, ids[frame.parentJoint], pin.SE3(frame.placement),
-                ff, eip[k], pin.ReferenceFrame.LOCAL))
-            damping.append(np.array(lm.damping))
-        self.model, self.data = model, model.createData()
-        self.damping = np.concatenate(damping)
-        self.cdatas = [c.createData() for c in self.constraints]
-        pin.initConstraintDynamics(self.model, self.data, self.constraints, self.cdatas)
-
-    def state(self, pose: Pose, omega, v_origin, theta, theta_d):
-        q, v = np.zeros(self.model.nq), np.zeros(self.model.nv)
-        q[:3], q[3:7] = pose.p, pin.Quaternion(np.array(pose.R)).coeffs()
-        v[:3], v[3:6] = pose.R.T @ v_origin, pose.R.T @ omega  # free flyer: local frame
-        for k in range(6):
-            for j, jid in enumerate(self.joints[k]):
-                jm = self.model.joints[jid]
-                if jm.nq == 2:
-                    q[jm.idx_q:jm.idx_q + 2] = np.cos(theta[k][j]), np.sin(theta[k][j])
-                else:
-                    q[jm.idx_q] = theta[k][j]
-                v[jm.idx_v] = theta_d[k][j]
-        return q, v
-
-    def forward(self, q, v, phi) -> np.ndarray:
-        tau = -self.damping * v
-        for k in range(6):
-            tau[self.model.joints[self.joints[k][CHAIN.index(ACTUATED)]].idx_v] += phi[k]
-        return np.array(pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraints,
-                                               self.cdatas, PROX))
 
 
 def test_constrained_dynamics_on_urdf_tree(robot: loopdyn.ParallelRobot,
                                            pin_legs: list[PinLeg]) -> None:
     home = _home()
     eip = [home.actInv(ref.tip_pose(Q_HOME[i])) for i, ref in enumerate(pin_legs)]
-    tree = UrdfTree(pin_legs, eip)
-    rng = np.random.default_rng(106)
-    worst = 0.0
-    for _ in range(5):
-        s = _state(robot, rng)
-        theta = loopdyn.solve_legs(robot, s.pose)
-        phi, motion, _ = loopdyn.inverse_dynamics(robot, s, theta)
-        q, v = tree.state(s.pose, s.omega, s.v, theta, motion.theta_d)
-        ddq = tree.forward(q, v, phi)
-        R = s.pose.R
-        vb, wb = R.T @ s.v, R.T @ s.omega
-        dw, a = R @ ddq[3:6], R @ (ddq[:3] + np.cross(wb, vb))
-        worst = max(worst, _rel(np.r_[dw, a], np.r_[s.domega, s.a]))
+    # legs already placed at their bases (PinLeg); the platform body: declared inertia only
+    legs = [(ref.model, None, eip[k], END, ACTUATED) for k, ref in enumerate(pin_legs)]
+    tree = UrdfTree(legs, pin.Inertia(PLATFORM_MASS, PLATFORM_COM, PLATFORM_INERTIA), GRAVITY)
+    worst = worst_urdf_tree_error(robot, tree, np.random.default_rng(106), n_states=5)
     assert worst < TOL_DYN
 
 
