@@ -54,7 +54,7 @@ from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, solve_legs
 from .kinematics.jacobians import scaled_condition
 from .model.robot import ParallelRobot
-from .spatial import Array, Pose
+from .spatial import Array, Pose, cross
 
 ADAPTIVE = {"rk45": integrate.RK45, "dop853": integrate.DOP853, "radau": integrate.Radau}
 INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
@@ -132,7 +132,7 @@ class Simulator:
     def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
         r = pose.R @ self.robot.com
         c = pose.p + r
-        return np.concatenate([c, _quat_from_R(pose.R), omega, v_origin + np.cross(omega, r)])
+        return np.concatenate([c, _quat_from_R(pose.R), omega, v_origin + cross(omega, r)])
 
     def pose_of(self, y: Array) -> Pose:
         R = _R_from_quat(y[3:7])
@@ -171,9 +171,10 @@ class Simulator:
         twist = y[7:13]
         tdot, _, _, _ = forward_dynamics(self.robot, pose, twist, theta,
                                          self.efforts(t, theta, twist),
-                                         wrench=self._wrench(t, pose, y), t_s=t)
+                                         wrench=self._wrench(t, pose, y), t_s=t,
+                                         with_motion=False)
         w, qv, qw = twist[:3], y[3:6], y[6]
-        dquat = 0.5 * np.concatenate([qw * w + np.cross(w, qv), [-(w @ qv)]])
+        dquat = 0.5 * np.concatenate([qw * w + cross(w, qv), [-(w @ qv)]])
         return np.concatenate([twist[3:], dquat, tdot])
 
     # --- events -----------------------------------------------------------------------

@@ -21,6 +21,12 @@ Mat6 = NDArray[np.float64]
 Array = NDArray[np.float64]
 
 
+def cross(a: Vec3, b: Vec3) -> Vec3:
+    """a × b for 3-vectors (numpy.cross costs some 20 µs of overhead per call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def skew(v: Vec3) -> Mat3:
     """Cross-product matrix: ``skew(a) @ b == cross(a, b)``."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])

@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import SingularConfigurationError
 from ..kinematics.jacobians import Jacobians, jacobians
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Mat6, Pose, Vec3, Vec6, skew
+from ..spatial import Array, Mat6, Pose, Vec3, Vec6, cross, skew
 
 METHODS = ("textbook", "recursive")
 
@@ -57,8 +57,8 @@ def platform_twist(robot: ParallelRobot, s: PlatformState) -> tuple[Vec6, Vec6]:
     """(t_M, ṫ_M) = ([ω; ċ_M], [ω̇; c̈_M]) at the mass center C_M (Eq. 12.10)."""
     r = s.pose.R @ robot.com
     w, dw = np.asarray(s.omega, float), np.asarray(s.domega, float)
-    c_dot = s.v + np.cross(w, r)
-    c_ddot = s.a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+    c_dot = s.v + cross(w, r)
+    c_ddot = s.a + cross(dw, r) + cross(w, cross(w, r))
     return np.concatenate([w, c_dot]), np.concatenate([dw, c_ddot])
 
 
@@ -67,8 +67,8 @@ def platform_state_from_twist(robot: ParallelRobot, pose: Pose, t: Vec6, tdot: V
     """Inverse of :func:`platform_twist`."""
     r = pose.R @ robot.com
     w, dw = t[:3], tdot[:3]
-    v = t[3:] - np.cross(w, r)
-    a = tdot[3:] - np.cross(dw, r) - np.cross(w, np.cross(w, r))
+    v = t[3:] - cross(w, r)
+    a = tdot[3:] - cross(dw, r) - cross(w, cross(w, r))
     return PlatformState(pose, w.copy(), v, dw.copy(), a)
 
 
@@ -98,7 +98,7 @@ def external_wrench(robot: ParallelRobot, pose: Pose, wrench_fm: Array | None) -
         return np.zeros(6)
     f, m = np.asarray(wrench_fm[:3], float), np.asarray(wrench_fm[3:], float)
     offset = pose.R @ (robot.declared_com - robot.com)  # from C_M to the application point
-    return np.concatenate([m + np.cross(offset, f), f])
+    return np.concatenate([m + cross(offset, f), f])
 
 
 @dataclass(frozen=True)
@@ -260,8 +260,8 @@ def sample_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
 
 def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array, phi: Vec6, *,
                      wrench: Array | None = None, t_s: float = 0.0,
-                     max_condition: float | None = None
-                     ) -> tuple[Vec6, LegMotion, Jacobians, Mat6]:
+                     max_condition: float | None = None, with_motion: bool = True
+                     ) -> tuple[Vec6, LegMotion | None, Jacobians, Mat6]:
     """Platform acceleration ṫ_M = [ω̇; c̈_M] produced by efforts φ (Eq. 12.32).
 
     Inverse dynamics is affine in the platform acceleration: with q̈ = T⁻¹(ṫ_M − Ṫ q̇)
@@ -274,7 +274,8 @@ def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array
         twist: t_M = [ω; ċ_M] at C_M, world axes.
         theta: Leg joint values at ``pose``.
     Returns:
-        (ṫ_M, leg motion at that acceleration, Jacobians, M).
+        (ṫ_M, leg motion at that acceleration (``None`` unless ``with_motion``),
+        Jacobians, M).
     """
     state0 = platform_state_from_twist(robot, pose, twist, np.zeros(6))
     c, _, jac = inverse_dynamics(robot, state0, theta, wrench=wrench, method="recursive",
@@ -282,5 +283,5 @@ def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array
     M = mass_matrix(robot, pose, theta, jac)
     qdd_free = np.linalg.solve(M, np.asarray(phi, dtype=float) - c)
     tdot = jac.T @ qdd_free
-    motion = leg_motion(robot, theta, jac, twist, tdot)
+    motion = leg_motion(robot, theta, jac, twist, tdot) if with_motion else None
     return tdot, motion, jac, M

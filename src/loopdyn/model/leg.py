@@ -174,8 +174,8 @@ class LegModel:
     # --- dynamics ---------------------------------------------------------------------
     def inertia_matrix(self, q: np.ndarray) -> Mat6:
         """I_J(θ_J), by Pinocchio's CRBA."""
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, q)  # Pinocchio 4 fills both triangles
+        return 0.5 * (M + M.T)
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> Mat6:
         """C_J(θ_J, θ̇_J) with İ_J − 2 C_J skew-symmetric."""
