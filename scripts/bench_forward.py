@@ -60,7 +60,7 @@ def main() -> None:
     model, data = tree.model, tree.data
     settings = pin.ProximalSettings(1e-12, 1e-10, 20)
     act = np.array([tree.leg_v[j][leg.k] for j, leg in enumerate(robot.legs)])
-    nq, nv = model.nq, model.nv
+    nq = model.nq
     evals = [0]
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:

@@ -40,7 +40,6 @@ from .dynamics.parallel import (
     PlatformState,
     forward_dynamics,
     platform_state_from_twist,
-    platform_twist,
 )
 from .errors import (
     JointLimitError,
@@ -52,7 +51,7 @@ from .errors import (
 from .inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, solve_legs
-from .kinematics.jacobians import scaled_condition
+from .kinematics.jacobians import Jacobians, jacobians, scaled_condition
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose, cross
 
@@ -127,6 +126,7 @@ class Simulator:
 
     def __post_init__(self) -> None:
         self._last = _Cache(self.robot.home, self.robot.q_home)
+        self._ks = np.array([leg.k for leg in self.robot.legs])
 
     # --- state <-> pose ---------------------------------------------------------------
     def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
@@ -152,27 +152,33 @@ class Simulator:
         state = platform_state_from_twist(self.robot, pose, y[7:13], np.zeros(6))
         return np.asarray(self.wrench(t, state), dtype=float)
 
-    def efforts(self, t: float, theta: Array, twist: Array) -> Array:
+    def efforts(self, t: float, theta: Array, twist: Array, jac: Jacobians) -> Array:
         """Open-loop efforts at ``t`` plus the controller's, if any."""
         phi = np.asarray(self.phi(t), dtype=float)
         if self.controller is None:
             return phi
-        from .kinematics.jacobians import jacobians
-
-        jac = jacobians(self.robot, theta)
-        ks = np.array([leg.k for leg in self.robot.legs])
-        q = theta[np.arange(6), ks]
+        q = theta[np.arange(6), self._ks]
         return phi + np.asarray(self.controller(t, q, jac.T_inv @ twist), dtype=float)
+
+    def accelerate(self, t: float, y: Array) -> tuple[Pose, Array, Jacobians, Array]:
+        """(pose, leg joints, Jacobians, ṫ_M) at state ``y``."""
+        pose, theta = self.legs(y, t)
+        twist = y[7:13]
+        try:
+            jac = jacobians(self.robot, theta)
+        except np.linalg.LinAlgError:
+            raise SingularConfigurationError(t, "singular configuration") from None
+        tdot, _, _, _ = forward_dynamics(self.robot, pose, twist, theta,
+                                         self.efforts(t, theta, twist, jac),
+                                         wrench=self._wrench(t, pose, y), t_s=t,
+                                         with_motion=False, jac=jac)
+        return pose, theta, jac, tdot
 
     def derivative(self, t: float, y: Array) -> Array:
         """dy/dt (Eq. 12.32 in the pose-twist state)."""
         self.evaluations += 1
-        pose, theta = self.legs(y, t)
         twist = y[7:13]
-        tdot, _, _, _ = forward_dynamics(self.robot, pose, twist, theta,
-                                         self.efforts(t, theta, twist),
-                                         wrench=self._wrench(t, pose, y), t_s=t,
-                                         with_motion=False)
+        tdot = self.accelerate(t, y)[3]
         w, qv, qw = twist[:3], y[3:6], y[6]
         dquat = 0.5 * np.concatenate([qw * w + cross(w, qv), [-(w @ qv)]])
         return np.concatenate([twist[3:], dquat, tdot])
@@ -186,8 +192,6 @@ class Simulator:
             lim = min(lim, float(np.min(np.minimum(theta[j] - leg.lower, leg.upper - theta[j]))))
         cond = 0.0
         if self.max_condition is not None:
-            from .kinematics.jacobians import jacobians
-
             try:
                 jac = jacobians(self.robot, theta)
                 cond_T, cond_legs = scaled_condition(self.robot, jac, self.robot.length)
@@ -201,8 +205,6 @@ class Simulator:
 
     def event_error(self, t: float, y: Array) -> TrajectoryError:
         """The error describing why state ``y`` at ``t`` ends the run."""
-        from .kinematics.jacobians import jacobians
-
         _, theta = self.legs(y, t)
         lim, cond, _ = self.margins(t, y)
         if lim <= cond:
@@ -371,12 +373,10 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     q, qd = np.empty((n, 6)), np.empty((n, 6))
     theta_all = np.empty((n, 6, 6))
     rpy_prev = None
+    idx = np.arange(6)
     for i, y in enumerate(ys):
-        pose, theta = sim.legs(y, float(t[i]))
+        pose, theta, jac, tdot = sim.accelerate(float(t[i]), y)
         twist = y[7:13]
-        tdot, motion, _, _ = forward_dynamics(robot, pose, twist, theta,
-                                              sim.efforts(float(t[i]), theta, twist),
-                                              wrench=sim._wrench(float(t[i]), pose, y))
         st = platform_state_from_twist(robot, pose, twist, tdot)
         r = pose.rpy
         if rpy_prev is not None:  # keep angles continuous (unwrapped)
@@ -384,7 +384,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
         rpy_prev = r
         xyz[i], rpy[i] = pose.p, r
         omega[i], v[i], domega[i], a[i] = st.omega, st.v, st.domega, st.a
-        q[i], qd[i], theta_all[i] = motion.q, motion.qd, theta
+        q[i], qd[i], theta_all[i] = theta[idx, sim._ks], jac.T_inv @ twist, theta
         err = max(np.linalg.norm(leg.closure_error(th, robot.tip_target(leg, pose)))
                   for leg, th in zip(robot.legs, theta))
         sim.closure_error = max(sim.closure_error, float(err))

@@ -203,6 +203,7 @@ def _jacobians_checked(robot: ParallelRobot, theta: Array, t_s: float,
 def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
                      wrench: Array | None = None, method: str = "textbook",
                      t_s: float = 0.0, max_condition: float | None = None,
+                     jac: Jacobians | None = None,
                      ) -> tuple[Vec6, LegMotion, Jacobians]:
     """Actuator efforts φ (leg order) for this platform motion (Eq. 12.31).
 
@@ -212,6 +213,7 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
         method: ``"textbook"`` (Eqs. 12.27-12.31) or ``"recursive"`` (RNEA per leg).
         t_s: Time of the sample, for error messages [s].
         max_condition: Refuse configurations whose scaled condition number exceeds it.
+        jac: The Jacobians at ``theta``, if already computed (then not checked).
     Returns:
         (φ, leg motion, Jacobians).
     Raises:
@@ -219,7 +221,8 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    jac = _jacobians_checked(robot, theta, t_s, max_condition)
+    if jac is None:
+        jac = _jacobians_checked(robot, theta, t_s, max_condition)
     t, tdot = platform_twist(robot, state)
     motion = leg_motion(robot, theta, jac, t, tdot)
     wW = external_wrench(robot, state.pose, wrench)
@@ -260,7 +263,8 @@ def sample_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
 
 def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array, phi: Vec6, *,
                      wrench: Array | None = None, t_s: float = 0.0,
-                     max_condition: float | None = None, with_motion: bool = True
+                     max_condition: float | None = None, with_motion: bool = True,
+                     jac: Jacobians | None = None,
                      ) -> tuple[Vec6, LegMotion | None, Jacobians, Mat6]:
     """Platform acceleration ṫ_M = [ω̇; c̈_M] produced by efforts φ (Eq. 12.32).
 
@@ -279,7 +283,7 @@ def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array
     """
     state0 = platform_state_from_twist(robot, pose, twist, np.zeros(6))
     c, _, jac = inverse_dynamics(robot, state0, theta, wrench=wrench, method="recursive",
-                                 t_s=t_s, max_condition=max_condition)
+                                 t_s=t_s, max_condition=max_condition, jac=jac)
     M = mass_matrix(robot, pose, theta, jac)
     qdd_free = np.linalg.solve(M, np.asarray(phi, dtype=float) - c)
     tdot = jac.T @ qdd_free
