@@ -66,7 +66,7 @@ def _pose_errors(sim: loopdyn.Trajectory, ref: loopdyn.Trajectory) -> tuple[floa
 @pytest.mark.slow
 @pytest.mark.parametrize("name, horizon, rtol", [("flight-simulator", 3.0, 1e-10),
                                                   ("seed-sru", 3.0, 1e-12),
-                                                  ("servo-rus", 1.5, 1e-12)])
+                                                  ("servo-rus", 2.5, 1e-12)])
 def test_round_trip_simulate_of_inverse(robots, name: str, horizon: float, rtol: float) -> None:
     robot = robots[name]
     ref = sample_trajectory(name, robot.home, duration=horizon, rate=100.0)
