@@ -187,8 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("--wrench", nargs=6, type=float, metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center, "
                      "world axes [N, N m]")
-    inv.add_argument("--method", choices=("textbook", "recursive"), default="textbook",
-                     help="textbook: Eqs. 12.27-12.31 (default); recursive: RNEA per leg")
+    inv.add_argument("--method", choices=("textbook", "recursive"), default="recursive",
+                     help="recursive (default): batched RNEA per leg; textbook: Eqs. "
+                     "12.27-12.31 sample by sample (the reference)")
     inv.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
                      help="refuse poses whose scaled condition number exceeds this "
                      f"(default {DEFAULT_MAX_CONDITION:g})")

@@ -27,7 +27,7 @@ class InverseResult:
     """Efforts along a trajectory: ``efforts`` (n, 6) in leg order [N or N·m].
 
     ``q, qd`` are the actuated joint values and rates (n, 6); ``theta`` all leg joint
-    values (n, 6, 6); ``condition`` the scaled condition number of T per sample.
+    values (n, 6, 6); ``condition`` the scaled 2-norm condition number of T per sample.
     """
 
     t: Array
@@ -39,13 +39,15 @@ class InverseResult:
 
 
 def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
-                       wrench: Array | None = None, method: str = "textbook",
+                       wrench: Array | None = None, method: str = "recursive",
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
                        progress: Callable[[int, int], None] | None = None) -> InverseResult:
-    """Actuator efforts for every sample of ``traj`` (Eq. 12.31 per sample).
+    """Actuator efforts for every sample of ``traj``.
 
-    The assembly branch is followed from home (q_home) to the first sample along the
-    straight path, then from sample to sample. Derivatives missing from ``traj`` come
+    ``method="recursive"`` (default) is the batched recursive path of
+    :mod:`loopdyn.dynamics.batched`; ``"textbook"`` evaluates Eqs. 12.27-12.31 sample by
+    sample (the reference). The assembly branch is followed from home (q_home) to the
+    first sample, then from sample to sample. Derivatives missing from ``traj`` come
     from :func:`loopdyn.io.derivatives.with_derivatives`.
 
     Raises:
@@ -54,6 +56,16 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     from .kinematics.jacobians import scaled_condition
 
     traj = with_derivatives(traj)
+    if method == "recursive":
+        from .dynamics.batched import inverse_chunks
+
+        try:
+            phi, q, qd, theta, cond = inverse_chunks(robot, traj, wrench=wrench,
+                                                     max_condition=max_condition,
+                                                     progress=progress)
+        except TrajectoryError as err:
+            raise err.at_source(traj.source) from None
+        return InverseResult(traj.t.copy(), phi, q, qd, theta, cond)
     n = len(traj)
     efforts = np.empty((n, 6))
     q = np.empty((n, 6))

@@ -77,3 +77,31 @@ def scaled_condition(robot: ParallelRobot, jac: Jacobians, length: float) -> tup
         c = np.where(leg.prismatic, length, 1.0)
         leg_cond[j] = np.linalg.cond((r[:, None] * jac.J[j]) * c[None, :])
     return cond_T, leg_cond
+
+
+def scaled_condition_batch(robot: ParallelRobot, J: Array, T: Array, J_inv: Array
+                           ) -> tuple[Array, Array]:
+    """For stacks J (n, 6, 6, 6), T (n, 6, 6): the 2-norm condition numbers of T (n,) as in
+    :func:`scaled_condition`, and for the legs (n, 6) the Frobenius-norm condition number
+    ‖Ĵ‖_F ‖Ĵ⁻¹‖_F, an upper bound of the 2-norm one (and at most 6 times it) that needs
+    no SVD."""
+    length = robot.length
+    s_rows = np.array([length] * 3 + [1.0] * 3)
+    prism = robot.actuated_prismatic
+    T_hat = (s_rows[None, :, None] * T) * np.where(prism, 1.0, 1.0 / length)[None, None, :]
+    cond_T = np.linalg.cond(T_hat)
+    r = np.array([1.0] * 3 + [1.0 / length] * 3)
+    c = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs])  # (6, 6)
+    J_hat = (r[None, None, :, None] * J) * c[None, :, None, :]
+    J_hat_inv = (J_inv / c[None, :, :, None]) / r[None, None, None, :]
+    fro = np.sqrt(np.einsum("njab,njab->nj", J_hat, J_hat)
+                  * np.einsum("njab,njab->nj", J_hat_inv, J_hat_inv))
+    return cond_T, fro
+
+
+def scaled_condition_batch_exact(robot: ParallelRobot, J: Array) -> Array:
+    """2-norm scaled condition numbers (n, 6) of stacked leg Jacobians (n, 6, 6, 6)."""
+    length = robot.length
+    r = np.array([1.0] * 3 + [1.0 / length] * 3)
+    c = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs])
+    return np.linalg.cond((r[None, None, :, None] * J) * c[None, :, None, :])

@@ -1,0 +1,239 @@
+"""The recursive inverse dynamics, batched over the samples of a trajectory.
+
+Per sample, Pinocchio is called on the combined model of the six legs
+(:class:`loopdyn.model.legs.LegsModel`) three times: joint Jacobians (then the six
+frame Jacobians J_J at C_M), the classical drift J̇_J θ̇_J, and one RNEA for all 36 leg
+joints at the leg motion the platform imposes. Everything else is NumPy over all
+samples at once: the poses and twists, the closed-form leg inverse kinematics of the
+shipped architectures, J_J⁻¹, T, θ̇_J = J_J⁻¹ t_M (Eq. 12.17), θ̈_J = J_J⁻¹(ṫ_M − J̇_J θ̇_J)
+(Eq. 12.23), and
+
+    φ = Tᵀ [M_M ṫ_M + W_M M_M t_M − w^W − w^G + Σ_J J_J⁻ᵀ τ_J]
+
+(Eqs. 12.11, 12.18 and 12.20 combined; τ_J the RNEA efforts plus joint damping). No
+mass matrix is formed. Samples are processed in chunks, so memory stays bounded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import BranchLostError, JointLimitError, SingularConfigurationError, WorkspaceError
+from ..kinematics.closed_form import ClosedFormLeg, recognise
+from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
+from ..model.legs import LegsModel
+from ..model.robot import ParallelRobot
+from ..spatial import Array, Pose
+
+CHUNK = 4096
+
+
+def rotations_from_rpy(rpy: Array) -> Array:
+    """(n, 3, 3) rotations Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1)], -2)
+
+
+class BatchedRobot:
+    """What the batched path keeps per robot: the combined model and the closed forms."""
+
+    def __init__(self, robot: ParallelRobot) -> None:
+        self.robot = robot
+        self.legs = LegsModel(robot)
+        self.closed: list[ClosedFormLeg | None] = [recognise(leg) for leg in robot.legs]
+        self.ks = np.array([leg.k for leg in robot.legs])
+        self.lower = np.array([leg.lower for leg in robot.legs])
+        self.upper = np.array([leg.upper for leg in robot.legs])
+        self.prismatic = np.array([leg.prismatic for leg in robot.legs])
+
+
+def batched_robot(robot: ParallelRobot) -> BatchedRobot:
+    """The (cached) batched companion of ``robot``."""
+    cached = getattr(robot, "_batched", None)
+    if cached is None:
+        cached = BatchedRobot(robot)
+        robot._batched = cached
+    return cached
+
+
+def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
+               first_index: int = 0) -> Array:
+    """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
+    ``previous`` = (pose, joints) before the first sample."""
+    robot = b.robot
+    n = len(p)
+    theta = np.empty((n, 6, 6))
+    for j, (leg, cf) in enumerate(zip(robot.legs, b.closed)):
+        E = leg.end_in_platform * cf.joint6_from_tip if cf else None
+        if cf is not None and E is not None:
+            R6 = R @ E.rotation
+            p6 = p + R @ E.translation
+            q, ok = cf.solve(R6, p6)
+            if not ok.all():
+                i = int(np.argmin(ok))
+                raise WorkspaceError(float(t[i]), f"leg {j + 1} ({leg.name}) cannot reach "
+                                     "the pose", index=first_index + i)
+            theta[:, j] = q
+    newton = [j for j, cf in enumerate(b.closed) if cf is None]
+    if newton:
+        prev_pose, prev_theta = previous
+        for i in range(n):
+            pose = Pose(p[i], R[i])
+            th = solve_legs(robot, pose, previous=prev_pose, guess=prev_theta, t=float(t[i]),
+                            check=False)
+            theta[i, newton] = th[newton]
+            prev_pose, prev_theta = pose, th
+    # continuity of the branch (closed forms keep the home branch; a jump means a
+    # singular crossing) and joint limits
+    before = np.concatenate([previous[1][None], theta], axis=0)
+    jumps = np.abs(np.diff(before, axis=0)).max(axis=(1, 2))
+    if np.any(jumps > 4 * MAX_JUMP):
+        i = int(np.argmax(jumps > 4 * MAX_JUMP))
+        raise BranchLostError(float(t[i]), f"a leg joint jumps by {jumps[i]:.3g} from the "
+                              "previous sample: the assembly branch is lost",
+                              index=first_index + i)
+    bad = (theta < b.lower - LIMIT_SLACK) | (theta > b.upper + LIMIT_SLACK)
+    if bad.any():
+        i, j, k = (int(v) for v in np.argwhere(bad)[0])
+        leg = robot.legs[j]
+        raise JointLimitError(float(t[i]), f"leg {j + 1} joint {leg.joint_names[k]} = "
+                              f"{theta[i, j, k]:.6g} is past its limits [{leg.lower[k]:.6g}, "
+                              f"{leg.upper[k]:.6g}]", index=first_index + i)
+    return theta
+
+
+def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega: Array,
+                  v: Array, domega: Array, a: Array, *, wrench: Array | None = None,
+                  max_condition: float | None = None,
+                  previous: tuple[Pose, Array] | None = None, first_index: int = 0,
+                  ) -> tuple[Array, Array, Array, Array, Array]:
+    """Efforts for n samples at once (see the module docstring).
+
+    Returns:
+        (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,)).
+    Raises:
+        WorkspaceError, JointLimitError, BranchLostError, SingularConfigurationError
+        naming the sample (``first_index`` is added to the indices).
+    """
+    from ..kinematics.jacobians import scaled_condition_batch, scaled_condition_batch_exact
+
+    b = batched_robot(robot)
+    model, data = b.legs.model, b.legs.data
+    n = len(t)
+    R = rotations_from_rpy(rpy)
+    p = np.asarray(xyz, dtype=float)
+    theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
+                       first_index=first_index)
+    r = R @ robot.com
+    c_dot = v + np.cross(omega, r)  # twists at C_M (Eq. 12.10)
+    c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
+    tw = np.concatenate([omega, c_dot], axis=1)
+    tw_dot = np.concatenate([domega, c_ddot], axis=1)
+    # pass 1: leg Jacobians J_J (Eq. 12.13) from the world-frame joint Jacobians: a
+    # column (v_o; ω) moves C_M (at c) with ċ = v_o + ω × c; angular rows first
+    Jw = np.empty((n, 6, 36))
+    q36 = theta.reshape(n, 36)
+    joint_jacobians = pin.computeJointJacobians
+    for i in range(n):
+        Jw[i] = joint_jacobians(model, data, q36[i])
+    c = p + r
+    Jw = Jw.reshape(n, 6, 6, 6).transpose(0, 2, 1, 3)  # (n, leg, row, joint)
+    J = np.empty((n, 6, 6, 6))
+    J[:, :, :3] = Jw[:, :, 3:]
+    J[:, :, 3:] = Jw[:, :, :3] + np.cross(Jw[:, :, 3:], c[:, None, :, None], axisa=2,
+                                          axisb=2, axisc=2)
+    try:
+        J_inv = np.linalg.inv(J)
+        T_inv = J_inv[:, np.arange(6), b.ks, :]
+        T = np.linalg.inv(T_inv)
+    except np.linalg.LinAlgError:
+        for i in range(n):
+            if np.linalg.matrix_rank(J[i].reshape(36, 6)) < 6 or min(
+                    np.linalg.svd(J[i], compute_uv=False).min(), 1.0) < 1e-14:
+                break
+        raise SingularConfigurationError(float(t[i]), "singular configuration",
+                                         index=first_index + i) from None
+    cond_T, bound_legs = scaled_condition_batch(robot, J, T, J_inv)
+    if max_condition is not None:
+        bad_T = ~(cond_T < max_condition)
+        maybe = np.flatnonzero(~(bound_legs.max(axis=1) < max_condition))
+        bad_legs = np.zeros(n, dtype=bool)
+        if len(maybe):  # exact 2-norm only where the cheap bound says it may be too large
+            exact = scaled_condition_batch_exact(robot, J[maybe])
+            bad_legs[maybe[~(exact.max(axis=1) < max_condition)]] = True
+        if np.any(bad_T | bad_legs):
+            i = int(np.argmax(bad_T | bad_legs))
+            if bad_T[i]:
+                msg = (f"platform near-singular: condition number of T {cond_T[i]:.3g} "
+                       f"exceeds {max_condition:.3g}")
+            else:
+                c_legs = scaled_condition_batch_exact(robot, J[i:i + 1])[0]
+                leg = int(np.argmax(c_legs))
+                msg = (f"leg {leg + 1} near-singular: condition number of its Jacobian "
+                       f"{c_legs[leg]:.3g} exceeds {max_condition:.3g}")
+            raise SingularConfigurationError(float(t[i]), msg, index=first_index + i)
+    theta_d = np.einsum("njab,nb->nja", J_inv, tw)
+    # pass 2: drift J̇_J θ̇_J, the classical acceleration of C_M at zero joint acceleration:
+    # the world-frame spatial acceleration (v̇_o; ω̇) = J̇_w θ̇ gives c̈ = v̇_o + ω̇ × c + ω × ċ
+    dJw = np.empty((n, 6, 36))
+    qd36 = theta_d.reshape(n, 36)
+    time_variation = pin.computeJointJacobiansTimeVariation
+    for i in range(n):
+        dJw[i] = time_variation(model, data, q36[i], qd36[i])
+    spatial = np.einsum("nrjk,njk->njr", dJw.reshape(n, 6, 6, 6), theta_d)  # (n, leg, 6)
+    drift = np.empty((n, 6, 6))
+    drift[:, :, :3] = spatial[:, :, 3:]
+    drift[:, :, 3:] = (spatial[:, :, :3] + np.cross(spatial[:, :, 3:], c[:, None, :])
+                       + np.cross(omega[:, None, :], c_dot[:, None, :]))
+    theta_dd = np.einsum("njab,njb->nja", J_inv, tw_dot[:, None, :] - drift)
+    # pass 3: RNEA of all legs at once, plus joint damping
+    tau = np.empty((n, 36))
+    qdd36 = theta_dd.reshape(n, 36)
+    for i in range(n):
+        tau[i] = pin.rnea(model, data, q36[i], qd36[i], qdd36[i])
+    tau += b.legs.damping * qd36
+    legs_wrench = np.einsum("njba,njb->na", J_inv, tau.reshape(n, 6, 6))  # Σ J⁻ᵀ τ_J
+    # platform Newton-Euler (Eq. 12.11) at C_M, world axes
+    Ic = R @ robot.inertia @ R.transpose(0, 2, 1)
+    Iw = np.einsum("nab,nb->na", Ic, omega)
+    w = np.empty((n, 6))
+    w[:, :3] = np.einsum("nab,nb->na", Ic, domega) + np.cross(omega, Iw)
+    w[:, 3:] = robot.mass * (c_ddot - robot.gravity)
+    if wrench is not None:
+        f, m = np.asarray(wrench[:3], float), np.asarray(wrench[3:], float)
+        offset = R @ (robot.declared_com - robot.com)
+        w[:, :3] -= m + np.cross(offset, f)
+        w[:, 3:] -= f
+    w += legs_wrench
+    phi = np.einsum("nba,nb->na", T, w)
+    idx = np.arange(6)
+    return phi, theta[:, idx, b.ks], theta_d[:, idx, b.ks], theta, cond_T
+
+
+def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
+                   max_condition: float | None = None, chunk: int = CHUNK,
+                   progress: Callable[[int, int], None] | None = None):
+    """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time."""
+    n = len(traj)
+    out_phi, out_q, out_qd = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
+    out_theta, out_cond = np.empty((n, 6, 6)), np.empty(n)
+    previous = (robot.home, robot.q_home)
+    for s in range(0, n, chunk):
+        e = min(n, s + chunk)
+        sl = slice(s, e)
+        res = inverse_batch(robot, traj.t[sl], traj.xyz[sl], traj.rpy[sl], traj.omega[sl],
+                            traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
+                            max_condition=max_condition, previous=previous, first_index=s)
+        out_phi[sl], out_q[sl], out_qd[sl], out_theta[sl], out_cond[sl] = res
+        previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
+                    out_theta[e - 1])
+        if progress is not None:
+            progress(e, n)
+    return out_phi, out_q, out_qd, out_theta, out_cond
