@@ -64,9 +64,10 @@ def batched_robot(robot: ParallelRobot) -> BatchedRobot:
 
 
 def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
-               first_index: int = 0) -> Array:
+               first_index: int = 0, from_home: bool = False) -> Array:
     """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
-    ``previous`` = (pose, joints) before the first sample."""
+    ``previous`` = (pose, joints) before the first sample (``from_home``: that is home,
+    reached along the straight path, so no jump is looked for before the first sample)."""
     robot = b.robot
     n = len(p)
     theta = np.empty((n, 6, 6))
@@ -90,10 +91,12 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
                             check=False)
             theta[i, newton] = th[newton]
             prev_pose, prev_theta = pose, th
-    # continuity of the branch (closed forms keep the home branch; a jump means a
-    # singular crossing) and joint limits
-    before = np.concatenate([previous[1][None], theta], axis=0)
+    # continuity of the branch from sample to sample (closed forms keep the home branch;
+    # a jump means a singular crossing or too coarse a sampling) and joint limits
+    before = theta if from_home else np.concatenate([previous[1][None], theta], axis=0)
     jumps = np.abs(np.diff(before, axis=0)).max(axis=(1, 2))
+    if from_home:
+        jumps = np.concatenate([[0.0], jumps])
     if np.any(jumps > 4 * MAX_JUMP):
         i = int(np.argmax(jumps > 4 * MAX_JUMP))
         raise BranchLostError(float(t[i]), f"a leg joint jumps by {jumps[i]:.3g} from the "
@@ -130,7 +133,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     R = rotations_from_rpy(rpy)
     p = np.asarray(xyz, dtype=float)
     theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
-                       first_index=first_index)
+                       first_index=first_index, from_home=previous is None)
     r = R @ robot.com
     c_dot = v + np.cross(omega, r)  # twists at C_M (Eq. 12.10)
     c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
@@ -224,7 +227,7 @@ def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
     n = len(traj)
     out_phi, out_q, out_qd = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
     out_theta, out_cond = np.empty((n, 6, 6)), np.empty(n)
-    previous = (robot.home, robot.q_home)
+    previous = None
     for s in range(0, n, chunk):
         e = min(n, s + chunk)
         sl = slice(s, e)

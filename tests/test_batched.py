@@ -1,0 +1,107 @@
+"""The batched recursive path against the textbook path, and the closed-form leg IK
+against Newton's method on the Pinocchio leg models."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_closed_loop import perturbed_description
+from test_real_urdf import _ur5_urdf, _write_assembly, Arm
+
+import loopdyn
+from loopdyn.description.assembly import write_assembly
+from loopdyn.dynamics.batched import batched_robot, inverse_chunks
+from loopdyn.kinematics.closed_form import recognise
+from loopdyn.samples import sample_trajectory
+
+REL = 1e-10
+
+
+def _agree(robot: loopdyn.ParallelRobot, traj: loopdyn.Trajectory, **kw) -> float:
+    fast = loopdyn.inverse_trajectory(robot, traj, method="recursive", **kw)
+    ref = loopdyn.inverse_trajectory(robot, traj, method="textbook", **kw)
+    np.testing.assert_allclose(fast.q, ref.q, atol=1e-12)
+    np.testing.assert_allclose(fast.qd, ref.qd, atol=1e-11 * max(1.0, np.abs(ref.qd).max()))
+    np.testing.assert_allclose(fast.condition, ref.condition, rtol=1e-9)
+    return float(np.abs(fast.efforts - ref.efforts).max() / np.abs(ref.efforts).max())
+
+
+def _short(name: str, robot: loopdyn.ParallelRobot, n: int = 120) -> loopdyn.Trajectory:
+    return sample_trajectory(name, robot.home, times=np.linspace(0.0, 3.5, n))
+
+
+def test_batched_equals_textbook_on_shipped_robots(shipped: loopdyn.ParallelRobot) -> None:
+    robot = shipped
+    traj = _short(robot.name, robot)
+    assert _agree(robot, traj) < REL
+    w = np.array([30.0, -20.0, 50.0, 4.0, -3.0, 2.0]) * robot.mass
+    assert _agree(robot, traj, wrench=w) < REL
+
+
+@pytest.mark.parametrize("name", ["flight-simulator", "seed-sru", "servo-rus"])
+def test_batched_equals_textbook_on_asymmetric_robots(name: str) -> None:
+    robot = loopdyn.load(perturbed_description(name, seed=5))
+    assert all(recognise(leg) is not None for leg in robot.legs)
+    assert _agree(robot, _short(name, robot, 60)) < REL
+
+
+def test_newton_fallback_for_legs_without_a_closed_form(tmp_path: Path) -> None:
+    """Six UR5 arms as legs: no closed form; the batched path uses Newton per sample."""
+    urdf = _ur5_urdf()
+    robot = loopdyn.load(_write_assembly(tmp_path, urdf.read_text(encoding="utf-8"), Arm(urdf)))
+    assert all(cf is None for cf in batched_robot(robot).closed)
+    t = np.linspace(0.0, 1.0, 30)
+    s = np.sin(2 * np.pi * t)[:, None]
+    xyz = robot.home.p + 0.01 * s * np.array([1.0, 0.5, -0.8])
+    rpy = robot.home.rpy + 0.02 * s * np.array([1.0, -1.0, 0.5])
+    traj = loopdyn.Trajectory(t, xyz, rpy)
+    assert _agree(robot, traj) < REL
+
+
+def test_exported_assembly_gets_the_closed_form_too(tmp_path: Path) -> None:
+    robot = loopdyn.load("servo-rus")
+    write_assembly(robot.description, tmp_path)
+    again = loopdyn.load(tmp_path / "assembly.json")
+    assert [recognise(leg).architecture for leg in again.legs] == ["RUS"] * 6
+    traj = _short("servo-rus", robot, 40)
+    a = loopdyn.inverse_trajectory(robot, traj).efforts
+    b = loopdyn.inverse_trajectory(again, traj).efforts
+    assert np.abs(a - b).max() < 1e-10 * np.abs(a).max()
+
+
+def test_closed_form_ik_equals_newton(shipped: loopdyn.ParallelRobot) -> None:
+    robot = shipped
+    rng = np.random.default_rng(8)
+    for _ in range(25):
+        pose = loopdyn.Pose.from_xyz_rpy(
+            robot.home.p + rng.uniform(-0.04, 0.04, 3) * robot.length, rng.uniform(-0.1, 0.1, 3))
+        theta = loopdyn.solve_legs(robot, pose)  # Newton with continuation from home
+        for leg, q in zip(robot.legs, theta):
+            cf = recognise(leg)
+            X6 = robot.tip_target(leg, pose) * cf.joint6_from_tip
+            qc, ok = cf.solve_one(np.array(X6.rotation), np.array(X6.translation))
+            assert ok and np.abs(qc - q).max() < 1e-11
+
+
+def test_chunks_give_the_same_answer(robots) -> None:
+    robot = robots["seed-sru"]
+    traj = _short("seed-sru", robot, 50)
+    whole = inverse_chunks(robot, traj)[0]
+    pieces = inverse_chunks(robot, traj, chunk=7)[0]
+    np.testing.assert_allclose(pieces, whole, rtol=1e-14, atol=1e-14 * np.abs(whole).max())
+
+
+def test_batched_errors_name_the_sample(robots) -> None:
+    robot = robots["flight-simulator"]
+    t = np.arange(7) * 0.1
+    xyz = np.column_stack([np.zeros(7), np.zeros(7), 1.7 + 0.1 * np.arange(7)])
+    traj = loopdyn.Trajectory(t, xyz, np.zeros((7, 3)), *(np.zeros((7, 3)),) * 4,
+                              source="poses.csv")
+    with pytest.raises(loopdyn.JointLimitError, match=r"poses.csv: sample 6 \(t=0.5 s\)"):
+        loopdyn.inverse_trajectory(robot, traj)
+    far = replace(traj, xyz=xyz * np.array([1, 1, 3.0]))
+    with pytest.raises((loopdyn.WorkspaceError, loopdyn.JointLimitError), match="sample"):
+        loopdyn.inverse_trajectory(robot, far)
