@@ -7,6 +7,7 @@ and the column of the first problem. Unknown columns are ignored.
 from __future__ import annotations
 
 import csv
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,6 +58,29 @@ class Trajectory:
         return len(self.t)
 
 
+def _fast_table(path: Path) -> tuple[list[str], Array, int] | None:
+    """(header, data, line of the first sample) by NumPy's parser, or ``None`` when the
+    file needs the careful reader (which then names the problem)."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            text = fh.read()
+        first, sep, body = text.partition("\n")
+        header = [c.strip() for c in next(csv.reader([first]))]
+        if not header or len(set(header)) != len(header) or not body.strip():
+            return None
+        lines = body.replace("\r\n", "\n").rstrip("\n").split("\n")
+        if any(not line.strip() for line in lines) or '"' in body:
+            return None  # blank lines or quoting: the careful reader keeps line numbers
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            data = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=float)
+    except (OSError, UnicodeDecodeError, ValueError, StopIteration, csv.Error, UserWarning):
+        return None
+    if data.shape[1] != len(header) or not np.all(np.isfinite(data)):
+        return None
+    return header, data, 2
+
+
 def _read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     try:
         with open(path, newline="", encoding="utf-8-sig") as fh:
@@ -80,6 +104,15 @@ def _read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
 def _columns(path: Path, header: list[str], rows: list[tuple[int, list[str]]],
              names: tuple[str, ...]) -> Array:
     idx = [header.index(n) for n in names]
+    width = len(header)
+    if all(len(row) == width for _, row in rows):
+        try:  # fast path: NumPy parses the whole table; any problem -> the slow scan
+            table = np.array([row for _, row in rows], dtype=str)[:, idx]
+            out = np.char.strip(table).astype(float)
+            if np.all(np.isfinite(out)):
+                return out
+        except ValueError:
+            pass
     out = np.empty((len(rows), len(names)))
     for r, (line, row) in enumerate(rows):
         if len(row) != len(header):
@@ -114,18 +147,26 @@ def read_trajectory(path: str | Path) -> Trajectory:
             non-numeric or non-finite value, non-increasing time (file and line named).
     """
     path = Path(path)
-    header, rows = _read_table(path)
+    fast = _fast_table(path)
+    if fast is not None:
+        header, table, first = fast
+        def columns(names: tuple[str, ...]) -> Array:
+            return table[:, [header.index(n) for n in names]]
+    else:
+        header, rows = _read_table(path)
+        first = rows[0][0] if rows else 2
+        def columns(names: tuple[str, ...]) -> Array:
+            return _columns(path, header, rows, names)
     _require(path, header, POSE_COLUMNS, "required")
     present = [c for c in DERIVATIVE_COLUMNS if c in header]
     if present and len(present) != len(DERIVATIVE_COLUMNS):
         _require(path, header, DERIVATIVE_COLUMNS, "derivative-group")
-    if not rows:
+    if fast is None and not rows:
         raise InputError(path, None, "no samples after the header")
-    data = _columns(path, header, rows, POSE_COLUMNS)
-    first = rows[0][0]
+    data = columns(POSE_COLUMNS)
     kw: dict[str, Array] = {}
     if present:
-        d = _columns(path, header, rows, DERIVATIVE_COLUMNS)
+        d = columns(DERIVATIVE_COLUMNS)
         kw = dict(omega=d[:, 0:3], v=d[:, 3:6], domega=d[:, 6:9], a=d[:, 9:12])
     return Trajectory(data[:, 0], data[:, 1:4], data[:, 4:7], source=str(path),
                       first_line=first, **kw)
@@ -143,23 +184,32 @@ class Efforts:
 def read_efforts(path: str | Path) -> Efforts:
     """Read an efforts CSV ``t, f1, …, f6`` (other columns ignored)."""
     path = Path(path)
-    header, rows = _read_table(path)
     names = ("t",) + tuple(f"f{i}" for i in range(1, 7))
-    _require(path, header, names, "required")
-    if not rows:
-        raise InputError(path, None, "no samples after the header")
-    data = _columns(path, header, rows, names)
+    fast = _fast_table(path)
+    if fast is not None:
+        header, table, first = fast
+        _require(path, header, names, "required")
+        data = table[:, [header.index(n) for n in names]]
+        line_of = lambda i: first + i  # noqa: E731
+    else:
+        header, rows = _read_table(path)
+        _require(path, header, names, "required")
+        if not rows:
+            raise InputError(path, None, "no samples after the header")
+        data = _columns(path, header, rows, names)
+        line_of = lambda i: rows[i][0]  # noqa: E731
     dt = np.diff(data[:, 0])
     if np.any(dt <= 0.0):
         i = int(np.argmax(dt <= 0.0)) + 1
-        raise InputError(path, f"line {rows[i][0]}", "t must be strictly increasing")
+        raise InputError(path, f"line {line_of(i)}", "t must be strictly increasing")
     return Efforts(data[:, 0], data[:, 1:], str(path))
 
 
 def _table_text(header: list[str], columns: list[Array]) -> str:
     data = np.column_stack(columns)
+    fmt = ",".join(["%.15g"] * data.shape[1])
     lines = [",".join(header)]
-    lines += [",".join(f"{v:.15g}" for v in row) for row in data]
+    lines += [fmt % tuple(row) for row in data.tolist()]
     return "\n".join(lines) + "\n"
 
 
