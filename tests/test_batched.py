@@ -105,3 +105,19 @@ def test_batched_errors_name_the_sample(robots) -> None:
     far = replace(traj, xyz=xyz * np.array([1, 1, 3.0]))
     with pytest.raises((loopdyn.WorkspaceError, loopdyn.JointLimitError), match="sample"):
         loopdyn.inverse_trajectory(robot, far)
+
+
+def test_efforts_equal_the_lagrange_multiplier_solution(robots) -> None:
+    """Pinocchio's closed-loop tree, solved for actuator efforts and the 36 constraint
+    forces by Lagrange multipliers ([S J_cᵀ][u; λ] = RNEA), gives the batched efforts."""
+    from loopdyn.model.tree import KKTInverse, build_tree
+
+    for name, robot in robots.items():
+        traj = _short(name, robot, 25)
+        fast = loopdyn.inverse_trajectory(robot, traj)
+        kkt = KKTInverse(build_tree(robot), robot)
+        for i in range(0, 25, 4):
+            pose = loopdyn.Pose.from_xyz_rpy(traj.xyz[i], traj.rpy[i])
+            u = kkt.efforts(pose, traj.omega[i], traj.v[i], traj.domega[i], traj.a[i],
+                            fast.theta[i])
+            assert np.abs(u - fast.efforts[i]).max() < 1e-10 * np.abs(fast.efforts).max()

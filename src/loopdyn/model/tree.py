@@ -8,7 +8,7 @@ independent reference the tests compare loopdyn's reduced model against.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -96,3 +96,67 @@ def actuation_vector(robot: ParallelRobot, tree: TreeModel, phi: Array, v: Array
     for j, leg in enumerate(robot.legs):
         tau[tree.leg_v[j][leg.k]] += phi[j]
     return tau
+
+
+@dataclass
+class KKTInverse:
+    """Inverse dynamics on the closed-loop tree by Lagrange multipliers (a cross-check
+    and the benchmark baseline a Pinocchio user would write).
+
+    Per sample: the leg joint velocities and accelerations that keep the loops closed
+    (J_c v = 0, J_c a + γ = 0, solved leg by leg), Pinocchio's RNEA on the tree, then
+    the square system [S  J_cᵀ] [u; λ] = τ for the actuator efforts u and the 36
+    constraint forces λ.
+    """
+
+    tree: TreeModel
+    robot: ParallelRobot
+    tips: list = field(default_factory=list)
+    attach: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        model = self.tree.model
+        for j, leg in enumerate(self.robot.legs):
+            joint6 = int(self.tree.constraints[j].joint1_id)
+            self.tips.append(model.addFrame(pin.Frame(f"tip{j}", joint6, 0, pin.SE3(
+                leg.tip_in_joint6), pin.FrameType.OP_FRAME)))
+            self.attach.append(model.addFrame(pin.Frame(f"attach{j}", 1, 0, pin.SE3(
+                leg.end_in_platform), pin.FrameType.OP_FRAME)))
+        self.data = model.createData()
+        self.act = np.array([self.tree.leg_v[j][leg.k] for j, leg in enumerate(self.robot.legs)])
+
+    def efforts(self, pose: Pose, omega: Array, v_origin: Array, domega: Array, a_origin: Array,
+                theta: Array) -> Array:
+        """Actuator efforts for this platform motion, leg joints ``theta`` given."""
+        model, data, tree = self.tree.model, self.data, self.tree
+        LWA = pin.LOCAL_WORLD_ALIGNED
+        q, v = tree_state(tree, pose, omega, v_origin, theta, np.zeros((6, 6)))
+        wb = pose.R.T @ omega
+        vb = pose.R.T @ v_origin
+        a = np.zeros(model.nv)
+        a[:3] = pose.R.T @ a_origin - np.cross(wb, vb)  # free-flyer joint acceleration
+        a[3:6] = pose.R.T @ domega
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        Jc = np.empty((36, model.nv))
+        for j in range(6):
+            Jc[6 * j:6 * j + 6] = (pin.getFrameJacobian(model, data, self.tips[j], LWA)
+                                   - pin.getFrameJacobian(model, data, self.attach[j], LWA))
+        for j in range(6):  # leg velocities closing the loop
+            cols = tree.leg_v[j]
+            rows = slice(6 * j, 6 * j + 6)
+            v[cols] = np.linalg.solve(Jc[rows][:, cols], -Jc[rows, :6] @ v[:6])
+        pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+        gamma = np.concatenate([
+            (pin.getFrameClassicalAcceleration(model, data, self.tips[j], LWA)
+             - pin.getFrameClassicalAcceleration(model, data, self.attach[j], LWA)).vector
+            for j in range(6)])
+        for j in range(6):
+            cols = tree.leg_v[j]
+            rows = slice(6 * j, 6 * j + 6)
+            a[cols] = np.linalg.solve(Jc[rows][:, cols], -Jc[rows, :6] @ a[:6] - gamma[rows])
+        tau = pin.rnea(model, data, q, v, a) + tree.damping * v
+        S = np.zeros((model.nv, 6))
+        S[self.act, np.arange(6)] = 1.0
+        x = np.linalg.solve(np.hstack([S, Jc.T]), tau)
+        return x[:6]
