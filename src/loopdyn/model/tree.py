@@ -128,6 +128,22 @@ class KKTInverse:
     def efforts(self, pose: Pose, omega: Array, v_origin: Array, domega: Array, a_origin: Array,
                 theta: Array) -> Array:
         """Actuator efforts for this platform motion, leg joints ``theta`` given."""
+        q, v, a, Jc = self.motion(pose, omega, v_origin, domega, a_origin, theta)
+        model, tree = self.tree.model, self.tree
+        tau = pin.rnea(model, self.data, q, v, a) + tree.damping * v
+        x = np.linalg.solve(np.hstack([self.actuation, Jc.T]), tau)
+        return x[:6]
+
+    @property
+    def actuation(self) -> Array:
+        """S: (nv, 6), actuator efforts -> tree joint efforts."""
+        S = np.zeros((self.tree.model.nv, 6))
+        S[self.act, np.arange(6)] = 1.0
+        return S
+
+    def motion(self, pose: Pose, omega: Array, v_origin: Array, domega: Array, a_origin: Array,
+               theta: Array) -> tuple[Array, Array, Array, Array]:
+        """(q, v, a, J_c) of the tree for this platform motion, loops closed."""
         model, data, tree = self.tree.model, self.data, self.tree
         LWA = pin.LOCAL_WORLD_ALIGNED
         q, v = tree_state(tree, pose, omega, v_origin, theta, np.zeros((6, 6)))
@@ -155,8 +171,4 @@ class KKTInverse:
             cols = tree.leg_v[j]
             rows = slice(6 * j, 6 * j + 6)
             a[cols] = np.linalg.solve(Jc[rows][:, cols], -Jc[rows, :6] @ a[:6] - gamma[rows])
-        tau = pin.rnea(model, data, q, v, a) + tree.damping * v
-        S = np.zeros((model.nv, 6))
-        S[self.act, np.arange(6)] = 1.0
-        x = np.linalg.solve(np.hstack([S, Jc.T]), tau)
-        return x[:6]
+        return q, v, a, Jc
