@@ -34,7 +34,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy import integrate, interpolate, optimize
 
 from .dynamics.parallel import (
     PlatformState,
@@ -55,7 +54,7 @@ from .kinematics.jacobians import Jacobians, jacobians, scaled_condition
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose, cross
 
-ADAPTIVE = {"rk45": integrate.RK45, "dop853": integrate.DOP853, "radau": integrate.Radau}
+ADAPTIVE = {"rk45": "RK45", "dop853": "DOP853", "radau": "Radau"}  # scipy.integrate classes
 INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
 
 WrenchInput = Array | Callable[[float, PlatformState], Array] | None
@@ -78,7 +77,9 @@ def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[
     if len(t) < 2:
         raise LoopdynError(f"{efforts.source}: at least two effort samples are needed")
     if interpolation == "cubic" and len(t) >= 4:
-        spline = interpolate.CubicSpline(t, f, axis=0, bc_type="not-a-knot")
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(t, f, axis=0, bc_type="not-a-knot")
         return lambda s: spline(s)
     if interpolation not in ("cubic", "linear"):
         raise ValueError(f"interpolation must be 'cubic' or 'linear', got {interpolation!r}")
@@ -297,7 +298,9 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
         lo_val = g(t_lo)
         if lo_val < 0.0:
             return t_lo
-        return optimize.brentq(g, t_lo, t_hi, xtol=1e-10, rtol=1e-12)
+        from scipy.optimize import brentq
+
+        return brentq(g, t_lo, t_hi, xtol=1e-10, rtol=1e-12)
 
     try:
         sim.margins(span[0], y0)
@@ -326,8 +329,10 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
                 if progress is not None:
                     progress(step + 1, n_steps)
         else:
-            solver = ADAPTIVE[integrator](sim.derivative, span[0], y0, span[1], rtol=rtol,
-                                          atol=atol)
+            from scipy import integrate
+
+            solver_class = getattr(integrate, ADAPTIVE[integrator])
+            solver = solver_class(sim.derivative, span[0], y0, span[1], rtol=rtol, atol=atol)
             record_until(span[0], lambda s: y0)
             while solver.status == "running":
                 t_old = solver.t

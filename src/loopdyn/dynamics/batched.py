@@ -11,17 +11,27 @@ shipped architectures, J_J⁻¹, T, θ̇_J = J_J⁻¹ t_M (Eq. 12.17), θ̈_J = 
     φ = Tᵀ [M_M ṫ_M + W_M M_M t_M − w^W − w^G + Σ_J J_J⁻ᵀ τ_J]
 
 (Eqs. 12.11, 12.18 and 12.20 combined; τ_J the RNEA efforts plus joint damping). No
-mass matrix is formed. Samples are processed in chunks, so memory stays bounded.
+mass matrix is formed. Samples are processed in chunks, so the work buffers stay
+bounded, and long trajectories are split between two processes (the seed's
+"parallelizable"), which pays from some 20,000 samples on.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
-from ..errors import BranchLostError, JointLimitError, SingularConfigurationError, WorkspaceError
+from ..errors import (
+    BranchLostError,
+    JointLimitError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
 from ..kinematics.closed_form import ClosedFormLeg, recognise
 from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
@@ -220,23 +230,88 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     return phi, theta[:, idx, b.ks], theta_d[:, idx, b.ks], theta, cond_T
 
 
-def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
-                   max_condition: float | None = None, chunk: int = CHUNK,
-                   progress: Callable[[int, int], None] | None = None):
-    """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time."""
-    n = len(traj)
-    out_phi, out_q, out_qd = np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6))
-    out_theta, out_cond = np.empty((n, 6, 6)), np.empty(n)
+PARALLEL_MIN = 20_000  # samples; below this a second process costs more than it saves
+
+
+def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_condition,
+               chunk: int, progress=None, total: int = 0):
+    """Samples [start, stop) chunk by chunk, the branch followed from home or from the
+    sample before ``start`` (which closed-form legs reproduce exactly)."""
+    n = stop - start
+    out = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6)),
+           np.empty(n))
     previous = None
-    for s in range(0, n, chunk):
-        e = min(n, s + chunk)
+    if start > 0:  # recompute the sample before the block: its joints seed the branch check
+        res = inverse_batch(robot, traj.t[start - 1:start], traj.xyz[start - 1:start],
+                            traj.rpy[start - 1:start], traj.omega[start - 1:start],
+                            traj.v[start - 1:start], traj.domega[start - 1:start],
+                            traj.a[start - 1:start], wrench=wrench, first_index=start - 1)
+        previous = (Pose(traj.xyz[start - 1], rotations_from_rpy(
+            traj.rpy[start - 1:start])[0]), res[3][0])
+    for s in range(start, stop, chunk):
+        e = min(stop, s + chunk)
         sl = slice(s, e)
         res = inverse_batch(robot, traj.t[sl], traj.xyz[sl], traj.rpy[sl], traj.omega[sl],
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
                             max_condition=max_condition, previous=previous, first_index=s)
-        out_phi[sl], out_q[sl], out_qd[sl], out_theta[sl], out_cond[sl] = res
+        for buf, r in zip(out, res):
+            buf[s - start:e - start] = r
         previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
-                    out_theta[e - 1])
+                    res[3][-1])
         if progress is not None:
-            progress(e, n)
-    return out_phi, out_q, out_qd, out_theta, out_cond
+            progress(e, total)
+    return out
+
+
+_JOB: tuple = ()
+
+
+def _worker(bounds: tuple[int, int]):
+    robot, traj, wrench, max_condition, chunk = _JOB
+    try:
+        return "ok", _run_block(robot, traj, bounds[0], bounds[1], wrench, max_condition, chunk)
+    except TrajectoryError as err:  # sent back as plain data: the class and its fields
+        return "error", (type(err).__name__, err.t, err.message, err.index)
+
+
+def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
+                   max_condition: float | None = None, chunk: int = CHUNK,
+                   progress: Callable[[int, int], None] | None = None,
+                   workers: int | None = None):
+    """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time.
+
+    With ``workers`` > 1 (default: 2 for trajectories of ``PARALLEL_MIN`` samples or more
+    on a machine with two cores, when every leg has a closed form), the samples are
+    split into contiguous blocks computed in forked processes.
+    """
+    n = len(traj)
+    b = batched_robot(robot)
+    if workers is None:
+        workers = 2 if (n >= PARALLEL_MIN and (os.cpu_count() or 1) >= 2
+                        and all(cf is not None for cf in b.closed)) else 1
+    if workers <= 1 or any(cf is None for cf in b.closed):
+        return _run_block(robot, traj, 0, n, wrench, max_condition, chunk, progress, n)
+    global _JOB
+    _JOB = (robot, traj, wrench, max_condition, chunk)
+    edges = np.linspace(0, n, workers + 1).astype(int)
+    blocks = [(int(edges[k]), int(edges[k + 1])) for k in range(workers)]
+    ctx = multiprocessing.get_context("fork")
+    try:
+        with ctx.Pool(workers) as pool:
+            results = []
+            for k, result in enumerate(pool.imap(_worker, blocks)):
+                results.append(result)
+                if progress is not None:
+                    progress(blocks[k][1], n)
+    finally:
+        _JOB = ()
+    errors = [r[1] for r in results if r[0] == "error"]
+    if errors:
+        name, t_s, message, index = min(errors, key=lambda e: e[3] if e[3] is not None else n)
+        raise _ERRORS[name](t_s, message, index=index)
+    parts = [r[1] for r in results]
+    return tuple(np.concatenate([p[k] for p in parts]) for k in range(5))
+
+
+_ERRORS = {cls.__name__: cls for cls in (WorkspaceError, JointLimitError, BranchLostError,
+                                         SingularConfigurationError)}

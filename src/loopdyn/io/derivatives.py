@@ -13,8 +13,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-from scipy.interpolate import CubicSpline
-
 from ..errors import InputError
 from ..spatial import euler_rate_matrix, euler_rate_matrix_dot
 from .csvfiles import Trajectory
@@ -26,6 +24,7 @@ def with_derivatives(traj: Trajectory) -> Trajectory:
     """``traj`` with its derivative group, computed by the spline fit if absent."""
     if traj.has_derivatives:
         return traj
+    from scipy.interpolate import CubicSpline  # imported here: it costs 0.3 s
     if len(traj) < MIN_SAMPLES:
         raise InputError(traj.source, None, f"{len(traj)} samples: the derivative fit needs "
                          f"at least {MIN_SAMPLES} (or give the derivative group)")
