@@ -310,3 +310,25 @@ def test_cli_simulate_bad_input(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main(["simulate", "servo-rus", str(eff), "-o", str(out), "--start", "0", "0", "0.3",
                  "0", "0", "0"]) == 2
     assert "cannot reach" in capsys.readouterr().err and not out.exists()
+
+
+def test_combined_model_evaluation_equals_the_reference(shipped: loopdyn.ParallelRobot) -> None:
+    """What the simulator evaluates (all legs in one Pinocchio model) against
+    forward_dynamics leg by leg, with an external wrench; and its all-legs Newton IK."""
+    from loopdyn.dynamics.combined import CombinedDynamics
+    from loopdyn.dynamics.parallel import external_wrench
+
+    robot = shipped
+    comb = CombinedDynamics(robot)
+    rng = np.random.default_rng(12)
+    for _ in range(4):
+        s = _random_state(robot, rng)
+        theta = loopdyn.solve_legs(robot, s.pose)
+        guess = theta + rng.normal(size=(6, 6)) * 1e-3
+        np.testing.assert_allclose(comb.solve_legs(s.pose, guess), theta, atol=1e-12)
+        phi = rng.normal(size=6) * robot.mass * 10
+        w = rng.normal(size=6) * robot.mass
+        t, _ = platform_twist(robot, s)
+        ref = forward_dynamics(robot, s.pose, t, theta, phi, wrench=w)[0]
+        got = comb.forward(s.pose, t, theta, phi, external_wrench(robot, s.pose, w))[0]
+        assert np.abs(got - ref).max() < 1e-11 * np.abs(ref).max()

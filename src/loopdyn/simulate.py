@@ -9,7 +9,8 @@ would need the forward kinematics of the whole platform, a coupled 6-D Newton pr
 whose every iteration solves all six legs anyway. The loops close by construction
 (each leg is solved for the pose to 1e-12), so there is no drift to stabilise. The
 equations integrated are Eq. 12.32 mapped by Eq. 12.21: ṫ_M = T M⁻¹(φ − c) (see
-:func:`loopdyn.dynamics.parallel.forward_dynamics`); the quaternion follows
+:func:`loopdyn.dynamics.parallel.forward_dynamics`, evaluated on the combined legs
+model by :mod:`loopdyn.dynamics.combined`); the quaternion follows
 q̇ = ½ (ω, 0) ⊗ q and is renormalised at every evaluation.
 
 Efforts between samples: a cubic spline with not-a-knot ends through the effort
@@ -35,9 +36,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from .dynamics.combined import CombinedDynamics
 from .dynamics.parallel import (
     PlatformState,
-    forward_dynamics,
+    external_wrench,
     platform_state_from_twist,
 )
 from .errors import (
@@ -49,8 +51,8 @@ from .errors import (
 )
 from .inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
-from .kinematics.ik import LIMIT_SLACK, solve_legs
-from .kinematics.jacobians import Jacobians, jacobians, scaled_condition
+from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
+from .kinematics.jacobians import jacobians, scaled_condition
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose, cross
 
@@ -128,6 +130,7 @@ class Simulator:
     def __post_init__(self) -> None:
         self._last = _Cache(self.robot.home, self.robot.q_home)
         self._ks = np.array([leg.k for leg in self.robot.legs])
+        self._combined = CombinedDynamics(self.robot)
 
     # --- state <-> pose ---------------------------------------------------------------
     def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
@@ -140,10 +143,14 @@ class Simulator:
         return Pose(y[0:3] - R @ self.robot.com, R)
 
     def legs(self, y: Array, t: float) -> tuple[Pose, Array]:
-        """Pose and leg joint values for state ``y``, following the branch."""
+        """Pose and leg joint values for state ``y``, following the branch: Newton on all
+        legs at once from the last solution, or, if that fails or jumps, leg by leg with
+        continuation."""
         pose = self.pose_of(y)
-        theta = solve_legs(self.robot, pose, previous=self._last.pose, guess=self._last.theta,
-                           t=t, check=False)
+        theta = self._combined.solve_legs(pose, self._last.theta)
+        if theta is None or np.abs(theta - self._last.theta).max() > MAX_JUMP:
+            theta = solve_legs(self.robot, pose, previous=self._last.pose,
+                               guess=self._last.theta, t=t, check=False)
         self._last = _Cache(pose, theta)
         return pose, theta
 
@@ -153,27 +160,31 @@ class Simulator:
         state = platform_state_from_twist(self.robot, pose, y[7:13], np.zeros(6))
         return np.asarray(self.wrench(t, state), dtype=float)
 
-    def efforts(self, t: float, theta: Array, twist: Array, jac: Jacobians) -> Array:
+    def efforts(self, t: float, theta: Array, twist: Array, T_inv: Array) -> Array:
         """Open-loop efforts at ``t`` plus the controller's, if any."""
         phi = np.asarray(self.phi(t), dtype=float)
         if self.controller is None:
             return phi
         q = theta[np.arange(6), self._ks]
-        return phi + np.asarray(self.controller(t, q, jac.T_inv @ twist), dtype=float)
+        return phi + np.asarray(self.controller(t, q, T_inv @ twist), dtype=float)
 
-    def accelerate(self, t: float, y: Array) -> tuple[Pose, Array, Jacobians, Array]:
-        """(pose, leg joints, Jacobians, ṫ_M) at state ``y``."""
+    def accelerate(self, t: float, y: Array) -> tuple[Pose, Array, Array, Array]:
+        """(pose, leg joints, T⁻¹, ṫ_M) at state ``y``."""
         pose, theta = self.legs(y, t)
         twist = y[7:13]
         try:
-            jac = jacobians(self.robot, theta)
+            if self.controller is None:
+                T_inv = None
+                phi = np.asarray(self.phi(t), dtype=float)
+            else:
+                T_inv = jacobians(self.robot, theta).T_inv
+                phi = self.efforts(t, theta, twist, T_inv)
+            w = self._wrench(t, pose, y)
+            w_cm = np.zeros(6) if w is None else external_wrench(self.robot, pose, w)
+            tdot, _, T_inv = self._combined.forward(pose, twist, theta, phi, w_cm)
         except np.linalg.LinAlgError:
             raise SingularConfigurationError(t, "singular configuration") from None
-        tdot, _, _, _ = forward_dynamics(self.robot, pose, twist, theta,
-                                         self.efforts(t, theta, twist, jac),
-                                         wrench=self._wrench(t, pose, y), t_s=t,
-                                         with_motion=False, jac=jac)
-        return pose, theta, jac, tdot
+        return pose, theta, T_inv, tdot
 
     def derivative(self, t: float, y: Array) -> Array:
         """dy/dt (Eq. 12.32 in the pose-twist state)."""
@@ -380,7 +391,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     rpy_prev = None
     idx = np.arange(6)
     for i, y in enumerate(ys):
-        pose, theta, jac, tdot = sim.accelerate(float(t[i]), y)
+        pose, theta, T_inv, tdot = sim.accelerate(float(t[i]), y)
         twist = y[7:13]
         st = platform_state_from_twist(robot, pose, twist, tdot)
         r = pose.rpy
@@ -389,7 +400,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
         rpy_prev = r
         xyz[i], rpy[i] = pose.p, r
         omega[i], v[i], domega[i], a[i] = st.omega, st.v, st.domega, st.a
-        q[i], qd[i], theta_all[i] = theta[idx, sim._ks], jac.T_inv @ twist, theta
+        q[i], qd[i], theta_all[i] = theta[idx, sim._ks], T_inv @ twist, theta
         err = max(np.linalg.norm(leg.closure_error(th, robot.tip_target(leg, pose)))
                   for leg, th in zip(robot.legs, theta))
         sim.closure_error = max(sim.closure_error, float(err))

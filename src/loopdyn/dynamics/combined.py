@@ -1,0 +1,93 @@
+"""One-sample kinematics and forward dynamics on the combined model of the six legs.
+
+The same equations as :func:`loopdyn.dynamics.parallel.forward_dynamics`, with the
+Pinocchio work done by a handful of calls on :class:`loopdyn.model.legs.LegsModel`
+(one frame placement pass and one joint-Jacobian pass per Newton step of the leg
+inverse kinematics; one joint-Jacobian, one Jacobian-time-variation, one RNEA and one
+CRBA pass per evaluation) and the linear algebra stacked over the legs. This is what
+the simulator evaluates at every step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.legs import LegsModel
+from ..model.robot import ParallelRobot
+from ..spatial import Array, Pose, cross, skew
+
+
+class CombinedDynamics:
+    """Scratch space and index maps for one robot (not thread-safe)."""
+
+    def __init__(self, robot: ParallelRobot) -> None:
+        self.robot = robot
+        self.legs = LegsModel(robot)
+        self.ends = [leg.end_in_platform for leg in robot.legs]
+        self.ks = np.array([leg.k for leg in robot.legs])
+        self.cols = [slice(6 * j, 6 * j + 6) for j in range(6)]
+
+    def solve_legs(self, pose: Pose, guess: Array, *, tol: float = 1e-12, max_iter: int = 8
+                   ) -> Array | None:
+        """Leg joints (6, 6) closing every loop at ``pose`` by Newton's method from
+        ``guess`` (all legs at once), or ``None`` if it does not converge."""
+        model, data = self.legs.model, self.legs.data
+        P = pin.SE3(np.array(pose.R), np.array(pose.p))
+        targets = [P * e for e in self.ends]
+        q = np.array(guess, dtype=float).ravel()
+        tips, cols = self.legs.tip_frames, self.cols
+        for _ in range(max_iter):
+            pin.framesForwardKinematics(model, data, q)
+            err = np.concatenate([pin.log6(data.oMf[f].actInv(T)).vector
+                                  for f, T in zip(tips, targets)])
+            pin.computeJointJacobians(model, data, q)
+            Js = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL)[:, c]
+                           for f, c in zip(tips, cols)])
+            try:
+                dq = np.linalg.solve(Js, err.reshape(6, 6, 1))[..., 0].ravel()
+            except np.linalg.LinAlgError:
+                return None
+            q = q + dq
+            if np.abs(err).max() < tol:  # the step just taken polishes to round-off
+                return q.reshape(6, 6)
+        return None
+
+    def forward(self, pose: Pose, twist: Array, theta: Array, phi: Array,
+                wrench_cm: Array) -> tuple[Array, Array, Array]:
+        """(ṫ_M, J_J⁻¹ (6, 6, 6), T⁻¹) under efforts φ and the external wrench w^W at C_M
+        ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``."""
+        robot = self.robot
+        model, data = self.legs.model, self.legs.data
+        q = theta.ravel()
+        R = pose.R
+        c = pose.p + R @ robot.com
+        Jw = pin.computeJointJacobians(model, data, q).reshape(6, 6, 6).transpose(1, 0, 2)
+        J = np.empty((6, 6, 6))
+        J[:, :3] = Jw[:, 3:]
+        J[:, 3:] = Jw[:, :3] - skew(c) @ Jw[:, 3:]  # ċ = v_o + ω × c
+        J_inv = np.linalg.inv(J)
+        T_inv = J_inv[np.arange(6), self.ks, :]
+        T = np.linalg.inv(T_inv)
+        th_d = J_inv @ twist
+        dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
+        spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
+        w, c_dot = twist[:3], twist[3:]
+        drift = np.empty((6, 6))
+        drift[:, :3] = spatial[:, 3:]
+        drift[:, 3:] = spatial[:, :3] + spatial[:, 3:] @ skew(c) + cross(w, c_dot)
+        th_dd0 = np.einsum("jab,jb->ja", J_inv, -drift)
+        tau = pin.rnea(model, data, q, th_d.ravel(), th_dd0.ravel()) + self.legs.damping * \
+            th_d.ravel()
+        Ic = R @ robot.inertia @ R.T
+        w_plat = np.concatenate([cross(w, Ic @ w), -robot.mass * robot.gravity]) - wrench_cm
+        w_plat += np.einsum("jba,jb->a", J_inv, tau.reshape(6, 6))
+        bias = T.T @ w_plat
+        M_legs = pin.crba(model, data, q)
+        L = J_inv @ T
+        blocks = np.array([M_legs[cc, cc] for cc in self.cols])
+        MM = np.zeros((6, 6))
+        MM[:3, :3], MM[3:, 3:] = Ic, robot.mass * np.eye(3)
+        M = T.T @ MM @ T + np.einsum("jba,jbc,jcd->ad", L, blocks, L)  # Eq. 12.27a
+        tdot = T @ np.linalg.solve(0.5 * (M + M.T), np.asarray(phi, float) - bias)
+        return tdot, J_inv, T_inv
