@@ -382,28 +382,48 @@ def _hermite(t0: float, y0: Array, f0: Array, t1: float, y1: Array, f1: Array
 
 def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError | None,
             t_end: float) -> SimulationResult:
+    """The outputs, evaluated for all output times at once (batched path)."""
+    from .dynamics.batched import forward_batch
+
     robot = sim.robot
     n = len(ys)
-    xyz, rpy = np.empty((n, 3)), np.empty((n, 3))
-    omega, v, domega, a = (np.empty((n, 3)) for _ in range(4))
-    q, qd = np.empty((n, 6)), np.empty((n, 6))
-    theta_all = np.empty((n, 6, 6))
-    rpy_prev = None
-    idx = np.arange(6)
-    for i, y in enumerate(ys):
-        pose, theta, T_inv, tdot = sim.accelerate(float(t[i]), y)
-        twist = y[7:13]
-        st = platform_state_from_twist(robot, pose, twist, tdot)
-        r = pose.rpy
-        if rpy_prev is not None:  # keep angles continuous (unwrapped)
-            r = rpy_prev + np.angle(np.exp(1j * (r - rpy_prev)))
-        rpy_prev = r
-        xyz[i], rpy[i] = pose.p, r
-        omega[i], v[i], domega[i], a[i] = st.omega, st.v, st.domega, st.a
-        q[i], qd[i], theta_all[i] = theta[idx, sim._ks], T_inv @ twist, theta
-        err = max(np.linalg.norm(leg.closure_error(th, robot.tip_target(leg, pose)))
-                  for leg, th in zip(robot.legs, theta))
-        sim.closure_error = max(sim.closure_error, float(err))
-    traj = Trajectory(t, xyz, rpy, omega, v, domega, a, source="simulation") if n else None
-    return SimulationResult(traj, q, qd, theta_all, stopped, sim.closure_error,
-                            sim.evaluations, t_end)
+    if n == 0:
+        return SimulationResult(None, np.empty((0, 6)), np.empty((0, 6)), np.empty((0, 6, 6)),
+                                stopped, sim.closure_error, sim.evaluations, t_end)
+    Y = np.array(ys)
+    quat = Y[:, 3:7] / np.linalg.norm(Y[:, 3:7], axis=1)[:, None]
+    R = np.array([np.array(pin.Quaternion(qq[3], qq[0], qq[1], qq[2]).toRotationMatrix())
+                  for qq in quat])
+    r = R @ robot.com
+    p = Y[:, 0:3] - r
+    tw = Y[:, 7:13]
+    phi_t = np.array([np.asarray(sim.phi(s), dtype=float) for s in t])
+    if sim.controller is not None:
+        def phi(q: Array, qd: Array) -> Array:
+            return phi_t + np.array([sim.controller(float(s), qq, dd)
+                                     for s, qq, dd in zip(t, q, qd)])
+    else:
+        phi = phi_t
+    wrench = None
+    if sim.wrench is not None:
+        wrench = np.array([np.asarray(sim._wrench(float(s), Pose(pp, RR), y), dtype=float)
+                           for s, pp, RR, y in zip(t, p, R, Y)])
+    out = forward_batch(robot, t, R, p, tw, phi, wrench=wrench)
+    w, dw = tw[:, :3], out["tdot"][:, :3]
+    v = tw[:, 3:] - np.cross(w, r)
+    a = out["tdot"][:, 3:] - np.cross(dw, r) - np.cross(w, np.cross(w, r))
+    rpy = np.unwrap(np.column_stack([np.arctan2(R[:, 2, 1], R[:, 2, 2]),
+                                     np.arctan2(-R[:, 2, 0], np.hypot(R[:, 0, 0], R[:, 1, 0])),
+                                     np.arctan2(R[:, 1, 0], R[:, 0, 0])]), axis=0)
+    # the loop closure, measured on the combined legs model at every output
+    legs = sim._combined.legs
+    for i in range(n):
+        pin.framesForwardKinematics(legs.model, legs.data, out["theta"][i].ravel())
+        P = pin.SE3(R[i], p[i])
+        for f, e in zip(legs.tip_frames, sim._combined.ends):
+            err = np.linalg.norm(pin.log6(legs.data.oMf[f].actInv(P * e)).vector)
+            sim.closure_error = max(sim.closure_error, float(err))
+    traj = Trajectory(np.asarray(t, dtype=float), p, rpy, w.copy(), v, dw.copy(), a,
+                      source="simulation")
+    return SimulationResult(traj, out["q"], out["qd"], out["theta"], stopped,
+                            sim.closure_error, sim.evaluations, t_end)

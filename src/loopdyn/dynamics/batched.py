@@ -74,7 +74,7 @@ def batched_robot(robot: ParallelRobot) -> BatchedRobot:
 
 
 def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
-               first_index: int = 0, from_home: bool = False) -> Array:
+               first_index: int = 0, from_home: bool = False, checks: bool = True) -> Array:
     """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
     ``previous`` = (pose, joints) before the first sample (``from_home``: that is home,
     reached along the straight path, so no jump is looked for before the first sample)."""
@@ -101,6 +101,8 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
                             check=False)
             theta[i, newton] = th[newton]
             prev_pose, prev_theta = pose, th
+    if not checks:
+        return theta
     # continuity of the branch from sample to sample (closed forms keep the home branch;
     # a jump means a singular crossing or too coarse a sampling) and joint limits
     before = theta if from_home else np.concatenate([previous[1][None], theta], axis=0)
@@ -122,6 +124,14 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     return theta
 
 
+def _singular(J: Array, ks: Array) -> bool:
+    try:
+        np.linalg.inv(np.linalg.inv(J)[np.arange(6), ks, :])
+    except np.linalg.LinAlgError:
+        return True
+    return False
+
+
 def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega: Array,
                   v: Array, domega: Array, a: Array, *, wrench: Array | None = None,
                   max_condition: float | None = None,
@@ -129,26 +139,84 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
                   ) -> tuple[Array, Array, Array, Array, Array]:
     """Efforts for n samples at once (see the module docstring).
 
+    Args:
+        wrench: External (f, m) at the declared platform mass center, world axes: (6,)
+            for all samples or (n, 6).
     Returns:
         (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,)).
     Raises:
         WorkspaceError, JointLimitError, BranchLostError, SingularConfigurationError
         naming the sample (``first_index`` is added to the indices).
     """
+    R = rotations_from_rpy(rpy)
+    r = R @ robot.com
+    c_dot = v + np.cross(omega, r)  # twists at C_M (Eq. 12.10)
+    c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
+    core = _core(robot, t, R, np.asarray(xyz, dtype=float), np.concatenate([omega, c_dot], 1),
+                 np.concatenate([domega, c_ddot], 1), wrench=wrench,
+                 max_condition=max_condition, previous=previous, first_index=first_index)
+    b = batched_robot(robot)
+    idx = np.arange(6)
+    return (core["phi"], core["theta"][:, idx, b.ks], core["theta_d"][:, idx, b.ks],
+            core["theta"], core["cond_T"])
+
+
+def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
+                  phi: Array | Callable[[Array, Array], Array], *, wrench: Array | None = None,
+                  previous: tuple[Pose, Array] | None = None) -> dict[str, Array]:
+    """Platform accelerations ṫ_M (n, 6) under efforts φ (n, 6) at n states (poses R, p
+    and twists t_M at C_M): ṫ_M = T M⁻¹ (φ − c) as in ``forward_dynamics``, c the
+    batched recursive inverse dynamics at ṫ_M = 0 and M of Eq. 12.27a (one CRBA pass on
+    the combined legs model per sample).
+
+    ``phi`` may be a function of the actuated joints (q, q̇), each (n, 6) (feedback).
+    Joint limits and branch jumps are not checked here.
+
+    Returns:
+        A dict with ``tdot``, ``theta`` (n, 6, 6), ``q``, ``qd`` (n, 6), ``phi``.
+    """
+    n = len(t)
+    core = _core(robot, t, R, p, tw, np.zeros((n, 6)), wrench=wrench, previous=previous,
+                 checks=False)
+    b = batched_robot(robot)
+    idx = np.arange(6)
+    q, qd = core["theta"][:, idx, b.ks], core["theta_d"][:, idx, b.ks]
+    if callable(phi):
+        phi = phi(q, qd)
+    model, data = b.legs.model, b.legs.data
+    q36 = core["theta"].reshape(n, 36)
+    blocks = np.empty((n, 6, 6, 6))
+    for i in range(n):
+        M36 = pin.crba(model, data, q36[i])
+        for j in range(6):
+            blocks[i, j] = M36[6 * j:6 * j + 6, 6 * j:6 * j + 6]
+    T = core["T"]
+    L = core["J_inv"] @ T[:, None]
+    Ic = R @ robot.inertia @ R.transpose(0, 2, 1)
+    MM = np.zeros((n, 6, 6))
+    MM[:, :3, :3] = Ic
+    MM[:, 3:, 3:] = robot.mass * np.eye(3)
+    M = T.transpose(0, 2, 1) @ MM @ T + np.einsum("njba,njbc,njcd->nad", L, blocks, L)
+    M = 0.5 * (M + M.transpose(0, 2, 1))
+    qdd = np.linalg.solve(M, (np.asarray(phi, float) - core["phi"])[..., None])[..., 0]
+    return {"tdot": np.einsum("nab,nb->na", T, qdd), "theta": core["theta"], "q": q,
+            "qd": qd, "phi": np.asarray(phi, float)}
+
+
+def _core(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array, tw_dot: Array, *,
+          wrench: Array | None = None, max_condition: float | None = None,
+          previous: tuple[Pose, Array] | None = None, first_index: int = 0,
+          checks: bool = True) -> dict[str, Array]:
+    """The batched recursive path from poses and twists at C_M (angular first)."""
     from ..kinematics.jacobians import scaled_condition_batch, scaled_condition_batch_exact
 
     b = batched_robot(robot)
     model, data = b.legs.model, b.legs.data
     n = len(t)
-    R = rotations_from_rpy(rpy)
-    p = np.asarray(xyz, dtype=float)
+    omega, c_dot, domega, c_ddot = tw[:, :3], tw[:, 3:], tw_dot[:, :3], tw_dot[:, 3:]
     theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
-                       first_index=first_index, from_home=previous is None)
+                       first_index=first_index, from_home=previous is None, checks=checks)
     r = R @ robot.com
-    c_dot = v + np.cross(omega, r)  # twists at C_M (Eq. 12.10)
-    c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
-    tw = np.concatenate([omega, c_dot], axis=1)
-    tw_dot = np.concatenate([domega, c_ddot], axis=1)
     # pass 1: leg Jacobians J_J (Eq. 12.13) from the world-frame joint Jacobians: a
     # column (v_o; ω) moves C_M (at c) with ċ = v_o + ω × c; angular rows first
     Jw = np.empty((n, 6, 36))
@@ -167,11 +235,9 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
         T_inv = J_inv[:, np.arange(6), b.ks, :]
         T = np.linalg.inv(T_inv)
     except np.linalg.LinAlgError:
-        for i in range(n):
-            if np.linalg.matrix_rank(J[i].reshape(36, 6)) < 6 or min(
-                    np.linalg.svd(J[i], compute_uv=False).min(), 1.0) < 1e-14:
-                break
-        raise SingularConfigurationError(float(t[i]), "singular configuration",
+        i = next((i for i in range(n) if _singular(J[i], b.ks)), 0)
+        raise SingularConfigurationError(float(t[i]), "singular configuration (T or a leg "
+                                         "Jacobian is not invertible)",
                                          index=first_index + i) from None
     cond_T, bound_legs = scaled_condition_batch(robot, J, T, J_inv)
     if max_condition is not None:
@@ -220,14 +286,17 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     w[:, :3] = np.einsum("nab,nb->na", Ic, domega) + np.cross(omega, Iw)
     w[:, 3:] = robot.mass * (c_ddot - robot.gravity)
     if wrench is not None:
-        f, m = np.asarray(wrench[:3], float), np.asarray(wrench[3:], float)
+        W = np.broadcast_to(np.asarray(wrench, dtype=float), (n, 6))
+        f, m = W[:, :3], W[:, 3:]
         offset = R @ (robot.declared_com - robot.com)
         w[:, :3] -= m + np.cross(offset, f)
         w[:, 3:] -= f
     w += legs_wrench
     phi = np.einsum("nba,nb->na", T, w)
-    idx = np.arange(6)
-    return phi, theta[:, idx, b.ks], theta_d[:, idx, b.ks], theta, cond_T
+    return {"phi": phi, "theta": theta, "theta_d": theta_d, "J_inv": J_inv, "T": T,
+            "cond_T": cond_T}
+
+
 
 
 PARALLEL_MIN = 20_000  # samples; below this a second process costs more than it saves
