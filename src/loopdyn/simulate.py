@@ -52,7 +52,12 @@ from .errors import (
 from .inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
-from .kinematics.jacobians import jacobians, scaled_condition
+from .kinematics.jacobians import (
+    jacobians,
+    scaled_condition,
+    scaled_condition_batch,
+    scaled_condition_batch_exact,
+)
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose, cross
 
@@ -131,6 +136,9 @@ class Simulator:
         self._last = _Cache(self.robot.home, self.robot.q_home)
         self._ks = np.array([leg.k for leg in self.robot.legs])
         self._combined = CombinedDynamics(self.robot)
+        self._last_key = b""
+        self._lower = np.array([leg.lower for leg in self.robot.legs])
+        self._upper = np.array([leg.upper for leg in self.robot.legs])
 
     # --- state <-> pose ---------------------------------------------------------------
     def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
@@ -146,12 +154,16 @@ class Simulator:
         """Pose and leg joint values for state ``y``, following the branch: Newton on all
         legs at once from the last solution, or, if that fails or jumps, leg by leg with
         continuation."""
+        key = y.tobytes()
+        if key == self._last_key:
+            return self._last.pose, self._last.theta
         pose = self.pose_of(y)
         theta = self._combined.solve_legs(pose, self._last.theta)
         if theta is None or np.abs(theta - self._last.theta).max() > MAX_JUMP:
             theta = solve_legs(self.robot, pose, previous=self._last.pose,
                                guess=self._last.theta, t=t, check=False)
         self._last = _Cache(pose, theta)
+        self._last_key = key
         return pose, theta
 
     def _wrench(self, t: float, pose: Pose, y: Array) -> Array | None:
@@ -160,25 +172,17 @@ class Simulator:
         state = platform_state_from_twist(self.robot, pose, y[7:13], np.zeros(6))
         return np.asarray(self.wrench(t, state), dtype=float)
 
-    def efforts(self, t: float, theta: Array, twist: Array, T_inv: Array) -> Array:
-        """Open-loop efforts at ``t`` plus the controller's, if any."""
-        phi = np.asarray(self.phi(t), dtype=float)
-        if self.controller is None:
-            return phi
-        q = theta[np.arange(6), self._ks]
-        return phi + np.asarray(self.controller(t, q, T_inv @ twist), dtype=float)
-
     def accelerate(self, t: float, y: Array) -> tuple[Pose, Array, Array, Array]:
         """(pose, leg joints, T⁻¹, ṫ_M) at state ``y``."""
         pose, theta = self.legs(y, t)
         twist = y[7:13]
         try:
-            if self.controller is None:
-                T_inv = None
-                phi = np.asarray(self.phi(t), dtype=float)
-            else:
-                T_inv = jacobians(self.robot, theta).T_inv
-                phi = self.efforts(t, theta, twist, T_inv)
+            phi = np.asarray(self.phi(t), dtype=float)
+            if self.controller is not None:
+                ctrl, phi0 = self.controller, phi
+
+                def phi(q: Array, qd: Array) -> Array:  # type: ignore[misc]
+                    return phi0 + np.asarray(ctrl(t, q, qd), dtype=float)
             w = self._wrench(t, pose, y)
             w_cm = np.zeros(6) if w is None else external_wrench(self.robot, pose, w)
             tdot, _, T_inv = self._combined.forward(pose, twist, theta, phi, w_cm)
@@ -197,23 +201,30 @@ class Simulator:
 
     # --- events -----------------------------------------------------------------------
     def margins(self, t: float, y: Array) -> tuple[float, float, Array]:
-        """(joint-limit margin, log condition margin, theta): negative means an event."""
+        """(joint-limit margin, log condition margin, theta): negative means an event.
+        Also records the loop-closure residual at ``y``."""
         pose, theta = self.legs(y, t)
-        lim = np.inf
-        for j, leg in enumerate(self.robot.legs):
-            lim = min(lim, float(np.min(np.minimum(theta[j] - leg.lower, leg.upper - theta[j]))))
-        cond = 0.0
+        lim = float(np.min(np.minimum(theta - self._lower, self._upper - theta)))
+        cond = np.inf
         if self.max_condition is not None:
             try:
-                jac = jacobians(self.robot, theta)
-                cond_T, cond_legs = scaled_condition(self.robot, jac, self.robot.length)
-                cond = np.log(self.max_condition) - np.log(max(cond_T, cond_legs.max()))
+                J, J_inv, T, _ = self._combined.jacobians(pose, theta)
+                cond_T, bound = scaled_condition_batch(self.robot, J[None], T[None],
+                                                       J_inv[None])
+                worst = max(float(cond_T[0]), float(bound.max()))
+                if worst >= self.max_condition / 6:  # the bound is within 6x: be exact
+                    legs = scaled_condition_batch_exact(self.robot, J[None])
+                    worst = max(float(cond_T[0]), float(legs.max()))
+                cond = np.log(self.max_condition) - np.log(worst)
             except np.linalg.LinAlgError:
                 cond = -np.inf
-        for leg, q in zip(self.robot.legs, theta):
-            err = np.linalg.norm(leg.closure_error(q, self.robot.tip_target(leg, pose)))
-            self.closure_error = max(self.closure_error, float(err))
-        return lim + LIMIT_SLACK, cond if self.max_condition is not None else np.inf, theta
+        legs = self._combined.legs
+        pin.framesForwardKinematics(legs.model, legs.data, theta.ravel())
+        P = pin.SE3(np.array(pose.R), np.array(pose.p))
+        for f, e in zip(legs.tip_frames, self._combined.ends):
+            err = float(np.linalg.norm(pin.log6(legs.data.oMf[f].actInv(P * e)).vector))
+            self.closure_error = max(self.closure_error, err)
+        return lim + LIMIT_SLACK, cond, theta
 
     def event_error(self, t: float, y: Array) -> TrajectoryError:
         """The error describing why state ``y`` at ``t`` ends the run."""

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from collections.abc import Callable
+
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross, skew
@@ -53,22 +55,35 @@ class CombinedDynamics:
                 return q.reshape(6, 6)
         return None
 
-    def forward(self, pose: Pose, twist: Array, theta: Array, phi: Array,
-                wrench_cm: Array) -> tuple[Array, Array, Array]:
+    def jacobians(self, pose: Pose, theta: Array) -> tuple[Array, Array, Array, Array]:
+        """(J_J (6, 6, 6), J_J⁻¹, T, T⁻¹) at C_M, angular rows first, from one pass of
+        Pinocchio's world-frame joint Jacobians (a column (v_o; ω) moves C_M at c with
+        ċ = v_o + ω × c)."""
+        model, data = self.legs.model, self.legs.data
+        c = pose.p + pose.R @ self.robot.com
+        Jw = pin.computeJointJacobians(model, data, theta.ravel()).reshape(6, 6, 6)
+        Jw = Jw.transpose(1, 0, 2)
+        J = np.empty((6, 6, 6))
+        J[:, :3] = Jw[:, 3:]
+        J[:, 3:] = Jw[:, :3] - skew(c) @ Jw[:, 3:]
+        J_inv = np.linalg.inv(J)
+        T_inv = J_inv[np.arange(6), self.ks, :]
+        return J, J_inv, np.linalg.inv(T_inv), T_inv
+
+    def forward(self, pose: Pose, twist: Array, theta: Array,
+                phi: Array | Callable[[Array, Array], Array], wrench_cm: Array
+                ) -> tuple[Array, Array, Array]:
         """(ṫ_M, J_J⁻¹ (6, 6, 6), T⁻¹) under efforts φ and the external wrench w^W at C_M
-        ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``."""
+        ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``. ``phi``
+        may be a function of the actuated joint values and rates (q, q̇)."""
         robot = self.robot
         model, data = self.legs.model, self.legs.data
         q = theta.ravel()
         R = pose.R
         c = pose.p + R @ robot.com
-        Jw = pin.computeJointJacobians(model, data, q).reshape(6, 6, 6).transpose(1, 0, 2)
-        J = np.empty((6, 6, 6))
-        J[:, :3] = Jw[:, 3:]
-        J[:, 3:] = Jw[:, :3] - skew(c) @ Jw[:, 3:]  # ċ = v_o + ω × c
-        J_inv = np.linalg.inv(J)
-        T_inv = J_inv[np.arange(6), self.ks, :]
-        T = np.linalg.inv(T_inv)
+        _, J_inv, T, T_inv = self.jacobians(pose, theta)
+        if callable(phi):
+            phi = phi(theta[np.arange(6), self.ks], T_inv @ twist)
         th_d = J_inv @ twist
         dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
         spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
