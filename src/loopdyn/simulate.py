@@ -74,8 +74,11 @@ def _quat_from_R(R: Array) -> Array:
 
 
 def _R_from_quat(q: Array) -> Array:
-    q = q / np.linalg.norm(q)
-    return np.array(pin.Quaternion(q[3], q[0], q[1], q[2]).toRotationMatrix())
+    x, y, z, w = q / np.sqrt(q @ q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[[float], Array]:
@@ -137,6 +140,7 @@ class Simulator:
         self._ks = np.array([leg.k for leg in self.robot.legs])
         self._combined = CombinedDynamics(self.robot)
         self._last_key = b""
+        self._last_J_inv: Array | None = None
         self._lower = np.array([leg.lower for leg in self.robot.legs])
         self._upper = np.array([leg.upper for leg in self.robot.legs])
 
@@ -148,7 +152,7 @@ class Simulator:
 
     def pose_of(self, y: Array) -> Pose:
         R = _R_from_quat(y[3:7])
-        return Pose(y[0:3] - R @ self.robot.com, R)
+        return Pose.trusted(y[0:3] - R @ self.robot.com, R)
 
     def legs(self, y: Array, t: float) -> tuple[Pose, Array]:
         """Pose and leg joint values for state ``y``, following the branch: Newton on all
@@ -158,13 +162,23 @@ class Simulator:
         if key == self._last_key:
             return self._last.pose, self._last.theta
         pose = self.pose_of(y)
-        theta = self._combined.solve_legs(pose, self._last.theta)
+        theta = self._combined.solve_legs(pose, self._predict(pose))
         if theta is None or np.abs(theta - self._last.theta).max() > MAX_JUMP:
             theta = solve_legs(self.robot, pose, previous=self._last.pose,
                                guess=self._last.theta, t=t, check=False)
         self._last = _Cache(pose, theta)
         self._last_key = key
         return pose, theta
+
+    def _predict(self, pose: Pose) -> Array:
+        """First-order guess of the leg joints at ``pose`` from the last solution:
+        θ + J_J⁻¹ δξ, δξ the small twist from the last pose (rotation vector, C_M shift)."""
+        last = self._last
+        if self._last_J_inv is None:
+            return last.theta
+        dw = pin.log3(pose.R @ last.pose.R.T)
+        dc = (pose.p + pose.R @ self.robot.com) - (last.pose.p + last.pose.R @ self.robot.com)
+        return last.theta + self._last_J_inv @ np.concatenate([dw, dc])
 
     def _wrench(self, t: float, pose: Pose, y: Array) -> Array | None:
         if self.wrench is None or not callable(self.wrench):
@@ -185,7 +199,8 @@ class Simulator:
                     return phi0 + np.asarray(ctrl(t, q, qd), dtype=float)
             w = self._wrench(t, pose, y)
             w_cm = np.zeros(6) if w is None else external_wrench(self.robot, pose, w)
-            tdot, _, T_inv = self._combined.forward(pose, twist, theta, phi, w_cm)
+            tdot, J_inv, T_inv = self._combined.forward(pose, twist, theta, phi, w_cm)
+            self._last_J_inv = J_inv
         except np.linalg.LinAlgError:
             raise SingularConfigurationError(t, "singular configuration") from None
         return pose, theta, T_inv, tdot

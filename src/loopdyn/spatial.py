@@ -95,6 +95,15 @@ class Pose:
         object.__setattr__(self, "R", R)
 
     @classmethod
+    def trusted(cls, p: Vec3, R: Mat3) -> "Pose":
+        """A pose from arrays already known to be a position and a rotation (no checks;
+        for hot loops inside loopdyn)."""
+        pose = object.__new__(cls)
+        object.__setattr__(pose, "p", p)
+        object.__setattr__(pose, "R", R)
+        return pose
+
+    @classmethod
     def from_xyz_rpy(cls, xyz: Vec3, rpy: Vec3) -> "Pose":
         return cls(np.asarray(xyz, dtype=float), rotation_from_rpy(np.asarray(rpy, dtype=float)))
 

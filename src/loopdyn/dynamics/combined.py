@@ -30,10 +30,13 @@ class CombinedDynamics:
         self.ks = np.array([leg.k for leg in robot.legs])
         self.cols = [slice(6 * j, 6 * j + 6) for j in range(6)]
 
-    def solve_legs(self, pose: Pose, guess: Array, *, tol: float = 1e-12, max_iter: int = 8
+    def solve_legs(self, pose: Pose, guess: Array, *, tol: float = 1e-9, max_iter: int = 8
                    ) -> Array | None:
         """Leg joints (6, 6) closing every loop at ``pose`` by Newton's method from
-        ``guess`` (all legs at once), or ``None`` if it does not converge."""
+        ``guess`` (all legs at once), or ``None`` if it does not converge.
+
+        Newton converges quadratically: once the residual is below ``tol`` [m, rad], the
+        step then taken leaves it at round-off (about tol², checked in the tests)."""
         model, data = self.legs.model, self.legs.data
         P = pin.SE3(np.array(pose.R), np.array(pose.p))
         targets = [P * e for e in self.ends]
