@@ -25,6 +25,8 @@ def _vec(path: Path, where: str, value: Any, shape: tuple[int, ...]) -> np.ndarr
         raise InputError(path, where, f"expected numbers of shape {shape}, got {value!r}") from None
     if a.shape != shape or not np.all(np.isfinite(a)):
         raise InputError(path, where, f"expected finite numbers of shape {shape}, got {value!r}")
+    if np.abs(a).max(initial=0.0) > 1e6:
+        raise InputError(path, where, "implausibly large values (limit 1e6 in SI units)")
     return a
 
 

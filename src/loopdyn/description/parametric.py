@@ -30,6 +30,7 @@ from .schema import LegDescription, PlatformInertia, RobotDescription
 from .urdf_out import JointSpec, LinkSpec, Visual, urdf_text
 
 ARCHITECTURES = ("UPS", "RUS", "SRU")
+MAX_MAGNITUDE = 1e6  # no length [m], mass [kg] or inertia [kg·m²] of a robot is larger
 
 _TOP_KEYS = {"name", "architecture", "gravity", "source", "base", "platform", "home", "leg"}
 _ANCHOR_KEYS = {"radius", "angles_deg", "z", "points"}
@@ -92,6 +93,8 @@ class _Table:
         v = self.data[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
             raise self.error(key, f"expected a finite number, got {v!r}")
+        if abs(v) > MAX_MAGNITUDE:
+            raise self.error(key, f"implausibly large: {v!r} (limit {MAX_MAGNITUDE:g} in SI units)")
         if positive and v <= 0.0:
             raise self.error(key, f"must be positive, got {v!r}")
         if nonneg and v < 0.0:
@@ -120,6 +123,8 @@ class _Table:
             raise self.error(key, f"expected numbers of shape {shape}, got {v!r}") from None
         if a.shape != shape or not np.all(np.isfinite(a)):
             raise self.error(key, f"expected finite numbers of shape {shape}, got {v!r}")
+        if np.abs(a).max(initial=0.0) > MAX_MAGNITUDE:
+            raise self.error(key, f"implausibly large values (limit {MAX_MAGNITUDE:g} in SI units)")
         return a
 
     def range(self, key: str, default: tuple[float, float] | None = None) -> tuple[float, float]:

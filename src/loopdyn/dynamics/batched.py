@@ -101,8 +101,12 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
                             check=False)
             theta[i, newton] = th[newton]
             prev_pose, prev_theta = pose, th
+    if not np.all(np.isfinite(theta)):
+        i = int(np.argmax(~np.isfinite(theta).all(axis=(1, 2))))
+        raise WorkspaceError(float(t[i]), "the legs cannot reach the pose", index=first_index + i)
     if not checks:
         return theta
+    bad = (theta < b.lower - LIMIT_SLACK) | (theta > b.upper + LIMIT_SLACK)
     # continuity of the branch from sample to sample (closed forms keep the home branch;
     # a jump means a singular crossing or too coarse a sampling) and joint limits
     before = theta if from_home else np.concatenate([previous[1][None], theta], axis=0)
@@ -111,10 +115,10 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
         jumps = np.concatenate([[0.0], jumps])
     if np.any(jumps > 4 * MAX_JUMP):
         i = int(np.argmax(jumps > 4 * MAX_JUMP))
-        raise BranchLostError(float(t[i]), f"a leg joint jumps by {jumps[i]:.3g} from the "
-                              "previous sample: the assembly branch is lost",
-                              index=first_index + i)
-    bad = (theta < b.lower - LIMIT_SLACK) | (theta > b.upper + LIMIT_SLACK)
+        if not bad[: i + 1].any():
+            raise BranchLostError(float(t[i]), f"a leg joint jumps by {jumps[i]:.3g} from "
+                                  "the previous sample: the assembly branch is lost",
+                                  index=first_index + i)
     if bad.any():
         i, j, k = (int(v) for v in np.argwhere(bad)[0])
         leg = robot.legs[j]
@@ -208,6 +212,16 @@ def _core(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array, tw_dot:
           previous: tuple[Pose, Array] | None = None, first_index: int = 0,
           checks: bool = True) -> dict[str, Array]:
     """The batched recursive path from poses and twists at C_M (angular first)."""
+    with np.errstate(all="ignore"):  # non-finite results are caught and reported
+        return _core_unchecked(robot, t, R, p, tw, tw_dot, wrench=wrench,
+                               max_condition=max_condition, previous=previous,
+                               first_index=first_index, checks=checks)
+
+
+def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
+                    tw_dot: Array, *, wrench: Array | None, max_condition: float | None,
+                    previous: tuple[Pose, Array] | None, first_index: int,
+                    checks: bool) -> dict[str, Array]:
     from ..kinematics.jacobians import scaled_condition_batch, scaled_condition_batch_exact
 
     b = batched_robot(robot)
@@ -293,6 +307,10 @@ def _core(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array, tw_dot:
         w[:, 3:] -= f
     w += legs_wrench
     phi = np.einsum("nba,nb->na", T, w)
+    if not np.all(np.isfinite(phi)):
+        i = int(np.argmax(~np.isfinite(phi).all(axis=1)))
+        raise TrajectoryError(float(t[i]), "the efforts are not finite (velocities or "
+                              "accelerations too large)", index=first_index + i)
     return {"phi": phi, "theta": theta, "theta_d": theta_d, "J_inv": J_inv, "T": T,
             "cond_T": cond_T}
 
@@ -383,4 +401,4 @@ def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
 
 
 _ERRORS = {cls.__name__: cls for cls in (WorkspaceError, JointLimitError, BranchLostError,
-                                         SingularConfigurationError)}
+                                         SingularConfigurationError, TrajectoryError)}
