@@ -47,7 +47,6 @@ from .errors import (
     LoopdynError,
     SingularConfigurationError,
     TrajectoryError,
-    WorkspaceError,
 )
 from .inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
@@ -375,7 +374,7 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
                 t_old = solver.t
                 message = solver.step()
                 if solver.status == "failed":
-                    raise LoopdynError(f"t={solver.t:.6g} s: integration failed: {message}")
+                    raise TrajectoryError(float(solver.t), f"integration failed: {message}")
                 dense = solver.dense_output()
                 hit = check_events(t_old, solver.t, dense)
                 if hit is not None:
@@ -386,7 +385,7 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
                 if progress is not None:
                     done = int(1000 * (solver.t - span[0]) / (span[1] - span[0]))
                     progress(done, 1000)
-    except WorkspaceError as err:
+    except TrajectoryError as err:  # left the workspace, singular, integration failed
         stopped = err
         t_end = err.t
     return _result(sim, t_out[: len(ys)], ys, stopped, t_end)

@@ -97,8 +97,11 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
         prev_pose, prev_theta = previous
         for i in range(n):
             pose = Pose(p[i], R[i])
-            th = solve_legs(robot, pose, previous=prev_pose, guess=prev_theta, t=float(t[i]),
-                            check=False)
+            try:
+                th = solve_legs(robot, pose, previous=prev_pose, guess=prev_theta,
+                                t=float(t[i]), check=False)
+            except TrajectoryError as err:
+                raise err.at(first_index + i, None) from None
             theta[i, newton] = th[newton]
             prev_pose, prev_theta = pose, th
     if not np.all(np.isfinite(theta)):

@@ -131,13 +131,24 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
     if len(movable) != 6:
         raise InputError(source, f"end_frame '{end_frame}'", f"the chain from '{root}' has "
                          f"{len(movable)} movable joints, expected 6")
+    for j in robot.joints:
+        if j.origin is not None:
+            origin = np.asarray(j.origin, dtype=float)
+            if origin.shape != (4, 4) or not np.all(np.isfinite(origin)) or np.abs(
+                    origin[:3, 3]).max() > 1e6:
+                raise InputError(source, f"joint '{j.name}'", "invalid <origin> (xyz and rpy "
+                                 "take three finite numbers each)")
     joints = []
     friction = False
     for j in movable:
-        axis = np.array([1.0, 0.0, 0.0] if j.axis is None else j.axis, dtype=float)
-        norm = np.linalg.norm(axis)
+        try:
+            axis = np.array([1.0, 0.0, 0.0] if j.axis is None else j.axis, dtype=float)
+        except (TypeError, ValueError):
+            axis = np.zeros(0)
+        norm = np.linalg.norm(axis) if axis.shape == (3,) else 0.0
         if not np.isfinite(norm) or norm < 1e-9:
-            raise InputError(source, f"joint '{j.name}'", "zero or invalid axis")
+            raise InputError(source, f"joint '{j.name}'", "zero or invalid axis (three "
+                             "numbers, not all zero)")
         lower, upper = -np.inf, np.inf
         if j.type != "continuous" and j.limit is not None:
             # the URDF specification's defaults for a <limit> without lower/upper are 0
@@ -180,8 +191,14 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
         mass = _as_float(l.inertial.mass)
         inertia = np.zeros((3, 3)) if l.inertial.inertia is None else np.asarray(
             l.inertial.inertia, dtype=float)
-        if mass < 0.0 or not np.isfinite(mass):
-            raise InputError(source, f"link '{l.name}'", f"negative mass {mass}")
+        if mass < 0.0 or not np.isfinite(mass) or mass > 1e6:
+            raise InputError(source, f"link '{l.name}'", f"invalid mass {mass}")
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise InputError(source, f"link '{l.name}'", "invalid <inertia>")
+        origin = np.eye(4) if l.inertial.origin is None else np.asarray(l.inertial.origin,
+                                                                         dtype=float)
+        if origin.shape != (4, 4) or not np.all(np.isfinite(origin)):
+            raise InputError(source, f"link '{l.name}'", "invalid <inertial><origin>")
         if mass > 0.0:
             ev = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
             if ev.min() < -1e-12 * max(1.0, ev.max()) or ev[0] + ev[1] < ev[2] * (1 - 1e-6):
