@@ -7,7 +7,10 @@ and the column of the first problem. Unknown columns are ignored.
 from __future__ import annotations
 
 import csv
+import io
+import re
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,22 +61,24 @@ class Trajectory:
         return len(self.t)
 
 
+_BLANK_LINE = re.compile(r"\n[ \t]*\n(?!\Z)")  # a blank line before the end
+
+
 def _fast_table(path: Path) -> tuple[list[str], Array, int] | None:
     """(header, data, line of the first sample) by NumPy's parser, or ``None`` when the
     file needs the careful reader (which then names the problem)."""
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            text = fh.read()
-        first, sep, body = text.partition("\n")
+        with open(path, encoding="utf-8-sig") as fh:  # universal newlines: CRLF too
+            first = fh.readline()
+            body = fh.read()
         header = [c.strip() for c in next(csv.reader([first]))]
         if not header or len(set(header)) != len(header) or not body.strip():
             return None
-        lines = body.replace("\r\n", "\n").rstrip("\n").split("\n")
-        if any(not line.strip() for line in lines) or '"' in body:
+        if body.startswith("\n") or _BLANK_LINE.search(body) or '"' in body:
             return None  # blank lines or quoting: the careful reader keeps line numbers
         with warnings.catch_warnings():
             warnings.simplefilter("error")
-            data = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=float)
+            data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
     except (OSError, UnicodeDecodeError, ValueError, StopIteration, csv.Error, UserWarning):
         return None
     if data.shape[1] != len(header) or not np.all(np.isfinite(data)):
@@ -81,55 +86,101 @@ def _fast_table(path: Path) -> tuple[list[str], Array, int] | None:
     return header, data, 2
 
 
-def _read_table(path: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+def _check_block(path: Path, cells: list[list[str]], lines: list[int],
+                 names: tuple[str, ...]) -> Array:
+    """Convert one block of rows; on any problem, name the first bad cell."""
     try:
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(path, None, f"cannot read: {err}") from None
-    except csv.Error as err:
-        raise InputError(path, None, f"malformed CSV: {err}") from None
-    numbered = [(k + 1, r) for k, r in enumerate(rows) if r and any(c.strip() for c in r)]
-    if not numbered:
-        raise InputError(path, None, "empty file (expected a header row)")
-    header = [c.strip() for c in numbered[0][1]]
-    seen = set()
-    for name in header:
-        if name in seen and name:
-            raise InputError(path, "line 1", f"column '{name}' appears twice")
-        seen.add(name)
-    return header, numbered[1:]
-
-
-def _columns(path: Path, header: list[str], rows: list[tuple[int, list[str]]],
-             names: tuple[str, ...]) -> Array:
-    idx = [header.index(n) for n in names]
-    width = len(header)
-    if all(len(row) == width for _, row in rows):
-        try:  # fast path: NumPy parses the whole table; any problem -> the slow scan
-            table = np.array([row for _, row in rows], dtype=str)[:, idx]
-            out = np.char.strip(table).astype(float)
-            if np.all(np.isfinite(out)):
-                return out
-        except ValueError:
-            pass
-    out = np.empty((len(rows), len(names)))
-    for r, (line, row) in enumerate(rows):
-        if len(row) != len(header):
-            raise InputError(path, f"line {line}", f"{len(row)} fields, the header has "
-                             f"{len(header)}")
-        for c, i in enumerate(idx):
-            cell = row[i].strip()
+        out = np.char.strip(np.array(cells, dtype=str)).astype(float)
+        if np.all(np.isfinite(out)):
+            return out
+    except ValueError:
+        pass
+    for row, line in zip(cells, lines):
+        for name, raw in zip(names, row):
+            cell = raw.strip()
             try:
                 value = float(cell)
             except ValueError:
-                raise InputError(path, f"line {line}, column {names[c]}",
+                raise InputError(path, f"line {line}, column {name}",
                                  f"not a number: {cell!r}") from None
             if not np.isfinite(value):
-                raise InputError(path, f"line {line}, column {names[c]}",
+                raise InputError(path, f"line {line}, column {name}",
                                  f"not a finite number: {cell!r}")
-            out[r, c] = value
-    return out
+    raise AssertionError("unreachable: the block converted cell by cell")
+
+
+def _scan_table(path: Path, wanted: Callable[[list[str]], tuple[str, ...]],
+                block: int = 4096) -> tuple[list[str], tuple[str, ...], Array, Array]:
+    """The careful reader: row by row, stopping at the first bad row (so a large
+    malformed file fails fast). Returns (header, names read, data, file line of each row)."""
+    try:
+        fh = open(path, newline="", encoding="utf-8-sig")
+    except OSError as err:
+        raise InputError(path, None, f"cannot read: {err}") from None
+    with fh:
+        reader = csv.reader(fh)
+        try:
+            header: list[str] | None = None
+            for row in reader:
+                if row and any(c.strip() for c in row):
+                    header = [c.strip() for c in row]
+                    break
+            if header is None:
+                raise InputError(path, None, "empty file (expected a header row)")
+            seen: set[str] = set()
+            for name in header:
+                if name in seen and name:
+                    raise InputError(path, f"line {reader.line_num}",
+                                     f"column '{name}' appears twice")
+                seen.add(name)
+            names = wanted(header)
+            idx = [header.index(n) for n in names]
+            blocks, line_blocks = [], []
+            cells: list[list[str]] = []
+            lines: list[int] = []
+            for row in reader:
+                if not row or not any(c.strip() for c in row):
+                    continue
+                if len(row) != len(header):
+                    raise InputError(path, f"line {reader.line_num}", f"{len(row)} fields, "
+                                     f"the header has {len(header)}")
+                cells.append([row[i] for i in idx])
+                lines.append(reader.line_num)
+                if len(cells) == block:
+                    blocks.append(_check_block(path, cells, lines, names))
+                    line_blocks.append(np.array(lines))
+                    cells, lines = [], []
+            if cells:
+                blocks.append(_check_block(path, cells, lines, names))
+                line_blocks.append(np.array(lines))
+        except UnicodeDecodeError as err:
+            raise InputError(path, None, f"cannot read: {err}") from None
+        except csv.Error as err:
+            raise InputError(path, f"line {reader.line_num}", f"malformed CSV: {err}") from None
+    if not blocks:
+        raise InputError(path, None, "no samples after the header")
+    return header, names, np.concatenate(blocks), np.concatenate(line_blocks)
+
+
+def _load(path: Path, wanted: Callable[[list[str]], tuple[str, ...]]
+          ) -> tuple[tuple[str, ...], Array, Array]:
+    """(names read, data (n, k), file line of each row), fast path first."""
+    fast = _fast_table(path)
+    if fast is not None:
+        header, table, first = fast
+        names = wanted(header)
+        data = table[:, [header.index(n) for n in names]]
+        return names, data, first + np.arange(len(data))
+    _, names, data, lines = _scan_table(path, wanted)
+    return names, data, lines
+
+
+def _increasing(path: Path, t: Array, lines: Array) -> None:
+    dt = np.diff(t)
+    if np.any(dt <= 0.0):
+        i = int(np.argmax(dt <= 0.0)) + 1
+        raise InputError(path, f"line {int(lines[i])}", f"time t={t[i]:.9g} does not increase "
+                         f"(previous {t[i - 1]:.9g}); t must be strictly increasing")
 
 
 def _require(path: Path, header: list[str], names: tuple[str, ...], what: str) -> None:
@@ -147,29 +198,22 @@ def read_trajectory(path: str | Path) -> Trajectory:
             non-numeric or non-finite value, non-increasing time (file and line named).
     """
     path = Path(path)
-    fast = _fast_table(path)
-    if fast is not None:
-        header, table, first = fast
-        def columns(names: tuple[str, ...]) -> Array:
-            return table[:, [header.index(n) for n in names]]
-    else:
-        header, rows = _read_table(path)
-        first = rows[0][0] if rows else 2
-        def columns(names: tuple[str, ...]) -> Array:
-            return _columns(path, header, rows, names)
-    _require(path, header, POSE_COLUMNS, "required")
-    present = [c for c in DERIVATIVE_COLUMNS if c in header]
-    if present and len(present) != len(DERIVATIVE_COLUMNS):
-        _require(path, header, DERIVATIVE_COLUMNS, "derivative-group")
-    if fast is None and not rows:
-        raise InputError(path, None, "no samples after the header")
-    data = columns(POSE_COLUMNS)
+
+    def wanted(header: list[str]) -> tuple[str, ...]:
+        _require(path, header, POSE_COLUMNS, "required")
+        present = [c for c in DERIVATIVE_COLUMNS if c in header]
+        if present and len(present) != len(DERIVATIVE_COLUMNS):
+            _require(path, header, DERIVATIVE_COLUMNS, "derivative-group")
+        return POSE_COLUMNS + (DERIVATIVE_COLUMNS if present else ())
+
+    names, data, lines = _load(path, wanted)
+    _increasing(path, data[:, 0], lines)
     kw: dict[str, Array] = {}
-    if present:
-        d = columns(DERIVATIVE_COLUMNS)
+    if len(names) > len(POSE_COLUMNS):
+        d = data[:, 7:]
         kw = dict(omega=d[:, 0:3], v=d[:, 3:6], domega=d[:, 6:9], a=d[:, 9:12])
     return Trajectory(data[:, 0], data[:, 1:4], data[:, 4:7], source=str(path),
-                      first_line=first, **kw)
+                      first_line=int(lines[0]), **kw)
 
 
 @dataclass(frozen=True)
@@ -182,26 +226,20 @@ class Efforts:
 
 
 def read_efforts(path: str | Path) -> Efforts:
-    """Read an efforts CSV ``t, f1, …, f6`` (other columns ignored)."""
+    """Read an efforts CSV ``t, f1, …, f6`` (other columns ignored).
+
+    Raises:
+        InputError: as :func:`read_trajectory`.
+    """
     path = Path(path)
     names = ("t",) + tuple(f"f{i}" for i in range(1, 7))
-    fast = _fast_table(path)
-    if fast is not None:
-        header, table, first = fast
+
+    def wanted(header: list[str]) -> tuple[str, ...]:
         _require(path, header, names, "required")
-        data = table[:, [header.index(n) for n in names]]
-        line_of = lambda i: first + i  # noqa: E731
-    else:
-        header, rows = _read_table(path)
-        _require(path, header, names, "required")
-        if not rows:
-            raise InputError(path, None, "no samples after the header")
-        data = _columns(path, header, rows, names)
-        line_of = lambda i: rows[i][0]  # noqa: E731
-    dt = np.diff(data[:, 0])
-    if np.any(dt <= 0.0):
-        i = int(np.argmax(dt <= 0.0)) + 1
-        raise InputError(path, f"line {line_of(i)}", "t must be strictly increasing")
+        return names
+
+    _, data, lines = _load(path, wanted)
+    _increasing(path, data[:, 0], lines)
     return Efforts(data[:, 0], data[:, 1:], str(path))
 
 
