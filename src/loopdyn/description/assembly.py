@@ -95,6 +95,9 @@ def load_assembly(path: str | Path) -> RobotDescription:
             if not isinstance(raw[key], str) or not raw[key]:
                 raise InputError(path, f"{where}.{key}", "expected a non-empty string")
         urdf_path = (folder / raw["urdf"]).resolve()
+        if Path(raw["urdf"]).is_absolute() or not urdf_path.is_relative_to(folder.resolve()):
+            raise InputError(path, f"{where}.urdf", f"'{raw['urdf']}' is outside the "
+                             "assembly's folder (leg URDF paths are relative to it, inside it)")
         try:
             text = urdf_path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as err:
