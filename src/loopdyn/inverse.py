@@ -27,7 +27,8 @@ class InverseResult:
     """Efforts along a trajectory: ``efforts`` (n, 6) in leg order [N or N·m].
 
     ``q, qd`` are the actuated joint values and rates (n, 6); ``theta`` all leg joint
-    values (n, 6, 6); ``condition`` the scaled 2-norm condition number of T per sample.
+    values (n, 6, 6) (empty when not kept); ``condition`` the scaled 2-norm condition
+    number of T per sample.
     """
 
     t: Array
@@ -41,7 +42,8 @@ class InverseResult:
 def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
                        wrench: Array | None = None, method: str = "recursive",
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
-                       progress: Callable[[int, int], None] | None = None) -> InverseResult:
+                       progress: Callable[[int, int], None] | None = None,
+                       keep_theta: bool = True) -> InverseResult:
     """Actuator efforts for every sample of ``traj``.
 
     ``method="recursive"`` (default) is the batched recursive path of
@@ -62,7 +64,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
         try:
             phi, q, qd, theta, cond = inverse_chunks(robot, traj, wrench=wrench,
                                                      max_condition=max_condition,
-                                                     progress=progress)
+                                                     progress=progress, keep_theta=keep_theta)
         except TrajectoryError as err:
             raise err.at_source(traj.source) from None
         return InverseResult(traj.t.copy(), phi, q, qd, theta, cond)

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable
 
 import numpy as np
@@ -324,12 +325,13 @@ PARALLEL_MIN = 20_000  # samples; below this a second process costs more than it
 
 
 def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_condition,
-               chunk: int, progress=None, total: int = 0):
+               chunk: int, progress=None, total: int = 0, keep_theta: bool = True):
     """Samples [start, stop) chunk by chunk, the branch followed from home or from the
-    sample before ``start`` (which closed-form legs reproduce exactly)."""
+    sample before ``start`` (which closed-form legs reproduce exactly). Without
+    ``keep_theta`` the leg joints are not kept (an empty array is returned for them)."""
     n = stop - start
-    out = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6, 6)),
-           np.empty(n))
+    out = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
+           np.empty((n if keep_theta else 0, 6, 6)), np.empty(n))
     previous = None
     if start > 0:  # recompute the sample before the block: its joints seed the branch check
         res = inverse_batch(robot, traj.t[start - 1:start], traj.xyz[start - 1:start],
@@ -345,7 +347,8 @@ def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_co
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
                             max_condition=max_condition, previous=previous, first_index=s)
         for buf, r in zip(out, res):
-            buf[s - start:e - start] = r
+            if len(buf):
+                buf[s - start:e - start] = r
         previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
                     res[3][-1])
         if progress is not None:
@@ -356,10 +359,16 @@ def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_co
 _JOB: tuple = ()
 
 
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops the pool and reports once."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _worker(bounds: tuple[int, int]):
-    robot, traj, wrench, max_condition, chunk = _JOB
+    robot, traj, wrench, max_condition, chunk, keep_theta = _JOB
     try:
-        return "ok", _run_block(robot, traj, bounds[0], bounds[1], wrench, max_condition, chunk)
+        return "ok", _run_block(robot, traj, bounds[0], bounds[1], wrench, max_condition, chunk,
+                                keep_theta=keep_theta)
     except TrajectoryError as err:  # sent back as plain data: the class and its fields
         return "error", (type(err).__name__, err.t, err.message, err.index)
 
@@ -367,7 +376,7 @@ def _worker(bounds: tuple[int, int]):
 def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
                    max_condition: float | None = None, chunk: int = CHUNK,
                    progress: Callable[[int, int], None] | None = None,
-                   workers: int | None = None):
+                   workers: int | None = None, keep_theta: bool = True):
     """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time.
 
     With ``workers`` > 1 (default: 2 for trajectories of ``PARALLEL_MIN`` samples or more
@@ -380,14 +389,15 @@ def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
         workers = 2 if (n >= PARALLEL_MIN and (os.cpu_count() or 1) >= 2
                         and all(cf is not None for cf in b.closed)) else 1
     if workers <= 1 or any(cf is None for cf in b.closed):
-        return _run_block(robot, traj, 0, n, wrench, max_condition, chunk, progress, n)
+        return _run_block(robot, traj, 0, n, wrench, max_condition, chunk, progress, n,
+                          keep_theta)
     global _JOB
-    _JOB = (robot, traj, wrench, max_condition, chunk)
+    _JOB = (robot, traj, wrench, max_condition, chunk, keep_theta)
     edges = np.linspace(0, n, workers + 1).astype(int)
     blocks = [(int(edges[k]), int(edges[k + 1])) for k in range(workers)]
     ctx = multiprocessing.get_context("fork")
     try:
-        with ctx.Pool(workers) as pool:
+        with ctx.Pool(workers, initializer=_ignore_sigint) as pool:
             results = []
             for k, result in enumerate(pool.imap(_worker, blocks)):
                 results.append(result)

@@ -251,12 +251,16 @@ def _table_text(header: list[str], columns: list[Array]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def efforts_text(t: Array, f: Array, q: Array | None = None, qd: Array | None = None) -> str:
+def efforts_text(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
+                 extra: dict[str, Array] | None = None) -> str:
     header = ["t"] + [f"f{i}" for i in range(1, 7)]
     cols = [t[:, None], f]
     if q is not None and qd is not None:
         header += [f"q{i}" for i in range(1, 7)] + [f"qd{i}" for i in range(1, 7)]
         cols += [q, qd]
+    for name, values in (extra or {}).items():
+        header.append(name)
+        cols.append(np.asarray(values).reshape(len(t), 1))
     return _table_text(header, cols)
 
 
@@ -273,8 +277,8 @@ def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> 
 
 
 def write_efforts(path: str | Path, t: Array, f: Array, q: Array | None = None,
-                  qd: Array | None = None) -> None:
-    write_atomic(path, efforts_text(t, f, q, qd))
+                  qd: Array | None = None, extra: dict[str, Array] | None = None) -> None:
+    write_atomic(path, efforts_text(t, f, q, qd, extra))
 
 
 def write_trajectory(path: str | Path, traj: Trajectory) -> None:
