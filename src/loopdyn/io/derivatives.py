@@ -14,10 +14,11 @@ from dataclasses import replace
 
 import numpy as np
 from ..errors import InputError
-from ..spatial import euler_rate_matrix, euler_rate_matrix_dot
+from ..spatial import Array, euler_rate_matrix, euler_rate_matrix_dot
 from .csvfiles import Trajectory
 
 MIN_SAMPLES = 4
+MIN_STEP = 1e-9  # [s] smallest time step the fit accepts
 
 
 def with_derivatives(traj: Trajectory) -> Trajectory:
@@ -25,12 +26,22 @@ def with_derivatives(traj: Trajectory) -> Trajectory:
     if traj.has_derivatives:
         return traj
     from scipy.interpolate import CubicSpline  # imported here: it costs 0.3 s
+
+    dt = np.diff(traj.t)
+    if len(dt) and dt.min() < MIN_STEP:
+        i = int(np.argmin(dt)) + 1
+        raise InputError(traj.source, f"line {traj.first_line + i}", f"time step "
+                         f"{dt[i - 1]:.3g} s below {MIN_STEP:g} s: the derivative fit needs "
+                         "distinct times (or give the derivative group)")
     if len(traj) < MIN_SAMPLES:
         raise InputError(traj.source, None, f"{len(traj)} samples: the derivative fit needs "
                          f"at least {MIN_SAMPLES} (or give the derivative group)")
-    pos = CubicSpline(traj.t, traj.xyz, axis=0, bc_type="not-a-knot")
     rpy = np.unwrap(traj.rpy, axis=0)
-    ang = CubicSpline(traj.t, rpy, axis=0, bc_type="not-a-knot")
+    try:
+        pos = CubicSpline(traj.t, traj.xyz, axis=0, bc_type="not-a-knot")
+        ang = CubicSpline(traj.t, rpy, axis=0, bc_type="not-a-knot")
+    except ValueError as err:  # scipy refuses the samples: say so in loopdyn's terms
+        raise InputError(traj.source, None, f"the derivative fit failed: {err}") from None
     rd, rdd = ang(traj.t, 1), ang(traj.t, 2)
     omega = np.empty_like(rd)
     domega = np.empty_like(rd)
@@ -39,3 +50,20 @@ def with_derivatives(traj: Trajectory) -> Trajectory:
         omega[i] = E @ rd[i]
         domega[i] = E @ rdd[i] + euler_rate_matrix_dot(rpy[i], rd[i]) @ rd[i]
     return replace(traj, omega=omega, v=pos(traj.t, 1), domega=domega, a=pos(traj.t, 2))
+
+
+def spline_derivatives(t: Array, values: Array, *, source: object | None = None
+                       ) -> tuple[Array, Array]:
+    """First and second derivatives at the samples by the method above (interpolating
+    cubic spline, not-a-knot ends) for any columns ``values`` (n, k), used as given (no
+    unwrapping).
+
+    Raises:
+        InputError: Fewer than four samples.
+    """
+    from scipy.interpolate import CubicSpline
+    if len(t) < MIN_SAMPLES:
+        raise InputError(source, None, f"{len(t)} samples: the derivative fit needs at least "
+                         f"{MIN_SAMPLES} (or give the derivative group)")
+    spline = CubicSpline(t, values, axis=0, bc_type="not-a-knot")
+    return spline(t, 1), spline(t, 2)
