@@ -51,12 +51,14 @@ def _check_output(out: Path, inputs: Sequence[str | Path]) -> None:
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
+    from .cli_preview import plot_target, save_inverse_plot  # viz: --plot
     from .inverse import inverse_trajectory
     from .io.csvfiles import read_trajectory, write_efforts
     from .loading import load
 
     out = Path(args.output)
     _check_output(out, [args.trajectory, args.robot])
+    plot = plot_target(args)  # viz: --plot
     traj = read_trajectory(args.trajectory)
     robot = load(args.robot)
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
@@ -64,6 +66,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
                                 max_condition=args.max_condition,
                                 progress=_Progress("inverse", args.quiet))
     write_efforts(out, result.t, result.efforts, result.q, result.qd)
+    save_inverse_plot(plot, result, robot, traj)  # viz: --plot
     return 0
 
 
@@ -78,6 +81,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     _check_output(out, [args.efforts, args.robot])
+    from .cli_preview import plot_target, save_simulation_plot  # viz: --plot
+    plot = plot_target(args)  # viz: --plot
     efforts = read_efforts(args.efforts)
     robot = load(args.robot)
     start = None
@@ -102,6 +107,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
         extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
         write_atomic(out, trajectory_text(result.trajectory, extra))
+        save_simulation_plot(plot, result, robot, efforts)  # viz: --plot
     if result.stopped is not None:
         raise result.stopped.at_source(efforts.source)
     return 0
@@ -194,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="refuse poses whose scaled condition number exceeds this "
                      f"(default {DEFAULT_MAX_CONDITION:g})")
     inv.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
+                     "travel and platform pose against time to this PNG")  # viz
     inv.set_defaults(func=_cmd_inverse)
 
     sim = sub.add_parser("simulate", help="platform motion produced by actuator efforts "
@@ -223,6 +231,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--keep-partial", action="store_true", help="when an event stops the "
                      "run, write the trajectory up to it (the exit status is still 2)")
     sim.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sim.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
+                     "travel and platform pose against time to this PNG")  # viz
     sim.set_defaults(func=_cmd_simulate)
 
     exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
@@ -234,6 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
     info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
     info.add_argument("robot", metavar="ROBOT", help=robot_help)
     info.set_defaults(func=_cmd_info)
+    from .cli_preview import register as register_preview  # viz: loopdyn preview
+    register_preview(sub)
     return p
 
 

@@ -77,3 +77,7 @@ class SingularConfigurationError(TrajectoryError):
 
 class BranchLostError(TrajectoryError):
     """The assembly branch could not be followed continuously."""
+
+
+class PreviewError(LoopdynError):
+    """The viewer cannot be shown: its port is in use, no browser is found, …"""

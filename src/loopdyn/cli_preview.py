@@ -1,0 +1,154 @@
+"""``loopdyn preview`` and the ``--plot FILE.png`` option of ``inverse`` and ``simulate``.
+
+``register(sub)`` adds the ``preview`` subcommand to the parser of :mod:`loopdyn.cli`;
+``plot_target`` / ``save_inverse_plot`` / ``save_simulation_plot`` are what those
+commands call for ``--plot``. Every bad input raises a :class:`~loopdyn.LoopdynError`
+before anything is drawn or written (the CLI turns it into exit status 2, one line).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .errors import InputError
+
+ROBOT_HELP = ("a shipped robot (flight-simulator, seed-sru, servo-rus), a parametric .toml "
+              "file or an assembly .json file")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``preview`` subcommand."""
+    from .viz.meshcat_view import DEFAULT_PORT
+    from .viz.scene import DEFAULT_RATE
+
+    pv = sub.add_parser(
+        "preview", help="the robot (and its motion) in the browser through meshcat",
+        description="Show the robot at home, or moving along TRAJ.csv, in the browser: on a "
+        "local meshcat server (the URL is printed; Ctrl-C stops it), or as one "
+        "self-contained page with --html. The motion plays at true speed and loops; "
+        "play, pause, time scrubber and speed are under Open Controls -> Animations.")
+    pv.add_argument("robot", metavar="ROBOT", help=ROBOT_HELP)
+    pv.add_argument("trajectory", metavar="TRAJ.csv", nargs="?",
+                    help="platform trajectory CSV (default: the home pose)")
+    pv.add_argument("--efforts", metavar="EFFORTS.csv", help="efforts CSV (t, f1..f6, as "
+                    "written by inverse): actuated links coloured from low to high "
+                    "|effort| relative to the actuator limit")
+    pv.add_argument("--html", metavar="FILE", help="write one self-contained HTML page "
+                    "(opens without network; FILE#t=1.5 opens paused at t = 1.5 s) instead "
+                    "of serving")
+    pv.add_argument("--port", type=int, default=DEFAULT_PORT, help="local port of the "
+                    f"meshcat web server (default {DEFAULT_PORT})")
+    pv.add_argument("--open", action="store_true", help="open the viewer in the default "
+                    "web browser")
+    pv.add_argument("--rate", type=float, default=DEFAULT_RATE, help="animation frames "
+                    f"per second kept from the trajectory (default {DEFAULT_RATE:g})")
+    pv.add_argument("--no-loop", action="store_true", help="play the motion once")
+    pv.add_argument("--serve-for", type=float, metavar="SECONDS",
+                    help="stop serving after this long (default: until Ctrl-C)")
+    pv.add_argument("--quiet", action="store_true", help="no message but errors")
+    pv.set_defaults(func=_cmd_preview)
+
+
+def _cmd_preview(args: argparse.Namespace) -> int:
+    from .fileutil import write_atomic
+    from .io.csvfiles import read_efforts, read_trajectory
+    from .loading import load
+    from .viz.scene import build_scene
+
+    html_path = None
+    if args.html is not None:
+        html_path = Path(args.html)
+        inputs = [p for p in (args.robot, args.trajectory, args.efforts) if p]
+        for item in inputs:
+            p = Path(item)
+            if p.exists() and html_path.exists() and p.resolve() == html_path.resolve():
+                raise InputError(html_path, None, "the page is also an input; refusing "
+                                 "to overwrite")
+        folder = html_path.parent if str(html_path.parent) else Path(".")
+        if not folder.is_dir():
+            raise InputError(html_path, None, f"output folder {folder} does not exist")
+        if html_path.is_dir():
+            raise InputError(html_path, None, "is a folder, expected a file name")
+    if args.rate is not None and not args.rate > 0:
+        raise InputError(None, "--rate", f"must be positive, got {args.rate:g}")
+    if args.efforts is not None and args.trajectory is None:
+        raise InputError(args.efforts, None, "--efforts needs the trajectory TRAJ.csv they "
+                         "belong to")
+    traj = None if args.trajectory is None else read_trajectory(args.trajectory)
+    efforts = None if args.efforts is None else read_efforts(args.efforts)
+    robot = load(args.robot)
+    scene = build_scene(robot, traj, efforts, rate=args.rate)  # refuses unreachable poses
+    if html_path is not None:
+        from .viz.meshcat_view import static_html
+
+        write_atomic(html_path, static_html(scene, loop=not args.no_loop))
+        if not args.quiet:
+            print(f"wrote {html_path} (open it in a browser; no network needed)")
+        return 0
+    return _serve(scene, args)
+
+
+def _serve(scene, args: argparse.Namespace) -> int:
+    from .viz.meshcat_view import serve
+
+    served = serve(scene, port=args.port, loop=not args.no_loop, open_browser=args.open)
+    try:
+        if not args.quiet:
+            print(f"meshcat viewer of {scene.robot}: {served.url}  (Ctrl-C to stop)")
+            legend = scene.legend
+            if legend is not None:
+                print("colours of the actuated links: |effort| / actuator limit, blue 0, "
+                      "yellow 50%, red 100%, magenta above")
+            sys.stdout.flush()
+        end = None if args.serve_for is None else time.monotonic() + args.serve_for
+        while end is None or time.monotonic() < end:
+            time.sleep(0.2 if end is None else max(0.0, min(0.2, end - time.monotonic())))
+            if served.process.poll() is not None:
+                from .errors import PreviewError
+
+                raise PreviewError("the meshcat server stopped")
+    except KeyboardInterrupt:
+        pass
+    finally:
+        served.close()
+    return 0
+
+
+# --- --plot for inverse and simulate -------------------------------------------------------
+def plot_target(args: argparse.Namespace) -> Path | None:
+    """The ``--plot`` file of ``args``, checked before the run (``None`` without it).
+
+    Raises:
+        InputError: Not a .png, a missing folder, or the same file as an input or output.
+    """
+    if getattr(args, "plot", None) is None:
+        return None
+    from .viz.plots import check_png_target
+
+    path = check_png_target(args.plot)
+    for name in ("output", "trajectory", "efforts", "robot"):
+        other = getattr(args, name, None)
+        if other and Path(other).resolve() == path.resolve():
+            raise InputError(path, None, f"--plot names the same file as {name}")
+    return path
+
+
+def save_inverse_plot(path: Path | None, result, robot, traj=None) -> None:
+    """Write the figure of an ``inverse`` run to ``path`` (nothing when ``None``)."""
+    if path is None:
+        return
+    from .viz.plots import figure_inverse, save_png
+
+    save_png(figure_inverse(result, robot, traj), path)
+
+
+def save_simulation_plot(path: Path | None, result, robot, efforts=None) -> None:
+    """Write the figure of a ``simulate`` run to ``path`` (nothing when ``None``)."""
+    if path is None or result.trajectory is None:
+        return
+    from .viz.plots import figure_simulation, save_png
+
+    save_png(figure_simulation(result, robot, efforts), path)
