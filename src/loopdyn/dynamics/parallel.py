@@ -29,6 +29,7 @@ from ..errors import SingularConfigurationError
 from ..kinematics.jacobians import Jacobians, jacobians
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Mat6, Pose, Vec3, Vec6, cross, skew
+from . import noc
 
 METHODS = ("textbook", "recursive")
 
@@ -139,24 +140,29 @@ def jacobian_rates(robot: ParallelRobot, jac: Jacobians, motion: LegMotion
 
 
 def mass_matrix(robot: ParallelRobot, pose: Pose, theta: Array, jac: Jacobians) -> Mat6:
-    """M(q) of Eq. 12.27a (symmetric positive definite)."""
-    M = jac.T.T @ platform_mass_matrix(robot, pose) @ jac.T
-    for j, leg in enumerate(robot.legs):
-        M += jac.L[j].T @ leg.inertia_matrix(theta[j]) @ jac.L[j]
+    """M(q) of Eq. 12.27a (symmetric positive definite), by the shared core (noc.py):
+    the platform as a rigid body (M_M, T) and each leg in its joint space (I_J, L_J)."""
+    platform = noc.RigidBodies(platform_mass_matrix(robot, pose), jac.T)
+    legs = noc.GeneralizedBodies(np.array([leg.inertia_matrix(theta[j])
+                                           for j, leg in enumerate(robot.legs)]), jac.L)
+    M = noc.generalized_inertia(platform, legs)
     return 0.5 * (M + M.T)
 
 
 def coupling_matrix(robot: ParallelRobot, pose: Pose, omega: Vec3, jac: Jacobians,
                     motion: LegMotion) -> Mat6:
-    """N(q, q̇) of Eq. 12.27b."""
+    """N(q, q̇) of Eq. 12.27b, by the shared core (noc.py): the platform (M_M, T, Ṫ, W_M)
+    and each leg in its joint space (I_J, C_J, L_J, L̇_J)."""
     T_dot, L_dot = jacobian_rates(robot, jac, motion)
-    MM = platform_mass_matrix(robot, pose)
-    N = jac.T.T @ (MM @ T_dot + angular_velocity_matrix(omega) @ MM @ jac.T)
-    for j, leg in enumerate(robot.legs):
-        I_J = leg.inertia_matrix(motion.theta[j])
-        C_J = leg.coriolis_matrix(motion.theta[j], motion.theta_d[j])
-        N += jac.L[j].T @ (I_J @ L_dot[j] + C_J @ jac.L[j])
-    return N
+    platform = noc.RigidBodies(platform_mass_matrix(robot, pose), jac.T, T_dot,
+                               angular_velocity_matrix(omega))
+    legs = noc.GeneralizedBodies(
+        np.array([leg.inertia_matrix(motion.theta[j]) for j, leg in enumerate(robot.legs)]),
+        jac.L,
+        np.array([leg.coriolis_matrix(motion.theta[j], motion.theta_d[j])
+                  for j, leg in enumerate(robot.legs)]),
+        L_dot)
+    return noc.coriolis_matrix(platform, legs)
 
 
 def actuation_matrix(robot: ParallelRobot, jac: Jacobians) -> Mat6:
