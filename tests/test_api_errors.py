@@ -100,3 +100,36 @@ def test_descriptions_do_not_import_pinocchio_and_core_does_not_import_io_or_cli
             relative = [n for n in _imports(path) if n.startswith(".")]
             bad = [n for n in relative if n.lstrip(".").startswith(("io", "cli", "inverse"))]
             assert not bad, (path, bad)
+
+
+def _fs_text(**tables: dict) -> str:
+    """The flight simulator's parametric file with some table entries replaced."""
+    import tomllib
+
+    from helpers import toml_dumps
+
+    data = tomllib.loads(shipped_text("flight-simulator"))
+    for table, entries in tables.items():
+        data[table].update(entries)
+        if "points" in entries:
+            for key in ("radius", "angles_deg", "z"):
+                data[table].pop(key, None)
+    return toml_dumps(data)
+
+
+def test_singular_home_pose_is_refused_at_load() -> None:
+    """Six vertical, parallel legs (platform anchors right above the base ones) leave
+    the rotation about z unconstrained: T is singular at home."""
+    base = {"radius": 1.5, "angles_deg": [10.0, 110.0, 130.0, 230.0, 250.0, 350.0]}
+    text = _fs_text(platform=base, leg={"stroke": [1.0, 2.35]})
+    with pytest.raises(loopdyn.ModelError, match="home pose is singular"):
+        loopdyn.load(load_parametric("vertical.toml", text=text))
+
+
+def test_degenerate_anchors_are_refused() -> None:
+    text = _fs_text(base={"angles_deg": [10.0, 10.0, 130.0, 230.0, 250.0, 350.0]})
+    with pytest.raises(loopdyn.InputError, match="base: anchors 1 and 2 coincide"):
+        load_parametric("coincide.toml", text=text)
+    line = [[k * 0.5, 0.0, 0.0] for k in range(6)]
+    with pytest.raises(loopdyn.InputError, match="collinear"):
+        load_parametric("line.toml", text=_fs_text(base={"points": line}))

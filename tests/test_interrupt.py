@@ -15,6 +15,12 @@ from loopdyn.io.csvfiles import write_trajectory
 from loopdyn.samples import sample_trajectory
 
 
+def _default_sigint() -> None:
+    """A test run started in the background inherits SIGINT ignored; a user's terminal
+    delivers it: restore the default so that Python installs its Ctrl-C handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("samples", [15_000, 150_000])  # one process; two processes
 def test_sigint_leaves_no_output_and_exits_130(tmp_path: Path, samples: int) -> None:
@@ -28,7 +34,7 @@ def test_sigint_leaves_no_output_and_exits_130(tmp_path: Path, samples: int) -> 
                             if samples < 20_000 else
                             [sys.executable, "-m", "loopdyn", "inverse", "flight-simulator",
                              str(traj), "-o", str(out), "--quiet"],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
     time.sleep(2.0)  # start-up, reading, then well inside the computation
     assert proc.poll() is None, "the run ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)

@@ -15,11 +15,7 @@ from .kinematics.ik import solve_legs
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose
 
-DEFAULT_MAX_CONDITION = 1e4
-"""Scaled condition number of T or a leg Jacobian beyond which a pose is refused.
-
-At 1e4 a relative error of 1e-4 in the geometry or the data may change the efforts by
-order one, and the efforts of a shipped robot are some 1e3 times their home values."""
+from .kinematics.jacobians import DEFAULT_MAX_CONDITION  # noqa: E402  (re-exported)
 
 
 @dataclass(frozen=True)

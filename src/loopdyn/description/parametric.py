@@ -207,6 +207,14 @@ def load_parametric(path: str | Path, *, text: str | None = None) -> RobotDescri
     home = Pose(ht.array("xyz", (3,)), rotation_from_rpy(ht.array("rpy", (3,), [0, 0, 0])))
     leg = top.table("leg", _LEG_KEYS[arch])
     build = {"UPS": _ups_leg, "RUS": _rus_leg, "SRU": _sru_leg}[arch]
+    for table, pts in (("base", base_pts), ("platform", plat_pts)):
+        gaps = np.linalg.norm(pts[:, None] - pts[None, :], axis=2) + np.eye(6)
+        if gaps.min() < 1e-6:
+            i, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+            raise InputError(path, f"key {table}", f"anchors {i + 1} and {j + 1} coincide")
+        centred = pts - pts.mean(axis=0)
+        if np.linalg.svd(centred, compute_uv=False)[1] < 1e-6 * np.abs(centred).max():
+            raise InputError(path, f"key {table}", "the six anchors are collinear")
     legs = []
     for i in range(6):
         b, p_world = base_pts[i], home.apply(plat_pts[i])
