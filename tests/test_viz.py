@@ -8,6 +8,7 @@ kinematics at the sample times.
 from __future__ import annotations
 
 import base64
+import os
 import re
 import socket
 from pathlib import Path
@@ -255,6 +256,18 @@ def test_port_in_use_is_one_clear_line(robots, capsys: pytest.CaptureFixture[str
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
     assert f"port {port} on 127.0.0.1 is in use" in err[0] and "--port" in err[0]
+
+
+def test_a_missing_browser_is_one_clear_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    import loopdyn
+    from loopdyn.viz import browser
+
+    monkeypatch.setattr(browser, "CHROMIUM", ("no-such-browser-here",))
+    monkeypatch.setenv("PATH", os.devnull)
+    monkeypatch.delenv("LOOPDYN_CHROMIUM", raising=False)
+    with pytest.raises(loopdyn.LoopdynError, match="apt-get install chromium") as err:
+        browser.find_chromium()
+    assert "\n" not in str(err.value)
 
 
 # --- plots --------------------------------------------------------------------------------

@@ -98,10 +98,8 @@ def _serve(scene, args: argparse.Namespace) -> int:
     try:
         if not args.quiet:
             print(f"meshcat viewer of {scene.robot}: {served.url}  (Ctrl-C to stop)")
-            legend = scene.legend
-            if legend is not None:
-                print("colours of the actuated links: |effort| / actuator limit, blue 0, "
-                      "yellow 50%, red 100%, magenta above")
+            for line in legend_lines(scene):
+                print(line)
             sys.stdout.flush()
         end = None if args.serve_for is None else time.monotonic() + args.serve_for
         while end is None or time.monotonic() < end:
@@ -115,6 +113,20 @@ def _serve(scene, args: argparse.Namespace) -> int:
     finally:
         served.close()
     return 0
+
+
+def legend_lines(scene) -> list[str]:
+    """The effort colours' legend as text (the served viewer has no page to show it)."""
+    legend = scene.legend
+    if legend is None:
+        return []
+    lines = [("actuated links coloured by |effort| / actuator limit: blue 0, yellow 50%, "
+              "red 100%, magenta above")]
+    for j in range(len(legend.limits)):
+        src = "URDF <limit effort>" if legend.from_urdf[j] else "largest |f|: no URDF limit"
+        lines.append(f"  leg {j + 1}: limit {legend.limits[j]:.6g} {legend.units[j]} ({src}), "
+                     f"peak {100 * legend.peak[j]:.0f}%")
+    return lines
 
 
 # --- --plot for inverse and simulate -------------------------------------------------------
