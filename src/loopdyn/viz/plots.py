@@ -87,9 +87,9 @@ def _plot_runs(fig, axes, robot: ParallelRobot, t: Array, efforts: Array | None,
         if shown:
             far = [lim for lim in shown if lim >= 4 * max(peak, 1e-300)]
             if far:
-                note = f" (limit {far[0]:.6g} {f_unit}, off scale)"
+                note = f"; actuator limit ±{far[0]:.6g} {f_unit} is off scale"
             else:
-                note = " (dashed: actuator limit)"
+                note = "; dashed: actuator limits"
         ax_f.set_title(f"{efforts_label}{note}", fontsize=10, loc="left")
         ax_f.legend(ncol=6, fontsize=8, loc="upper right")
     else:
