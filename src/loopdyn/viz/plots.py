@@ -30,9 +30,9 @@ LEG_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")
 
 def _actuator_limits(robot: ParallelRobot) -> list[float]:
     """Effort limits of the actuated joints from the leg URDFs (0 when none)."""
-    from .scene import _urdf_visuals
+    from .scene import leg_visuals
 
-    return [_urdf_visuals(leg).effort_limit for leg in robot.legs]
+    return [leg_visuals(leg).effort_limit for leg in robot.legs]
 
 
 def _units(robot: ParallelRobot) -> tuple[str, str]:

@@ -184,12 +184,17 @@ def effort_rgb(fraction: Array) -> Array:
 
 # --- URDF visuals ----------------------------------------------------------------------
 @dataclass(frozen=True)
-class _LegVisuals:
+class LegVisuals:
+    """A leg URDF's drawable visuals per link, and its actuator's effort limit."""
+
     shapes: dict[str, tuple[Shape, ...]]  # link -> shapes (links with something drawn)
     effort_limit: float  # 0 when the URDF gives none
 
 
-def _urdf_visuals(leg: LegModel) -> _LegVisuals:
+def leg_visuals(leg: LegModel) -> LegVisuals:
+    """The ``<visual>`` shapes of every link of ``leg``'s URDF (yourdfpy), and the
+    ``<limit effort>`` of its actuated joint (0 when none); mesh visuals are skipped
+    with a warning."""
     import yourdfpy
 
     source = leg.description.urdf_path or leg.description.urdf_name
@@ -231,7 +236,7 @@ def _urdf_visuals(leg: LegModel) -> _LegVisuals:
     for j in robot.joints:
         if j.name == leg.description.actuated_joint and j.limit is not None:
             limit = float(j.limit.effort or 0.0)
-    return _LegVisuals(out, limit)
+    return LegVisuals(out, limit)
 
 
 # --- motion ------------------------------------------------------------------------------
@@ -321,7 +326,7 @@ def build_scene(robot: ParallelRobot, traj: Trajectory | None = None,
     n = len(times)
     f = None if efforts is None else _efforts_at(efforts, times, len(legs))
 
-    visuals = [_urdf_visuals(leg) for leg in legs]
+    visuals = [leg_visuals(leg) for leg in legs]
     legend = None
     frac = None
     if f is not None:
