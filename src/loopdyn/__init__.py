@@ -13,6 +13,7 @@ from .dynamics.parallel import (
 from .errors import (
     AssemblyError,
     BranchLostError,
+    InfeasiblePathError,
     InputError,
     JointLimitError,
     LoopdynError,
@@ -36,6 +37,7 @@ __all__ = [
     "AssemblyError",
     "BranchLostError",
     "Efforts",
+    "InfeasiblePathError",
     "InputError",
     "InverseResult",
     "Jacobians",

@@ -246,6 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
     info.set_defaults(func=_cmd_info)
     from .cli_preview import register as register_preview  # viz: loopdyn preview
     register_preview(sub)
+    from .cli_rolling import register as register_rolling  # loopdyn rolling
+    register_rolling(sub)
     return p
 
 

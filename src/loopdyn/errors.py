@@ -81,3 +81,7 @@ class BranchLostError(TrajectoryError):
 
 class PreviewError(LoopdynError):
     """The viewer cannot be shown: its port is in use, no browser is found, …"""
+
+
+class InfeasiblePathError(TrajectoryError):
+    """A rolling robot cannot follow the path (a differential drive moving sideways)."""

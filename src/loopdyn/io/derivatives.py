@@ -52,18 +52,28 @@ def with_derivatives(traj: Trajectory) -> Trajectory:
     return replace(traj, omega=omega, v=pos(traj.t, 1), domega=domega, a=pos(traj.t, 2))
 
 
-def spline_derivatives(t: Array, values: Array, *, source: object | None = None
-                       ) -> tuple[Array, Array]:
+def spline_derivatives(t: Array, values: Array, *, source: object | None = None,
+                       first_line: int = 2) -> tuple[Array, Array]:
     """First and second derivatives at the samples by the method above (interpolating
     cubic spline, not-a-knot ends) for any columns ``values`` (n, k), used as given (no
-    unwrapping).
+    unwrapping). ``first_line`` is the file line of sample 0, for messages.
 
     Raises:
-        InputError: Fewer than four samples.
+        InputError: Fewer than four samples, time steps below 1 ns.
     """
     from scipy.interpolate import CubicSpline
+
+    dt = np.diff(t)
+    if len(dt) and dt.min() < MIN_STEP:
+        i = int(np.argmin(dt)) + 1
+        raise InputError(source, f"line {first_line + i}", f"time step {dt[i - 1]:.3g} s "
+                         f"below {MIN_STEP:g} s: the derivative fit needs distinct times "
+                         "(or give the derivative group)")
     if len(t) < MIN_SAMPLES:
         raise InputError(source, None, f"{len(t)} samples: the derivative fit needs at least "
                          f"{MIN_SAMPLES} (or give the derivative group)")
-    spline = CubicSpline(t, values, axis=0, bc_type="not-a-knot")
+    try:
+        spline = CubicSpline(t, values, axis=0, bc_type="not-a-knot")
+    except ValueError as err:
+        raise InputError(source, None, f"the derivative fit failed: {err}") from None
     return spline(t, 1), spline(t, 2)
