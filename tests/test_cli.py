@@ -295,3 +295,33 @@ def test_failure_leaves_previous_output_untouched(tmp_path: Path,
                  str(out)]) == 2
     capsys.readouterr()
     assert out.read_text() == "precious\n"
+
+
+def test_report_condition_column(tmp_path: Path) -> None:
+    """--report-condition adds `cond`: the scaled condition number of T, here checked
+    sample by sample against the per-leg Jacobians (not the batched path)."""
+    from loopdyn.kinematics.jacobians import jacobians, scaled_condition
+
+    traj = _short_trajectory(tmp_path, "servo-rus", n=12)
+    out = tmp_path / "e.csv"
+    assert main(["inverse", "servo-rus", str(traj), "-o", str(out), "--quiet",
+                 "--report-condition"]) == 0
+    header = out.read_text().splitlines()[0].split(",")
+    assert header[-1] == "cond"
+    data = _efforts(out)
+    robot = loopdyn.load("servo-rus")
+    samples = read_trajectory(traj)
+    for i in (0, 5, 11):
+        pose = loopdyn.Pose.from_xyz_rpy(samples.xyz[i], samples.rpy[i])
+        theta = loopdyn.solve_legs(robot, pose)
+        cond = scaled_condition(robot, jacobians(robot, theta), robot.length)[0]
+        assert data[i, -1] == pytest.approx(cond, rel=1e-9)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~_umask()  # not mkstemp's 0600
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -64,8 +64,10 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
                                 max_condition=args.max_condition,
-                                progress=_Progress("inverse", args.quiet))
-    write_efforts(out, result.t, result.efforts, result.q, result.qd)
+                                progress=_Progress("inverse", args.quiet),
+                                keep_theta=plot is not None)
+    extra = {"cond": result.condition} if args.report_condition else None
+    write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
     save_inverse_plot(plot, result, robot, traj)  # viz: --plot
     return 0
 
@@ -199,6 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
                      help="refuse poses whose scaled condition number exceeds this "
                      f"(default {DEFAULT_MAX_CONDITION:g})")
+    inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
+                     "the scaled condition number of T at each sample")
     inv.add_argument("--quiet", action="store_true", help="no progress on stderr")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz

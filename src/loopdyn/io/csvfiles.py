@@ -7,10 +7,8 @@ and the column of the first problem. Unknown columns are ignored.
 from __future__ import annotations
 
 import csv
-import io
-import re
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,28 +59,30 @@ class Trajectory:
         return len(self.t)
 
 
-_BLANK_LINE = re.compile(r"\n[ \t]*\n(?!\Z)")  # a blank line before the end
-
-
 def _fast_table(path: Path) -> tuple[list[str], Array, int] | None:
     """(header, data, line of the first sample) by NumPy's parser, or ``None`` when the
-    file needs the careful reader (which then names the problem)."""
+    file needs the careful reader (which then names the problem). NumPy reads the file
+    in pieces, so a long file is never held whole as text."""
     try:
+        newlines, last = 0, b"\n"
+        with open(path, "rb") as fb:
+            for piece in iter(lambda: fb.read(1 << 22), b""):
+                newlines += piece.count(b"\n")
+                last = piece[-1:]
         with open(path, encoding="utf-8-sig") as fh:  # universal newlines: CRLF too
             first = fh.readline()
-            body = fh.read()
-        header = [c.strip() for c in next(csv.reader([first]))]
-        if not header or len(set(header)) != len(header) or not body.strip():
-            return None
-        if body.startswith("\n") or _BLANK_LINE.search(body) or '"' in body:
-            return None  # blank lines or quoting: the careful reader keeps line numbers
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
+            header = [c.strip() for c in next(csv.reader([first]))]
+            if not header or len(set(header)) != len(header):
+                return None
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                data = np.loadtxt(fh, delimiter=",", ndmin=2, dtype=float)
     except (OSError, UnicodeDecodeError, ValueError, StopIteration, csv.Error, UserWarning):
         return None
-    if data.shape[1] != len(header) or not np.all(np.isfinite(data)):
-        return None
+    rows = newlines - 1 + (last != b"\n")  # lines after the header
+    if (len(data) == 0 or len(data) != rows or data.shape[1] != len(header)
+            or not np.all(np.isfinite(data))):
+        return None  # blank lines (line numbers would shift), empty, or bad values
     return header, data, 2
 
 
@@ -243,16 +243,27 @@ def read_efforts(path: str | Path) -> Efforts:
     return Efforts(data[:, 0], data[:, 1:], str(path))
 
 
+def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
+                  ) -> Iterator[str]:
+    """The CSV text in pieces of ``rows`` rows (long tables are never held whole)."""
+    fmt = ",".join(["%.15g"] * len(header))
+    yield ",".join(header) + "\n"
+    for s in range(0, len(columns[0]), rows):
+        data = np.column_stack([c[s:s + rows] for c in columns])
+        yield "\n".join(fmt % tuple(row) for row in data.tolist()) + "\n"
+
+
 def _table_text(header: list[str], columns: list[Array]) -> str:
-    data = np.column_stack(columns)
-    fmt = ",".join(["%.15g"] * data.shape[1])
-    lines = [",".join(header)]
-    lines += [fmt % tuple(row) for row in data.tolist()]
-    return "\n".join(lines) + "\n"
+    return "".join(_table_pieces(header, columns))
 
 
 def efforts_text(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
                  extra: dict[str, Array] | None = None) -> str:
+    return "".join(_efforts_pieces(t, f, q, qd, extra))
+
+
+def _efforts_pieces(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
+                    extra: dict[str, Array] | None = None) -> Iterator[str]:
     header = ["t"] + [f"f{i}" for i in range(1, 7)]
     cols = [t[:, None], f]
     if q is not None and qd is not None:
@@ -261,7 +272,7 @@ def efforts_text(t: Array, f: Array, q: Array | None = None, qd: Array | None = 
     for name, values in (extra or {}).items():
         header.append(name)
         cols.append(np.asarray(values).reshape(len(t), 1))
-    return _table_text(header, cols)
+    return _table_pieces(header, cols)
 
 
 def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> str:
@@ -278,7 +289,7 @@ def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> 
 
 def write_efforts(path: str | Path, t: Array, f: Array, q: Array | None = None,
                   qd: Array | None = None, extra: dict[str, Array] | None = None) -> None:
-    write_atomic(path, efforts_text(t, f, q, qd, extra))
+    write_atomic(path, _efforts_pieces(t, f, q, qd, extra))
 
 
 def write_trajectory(path: str | Path, traj: Trajectory) -> None:
