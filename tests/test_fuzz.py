@@ -291,3 +291,21 @@ def test_fuzz_leg_urdf(data: st.DataObject) -> None:
         traj.write_text(_trajectory_text(name, n=4))
         _run(["inverse", str(folder / "assembly.json"), str(traj), "-o", str(out), "--quiet"],
              out, names=("robot/", "t.csv"))
+
+
+def test_large_malformed_file_is_refused_at_its_first_bad_row(tmp_path: Path) -> None:
+    """A 200,000-row trajectory with a bad cell at line 12 and another near the end:
+    the first one is named."""
+    lines = _trajectory_text("flight-simulator", n=20).splitlines()
+    rows = lines[1:]
+    body = [lines[0]] + [rows[k % len(rows)] for k in range(200_000)]
+    cells = body[11].split(",")
+    cells[2] = "oops"
+    body[11] = ",".join(cells)
+    cells = body[-5].split(",")
+    cells[3] = "nan"
+    body[-5] = ",".join(cells)
+    path = tmp_path / "big.csv"
+    path.write_text("\n".join(body) + "\n")
+    with pytest.raises(loopdyn.InputError, match=r"big.csv: line 12, column y: not a number"):
+        loopdyn.read_trajectory(path)
