@@ -2,7 +2,8 @@
 
 One run, one table: µs per sample for
   (a) the textbook path (Eqs. 12.27-12.31, M and N formed), sample by sample;
-  (b) the recursive path one sample at a time (leg IK by Newton, RNEA per leg);
+  (b) the recursive path one sample at a time (``InverseStream``: leg joints followed
+      from the previous sample, one Newton step on the combined legs model, RNEA);
   (c) the recursive path batched (loopdyn's default);
   (d) Pinocchio's closed-loop tree solved for efforts and constraint forces by Lagrange
       multipliers, per sample (the leg joint values are given to it untimed);
@@ -34,7 +35,7 @@ import pinocchio as pin
 
 import loopdyn
 from loopdyn.dynamics.batched import inverse_chunks
-from loopdyn.dynamics.parallel import PlatformState, inverse_dynamics
+from loopdyn.dynamics.combined import InverseStream
 from loopdyn.io.csvfiles import write_trajectory
 from loopdyn.model.tree import KKTInverse, build_tree
 from loopdyn.samples import sample_trajectory
@@ -102,14 +103,12 @@ def main() -> None:
         a = per_sample(lambda: loopdyn.inverse_trajectory(robot, sub, method="textbook",
                                                           max_condition=None), m)
 
+        poses_b = [loopdyn.Pose.from_xyz_rpy(sub.xyz[i], sub.rpy[i]) for i in range(m)]
+
         def one_at_a_time() -> None:
-            prev, th = robot.home, robot.q_home
+            stream = InverseStream(robot)
             for i in range(m):
-                pose = loopdyn.Pose.from_xyz_rpy(sub.xyz[i], sub.rpy[i])
-                th = loopdyn.solve_legs(robot, pose, previous=prev, guess=th)
-                st = PlatformState(pose, sub.omega[i], sub.v[i], sub.domega[i], sub.a[i])
-                inverse_dynamics(robot, st, th, method="recursive")
-                prev = pose
+                stream.step(poses_b[i], sub.omega[i], sub.v[i], sub.domega[i], sub.a[i])
 
         b = per_sample(one_at_a_time, m)
         tree = build_tree(robot)

@@ -121,3 +121,19 @@ def test_efforts_equal_the_lagrange_multiplier_solution(robots) -> None:
             u = kkt.efforts(pose, traj.omega[i], traj.v[i], traj.domega[i], traj.a[i],
                             fast.theta[i])
             assert np.abs(u - fast.efforts[i]).max() < 1e-10 * np.abs(fast.efforts).max()
+
+
+def test_inverse_stream_one_sample_at_a_time_equals_batched(robots) -> None:
+    """The control-loop path (leg joints followed sample to sample on the combined model)
+    gives the batched efforts, with a wrench too."""
+    from loopdyn.dynamics.combined import InverseStream
+
+    for name, robot in robots.items():
+        traj = _short(name, robot, 60)
+        w = np.array([5.0, -3.0, 8.0, 0.5, -0.2, 0.1]) * robot.mass
+        ref = loopdyn.inverse_trajectory(robot, traj, wrench=w).efforts
+        stream = InverseStream(robot)
+        got = np.array([stream.step(loopdyn.Pose.from_xyz_rpy(traj.xyz[i], traj.rpy[i]),
+                                    traj.omega[i], traj.v[i], traj.domega[i], traj.a[i],
+                                    wrench=w) for i in range(len(traj))])
+        assert np.abs(got - ref).max() < 1e-10 * np.abs(ref).max()

@@ -3,6 +3,7 @@
 The public names; everything else is reached by module path.
 """
 
+from .dynamics.combined import InverseStream
 from .dynamics.parallel import (
     PlatformState,
     SampleDynamics,
@@ -40,6 +41,7 @@ __all__ = [
     "InfeasiblePathError",
     "InputError",
     "InverseResult",
+    "InverseStream",
     "Jacobians",
     "JointLimitError",
     "LoopdynError",

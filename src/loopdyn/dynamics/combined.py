@@ -109,3 +109,83 @@ class CombinedDynamics:
         M = T.T @ MM @ T + np.einsum("jba,jbc,jcd->ad", L, blocks, L)  # Eq. 12.27a
         tdot = T @ np.linalg.solve(0.5 * (M + M.T), np.asarray(phi, float) - bias)
         return tdot, J_inv, T_inv
+
+    def inverse(self, pose: Pose, twist: Array, tdot: Array, theta: Array,
+                wrench_cm: Array | None = None) -> tuple[Array, Array, Array]:
+        """(φ, J_J⁻¹, T⁻¹): the recursive inverse dynamics of one sample on the combined
+        model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
+        robot = self.robot
+        model, data = self.legs.model, self.legs.data
+        q = theta.ravel()
+        R = pose.R
+        c = pose.p + R @ robot.com
+        _, J_inv, T, T_inv = self.jacobians(pose, theta)
+        th_d = J_inv @ twist
+        dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
+        spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
+        w, c_dot = twist[:3], twist[3:]
+        drift = np.empty((6, 6))
+        drift[:, :3] = spatial[:, 3:]
+        drift[:, 3:] = spatial[:, :3] + spatial[:, 3:] @ skew(c) + cross(w, c_dot)
+        th_dd = np.einsum("jab,jb->ja", J_inv, tdot[None, :] - drift)
+        tau = pin.rnea(model, data, q, th_d.ravel(), th_dd.ravel()) + self.legs.damping * \
+            th_d.ravel()
+        Ic = R @ robot.inertia @ R.T
+        w_plat = np.concatenate([Ic @ tdot[:3] + cross(w, Ic @ w),
+                                 robot.mass * (tdot[3:] - robot.gravity)])
+        if wrench_cm is not None:
+            w_plat -= wrench_cm
+        w_plat += np.einsum("jba,jb->a", J_inv, tau.reshape(6, 6))
+        return T.T @ w_plat, J_inv, T_inv
+
+
+class InverseStream:
+    """Inverse dynamics one sample at a time, for control loops: the leg joints are
+    followed from the previous sample (first-order prediction, one all-legs Newton step
+    and a polish), everything on the combined legs model.
+
+    >>> stream = InverseStream(robot)
+    >>> phi = stream.step(pose, omega, v, domega, a)   # efforts [N or N·m], leg order
+    """
+
+    def __init__(self, robot: ParallelRobot) -> None:
+        self.robot = robot
+        self.combined = CombinedDynamics(robot)
+        self.pose, self.theta = robot.home, np.array(robot.q_home)
+        self.J_inv: Array | None = None
+
+    def step(self, pose: Pose, omega: Array, v: Array, domega: Array, a: Array,
+             wrench: Array | None = None) -> Array:
+        """Efforts for this platform motion (contract terms, world axes; ``wrench`` (f, m)
+        at the declared mass center).
+
+        Raises:
+            WorkspaceError: the legs cannot follow to this pose.
+        """
+        from ..errors import WorkspaceError
+        from ..kinematics.ik import solve_legs
+
+        robot = self.robot
+        guess = self.theta
+        if self.J_inv is not None:
+            dw = pin.log3(pose.R @ self.pose.R.T)
+            dc = (pose.p + pose.R @ robot.com) - (self.pose.p + self.pose.R @ robot.com)
+            guess = self.theta + self.J_inv @ np.concatenate([dw, dc])
+        theta = self.combined.solve_legs(pose, guess)
+        if theta is None:
+            try:
+                theta = solve_legs(robot, pose, previous=self.pose, guess=self.theta,
+                                   check=False)
+            except WorkspaceError:
+                raise
+        r = pose.R @ robot.com
+        twist = np.concatenate([omega, v + cross(omega, r)])
+        tdot = np.concatenate([domega, a + cross(domega, r) + cross(omega, cross(omega, r))])
+        w_cm = None
+        if wrench is not None:
+            from .parallel import external_wrench
+
+            w_cm = external_wrench(robot, pose, np.asarray(wrench, dtype=float))
+        phi, self.J_inv, _ = self.combined.inverse(pose, twist, tdot, theta, w_cm)
+        self.pose, self.theta = pose, theta
+        return phi
