@@ -11,13 +11,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import random_state
 
 import loopdyn
 from loopdyn.dynamics import noc
 from loopdyn.dynamics import parallel as par
-
-from helpers import random_state
-
 
 # ------------------------------------------------------------------ a double pendulum
 L1, L2, M1, M2, J1, J2 = 0.7, 0.5, 2.0, 1.3, 0.08, 0.03  # [m], [kg], [kg m²] about the mass centers

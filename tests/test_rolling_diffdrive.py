@@ -72,7 +72,7 @@ def test_bodies_are_rigid_and_roll_without_slipping(rng: np.random.Generator) ->
         tp = planar.T[1] @ rates                       # platform [ω; ċ]
         omega, cdot = tp[0], tp[1:]
 
-        def v_platform(X):
+        def v_platform(X, cdot=cdot, omega=omega, C=C):
             return cdot + omega * np.array([-(X - C)[1], (X - C)[0]])
 
         assert abs(v_platform(O) @ i) < 1e-13         # no sideways slip of the axle
@@ -84,7 +84,7 @@ def test_bodies_are_rigid_and_roll_without_slipping(rng: np.random.Generator) ->
         tb = planar.T[0] @ rates                       # bracket [ω₄; ċ₄]
         w4, c4 = tb[0], tb[1:]
 
-        def v_bracket(X):
+        def v_bracket(X, c4=c4, w4=w4, C4=C4):
             return c4 + w4 * np.array([-(X - C4)[1], (X - C4)[0]])
 
         np.testing.assert_allclose(v_bracket(P), v_platform(P), atol=1e-13)
@@ -99,7 +99,7 @@ def test_bodies_are_rigid_and_roll_without_slipping(rng: np.random.Generator) ->
 
 def test_theta_rate_is_eq_12_53(rng: np.random.Generator) -> None:
     """dΘ/dt by central differences of the derived Θ(ψ) along ψ̇, against Eq. 12.53."""
-    al, de, rho, _ = _params(ROBOT)
+    al, _, rho, _ = _params(ROBOT)
     h = 1e-6
     for _, psi, rates in _states(rng):
         psi_dot = dd.Theta(ROBOT, psi)[1] @ rates
@@ -159,7 +159,9 @@ def test_inertia_body_by_body(rng: np.random.Generator) -> None:
     sigma, psi, rates = 0.3, 1.9, rng.normal(size=2)
     wheels, planar = dd.bodies(ROBOT, sigma, psi, rates)
     seed = _seed_inertia(ROBOT, psi)
-    part = lambda g, idx: sum(g.T[k].T @ g.M[k] @ g.T[k] for k in idx)  # noqa: E731
+    def part(g, idx):
+        return sum(g.T[k].T @ g.M[k] @ g.T[k] for k in idx)
+
     np.testing.assert_allclose(part(wheels, [0, 1]), seed["w"], rtol=1e-13)
     np.testing.assert_allclose(part(wheels, [2]), seed["c"], rtol=1e-13, atol=1e-18)
     np.testing.assert_allclose(part(planar, [0]), seed["b"], rtol=1e-13, atol=1e-18)
@@ -218,7 +220,7 @@ def test_coriolis_terms_body_by_body(rng: np.random.Generator) -> None:
     (the latter with θ₄ = θ̄); the platform's T₅ᵀM₅Ṫ₅ = m_p λ r² ω [[0, −1], [1, 0]],
     not zero as the seed states (its inertia contribution is constant, its Ṫ₅ is not)."""
     rb = ROBOT
-    al, de, rho, lam = _params(rb)
+    _, de, rho, lam = _params(rb)
     sigma, psi, rates = -0.4, 2.2, rng.normal(0, 3, 2)
     wheels, planar = dd.bodies(rb, sigma, psi, rates)
     for k in range(3):

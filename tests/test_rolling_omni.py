@@ -21,9 +21,9 @@ from loopdyn.rolling import (
     inverse_path,
     kinematic_path,
     load,
+    omni,
     simulate,
 )
-from loopdyn.rolling import omni
 
 ROBOT = load("omni")
 K3 = np.array([0.0, 0.0, 1.0])
@@ -65,7 +65,7 @@ def test_platform_twist_is_eqs_12_61_and_12_62(rng: np.random.Generator) -> None
     lam = ROBOT.a / (3 * ROBOT.r)
     for sigma, rates in _states(rng):
         omega, cdot = omni.platform_twist(ROBOT, sigma, rates)
-        e, f = _e_f(sigma)
+        _, f = _e_f(sigma)
         assert omega == pytest.approx(-lam * rates.sum(), abs=1e-14)                # (12.61)
         np.testing.assert_allclose(cdot, -(2 * ROBOT.a / 3) * (rates @ f)[:2], atol=1e-14)  # (12.62)
         # and Eq. 12.58 row by row: r ω + f_iᵀ ċ = −a θ̇_i
@@ -390,10 +390,9 @@ def test_nonholonomy_a_wheel_loop_moves_the_robot() -> None:
     assert kp.path.sigma[-1] == pytest.approx(0.2, abs=1e-9)
     c, sigma = np.zeros(2), 0.2
     for wheel, amount in steps:  # closed form: a rotation about c − 2r e_i
-        e = lambda s: np.array([np.cos(s + 2 * np.pi * wheel / 3), np.sin(s + 2 * np.pi * wheel / 3)])
-        q = c - 2 * rb.r * e(sigma)
+        q = c - 2 * rb.r * _e_f(sigma)[0][wheel, :2]
         sigma -= rb.lam * amount
-        c = q + 2 * rb.r * e(sigma)
+        c = q + 2 * rb.r * _e_f(sigma)[0][wheel, :2]
     np.testing.assert_allclose([kp.path.x[-1], kp.path.y[-1]], c, atol=1e-9)
     assert np.hypot(kp.path.x[-1], kp.path.y[-1]) > 0.01  # [m]: the loop moved C
 

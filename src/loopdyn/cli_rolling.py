@@ -159,7 +159,8 @@ def rolling_figure(robot, t_path: np.ndarray, x: np.ndarray, y: np.ndarray, sigm
     fig = Figure(figsize=(11, 4.8), dpi=100, layout="constrained")
     FigureCanvasAgg(fig)
     ax_path, ax_tau = fig.subplots(1, 2, width_ratios=(1, 1.3))
-    fig.suptitle(f"{robot.name} ({robot.kind}): {what}")
+    title = robot.name if robot.name == robot.kind else f"{robot.name} ({robot.kind})"
+    fig.suptitle(f"{title}: {what}")
     ax_path.plot(x, y, color="#1f77b4", lw=1.5, label="mass center C")
     span = max(float(np.ptp(x)), float(np.ptp(y)), 1e-3)
     every = max(1, len(x) // 12)

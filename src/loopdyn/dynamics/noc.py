@@ -67,7 +67,7 @@ class RigidBodies:
     def __post_init__(self) -> None:
         for name in ("M", "T", "T_dot", "W"):
             object.__setattr__(self, name, _stack(getattr(self, name), name))
-        r, k, n = self.T.shape
+        r, k, _ = self.T.shape
         if self.M.shape != (r, k, k):
             raise ValueError(f"M has shape {self.M.shape}, expected {(r, k, k)} for T {self.T.shape}")
         if self.T_dot is not None and self.T_dot.shape != self.T.shape:
@@ -99,7 +99,7 @@ class GeneralizedBodies:
     def __post_init__(self) -> None:
         for name in ("I", "L", "C", "L_dot"):
             object.__setattr__(self, name, _stack(getattr(self, name), name))
-        r, m, n = self.L.shape
+        r, m, _ = self.L.shape
         if self.I.shape != (r, m, m):
             raise ValueError(f"I has shape {self.I.shape}, expected {(r, m, m)} for L {self.L.shape}")
         if self.C is not None and self.C.shape != self.I.shape:

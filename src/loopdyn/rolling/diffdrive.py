@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..dynamics import noc
-from ..spatial import Array, skew
+from ..spatial import Array
 from .description import DiffDriveRobot
 
 K3 = np.array([0.0, 0.0, 1.0])
