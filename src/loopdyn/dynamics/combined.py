@@ -80,32 +80,16 @@ class CombinedDynamics:
         ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``. ``phi``
         may be a function of the actuated joint values and rates (q, q̇)."""
         robot = self.robot
-        model, data = self.legs.model, self.legs.data
-        q = theta.ravel()
-        R = pose.R
-        c = pose.p + R @ robot.com
-        _, J_inv, T, T_inv = self.jacobians(pose, theta)
+        jac = self.jacobians(pose, theta)
+        _, J_inv, T, T_inv = jac
         if callable(phi):
             phi = phi(theta[np.arange(6), self.ks], T_inv @ twist)
-        th_d = J_inv @ twist
-        dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
-        spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
-        w, c_dot = twist[:3], twist[3:]
-        drift = np.empty((6, 6))
-        drift[:, :3] = spatial[:, 3:]
-        drift[:, 3:] = spatial[:, :3] + spatial[:, 3:] @ skew(c) + cross(w, c_dot)
-        th_dd0 = np.einsum("jab,jb->ja", J_inv, -drift)
-        tau = pin.rnea(model, data, q, th_d.ravel(), th_dd0.ravel()) + self.legs.damping * \
-            th_d.ravel()
-        Ic = R @ robot.inertia @ R.T
-        w_plat = np.concatenate([cross(w, Ic @ w), -robot.mass * robot.gravity]) - wrench_cm
-        w_plat += np.einsum("jba,jb->a", J_inv, tau.reshape(6, 6))
-        bias = T.T @ w_plat
-        M_legs = pin.crba(model, data, q)
+        bias = self._recursive(pose, twist, np.zeros(6), theta, wrench_cm, jac)
+        M_legs = pin.crba(self.legs.model, self.legs.data, theta.ravel())
         L = J_inv @ T
         blocks = np.array([M_legs[cc, cc] for cc in self.cols])
         MM = np.zeros((6, 6))
-        MM[:3, :3], MM[3:, 3:] = Ic, robot.mass * np.eye(3)
+        MM[:3, :3], MM[3:, 3:] = pose.R @ robot.inertia @ pose.R.T, robot.mass * np.eye(3)
         M = T.T @ MM @ T + np.einsum("jba,jbc,jcd->ad", L, blocks, L)  # Eq. 12.27a
         tdot = T @ np.linalg.solve(0.5 * (M + M.T), np.asarray(phi, float) - bias)
         return tdot, J_inv, T_inv
@@ -114,12 +98,19 @@ class CombinedDynamics:
                 wrench_cm: Array | None = None) -> tuple[Array, Array, Array]:
         """(φ, J_J⁻¹, T⁻¹): the recursive inverse dynamics of one sample on the combined
         model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
+        jac = self.jacobians(pose, theta)
+        return self._recursive(pose, twist, tdot, theta, wrench_cm, jac), jac[1], jac[3]
+
+    def _recursive(self, pose: Pose, twist: Array, tdot: Array, theta: Array,
+                   wrench_cm: Array | None, jac: tuple[Array, Array, Array, Array]) -> Array:
+        """φ for the platform motion (t_M, ṫ_M): the legs' motion (Eqs. 12.17, 12.23) and
+        RNEA, the platform's Newton-Euler equation, Tᵀ."""
         robot = self.robot
         model, data = self.legs.model, self.legs.data
+        _, J_inv, T, _ = jac
         q = theta.ravel()
         R = pose.R
         c = pose.p + R @ robot.com
-        _, J_inv, T, T_inv = self.jacobians(pose, theta)
         th_d = J_inv @ twist
         dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
         spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
@@ -136,7 +127,7 @@ class CombinedDynamics:
         if wrench_cm is not None:
             w_plat -= wrench_cm
         w_plat += np.einsum("jba,jb->a", J_inv, tau.reshape(6, 6))
-        return T.T @ w_plat, J_inv, T_inv
+        return T.T @ w_plat
 
 
 class InverseStream:

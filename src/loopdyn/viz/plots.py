@@ -16,12 +16,12 @@ notebooks as they are and :func:`save_png` writes them atomically.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..fileutil import write_atomic
 from ..model.robot import ParallelRobot
 from ..spatial import Array, rpy_from_rotation
 
@@ -186,18 +186,4 @@ def check_png_target(path: str | os.PathLike[str]) -> Path:
 def save_png(fig, path: str | os.PathLike[str]) -> None:
     """Write ``fig`` as a PNG atomically (temporary file beside it, then rename)."""
     path = check_png_target(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # as an ordinary new file, not mkstemp's 0600
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    write_atomic(path, lambda fh: fig.savefig(fh, format="png"))
