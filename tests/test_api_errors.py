@@ -133,3 +133,17 @@ def test_degenerate_anchors_are_refused() -> None:
     line = [[k * 0.5, 0.0, 0.0] for k in range(6)]
     with pytest.raises(loopdyn.InputError, match="collinear"):
         load_parametric("line.toml", text=_fs_text(base={"points": line}))
+
+
+def test_branch_lost_between_samples_is_named() -> None:
+    """servo-rus rolled from +0.25 to -0.25 rad in one 0.1 s step: a crank would swing by
+    1.5 rad between two samples, too far to follow the assembly branch."""
+    robot = loopdyn.load("servo-rus")
+    traj = _poses((0.0, 0, 0, 0.15, 0, 0, 0), (0.1, 0, 0, 0.15, 0.25, 0, 0),
+                  (0.2, 0, 0, 0.15, -0.25, 0, 0))
+    with pytest.raises(loopdyn.BranchLostError, match=r"sample 3 \(t=0.2 s\): a leg joint jumps"):
+        loopdyn.inverse_trajectory(robot, traj)
+    # sampled finely, the same motion is followed without a jump
+    fine = _poses(*[(0.01 * k, 0, 0, 0.15, 0.25 * np.cos(np.pi * k / 20), 0, 0)
+                    for k in range(21)])
+    assert np.all(np.isfinite(loopdyn.inverse_trajectory(robot, fine).efforts))
