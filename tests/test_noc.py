@@ -157,6 +157,11 @@ def test_exercise_12_2_skew_symmetry_on_a_gimbal(rng: np.random.Generator) -> No
         assert np.abs(S + S.T).max() < 1e-8 * max(1.0, np.abs(C).max())
         # the power form: θ̇ᵀ C θ̇ = ½ θ̇ᵀ İ θ̇
         assert qd @ C @ qd == pytest.approx(0.5 * qd @ I_dot @ qd, abs=1e-8)
+        # the exercise's own C = ½[İ + TᵀMṪ − ṪᵀMT + Tᵀ(WM + MW)T] is this C
+        C_ex = noc.exercise_coriolis_matrix(I_dot, gimbal(q, qd))
+        S_ex = I_dot - 2 * C_ex
+        assert np.abs(S_ex + S_ex.T).max() < 1e-14
+        np.testing.assert_allclose(C_ex, C, atol=1e-8 * max(1.0, np.abs(C).max()))
 
 
 def test_gimbal_twist_rates_by_finite_differences(rng: np.random.Generator) -> None:

@@ -97,6 +97,16 @@ def test_bodies_are_rigid_and_roll_without_slipping(rng: np.random.Generator) ->
         assert (t3[:3] - w4 * K3) @ _v3(e3) == pytest.approx(Th[0] @ rates, abs=1e-13)  # θ̇₃
 
 
+def test_twist_map_protocol() -> None:
+    tm = dd.DiffDriveTwistMap(ROBOT)
+    assert isinstance(tm, noc.TwistMap)
+    state = (0.3, 1.2, np.array([1.0, -2.0]))
+    reduced = noc.reduce(tm.bodies(state), dd.dissipation(ROBOT, 1.2))
+    model = dd.model(ROBOT, *state)
+    np.testing.assert_array_equal(reduced.I, model.I)
+    np.testing.assert_array_equal(reduced.C, model.C)
+
+
 def test_theta_rate_is_eq_12_53(rng: np.random.Generator) -> None:
     """dΘ/dt by central differences of the derived Θ(ψ) along ψ̇, against Eq. 12.53."""
     al, _, rho, _ = _params(ROBOT)
@@ -258,8 +268,15 @@ def test_exercise_12_2_skew_symmetry(rng: np.random.Generator) -> None:
         I_plus, _ = _assembled(ROBOT, sigma + h * omega, psi + h * psi_dot, rates)
         I_minus, _ = _assembled(ROBOT, sigma - h * omega, psi - h * psi_dot, rates)
         _, C = _assembled(ROBOT, sigma, psi, rates)
-        S = (I_plus - I_minus) / (2 * h) - 2 * C
+        I_dot = (I_plus - I_minus) / (2 * h)
+        S = I_dot - 2 * C
         assert np.abs(S + S.T).max() < 1e-8 * max(1e-3, np.abs(C).max())
+        # the exercise's own C = ½[İ + TᵀMṪ − ṪᵀMT + Tᵀ(WM + MW)T] is this C
+        spatial, planar = dd.bodies(ROBOT, sigma, psi, rates)
+        C_ex = noc.exercise_coriolis_matrix(I_dot, spatial, planar)
+        S_ex = I_dot - 2 * C_ex
+        assert np.abs(S_ex + S_ex.T).max() < 1e-15
+        np.testing.assert_allclose(C_ex, C, atol=1e-8 * max(1e-3, np.abs(C).max()))
 
 
 def test_dissipation_is_c12_plus_theta_t_c34_theta(rng: np.random.Generator) -> None:

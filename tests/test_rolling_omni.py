@@ -192,6 +192,19 @@ def test_exercise_12_2_constant_inertia_and_skew_coriolis(rng: np.random.Generat
         I, C = _assembled(ROBOT, sigma, rates)
         np.testing.assert_allclose(I, I0, atol=1e-16)
         assert np.abs(C + C.T).max() < 1e-17
+        # the exercise's C (with İ = O) is the same matrix
+        C_ex = noc.exercise_coriolis_matrix(np.zeros((3, 3)), *omni.bodies(ROBOT, sigma, rates))
+        np.testing.assert_allclose(C_ex, C, atol=1e-17)
+
+
+def test_twist_map_protocol() -> None:
+    tm = omni.OmniTwistMap(ROBOT)
+    assert isinstance(tm, noc.TwistMap)
+    state = (0.3, np.array([1.0, -2.0, 0.5]))
+    reduced = noc.reduce(tm.bodies(state), omni.dissipation(ROBOT))
+    model = omni.model(ROBOT, *state)
+    np.testing.assert_array_equal(reduced.I, model.I)
+    np.testing.assert_array_equal(reduced.C, model.C)
 
 
 def test_wheel_relabelling_symmetry(rng: np.random.Generator) -> None:

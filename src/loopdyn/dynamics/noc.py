@@ -28,7 +28,7 @@ This module knows no legs or wheels: a robot builds its bodies at each state (a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -115,6 +115,7 @@ class GeneralizedBodies:
 Bodies = RigidBodies | GeneralizedBodies
 
 
+@runtime_checkable
 class TwistMap(Protocol):
     """What a robot gives the core: its bodies at a state (twists from the independent
     rates, their rate terms, mass matrices)."""
@@ -172,6 +173,23 @@ def coriolis_matrix(*groups: Bodies) -> Array:
                                  "matrix needs them")
             for I_J, L, C_J, Ld in zip(g.I, g.L, g.C, g.L_dot):
                 C += L.T @ (I_J @ Ld + C_J @ L)
+    return C
+
+
+def exercise_coriolis_matrix(I_dot: Array, *groups: RigidBodies) -> Array:
+    """C = ½[İ + TᵀMṪ − ṪᵀMT + Tᵀ(WM + MW)T], the form of Exercise 12.1, given İ.
+
+    İ − 2C = ṪᵀMT − TᵀMṪ − Tᵀ(WM + MW)T is skew-symmetric by construction
+    (Exercise 12.2); with İ the true rate of I it equals :func:`coriolis_matrix` (world-axes
+    M_i have Ṁ_i = W_iM_i − M_iW_i).
+    """
+    C = 0.5 * np.array(I_dot, dtype=float)
+    for g in groups:
+        if g.T_dot is None:
+            raise ValueError("RigidBodies without T_dot: the Coriolis matrix needs it")
+        W = g.W if g.W is not None else np.zeros_like(g.M)
+        for M, T, Td, Wi in zip(g.M, g.T, g.T_dot, W):
+            C += 0.5 * (T.T @ M @ Td - Td.T @ M @ T + T.T @ (Wi @ M + M @ Wi) @ T)
     return C
 
 
