@@ -57,7 +57,7 @@ def _run(argv: list[str], out: Path, *, names: str | tuple[str, ...]) -> int:
     assert len(errors) == 1, lines
     names = (names,) if isinstance(names, str) else names
     assert any(n in errors[0] for n in names), errors[0]
-    if "t.csv" in errors[0] or "traj.csv" in errors[0] or "efforts.csv" in errors[0]:
+    if ".csv:" in errors[0]:
         # a row or sample, or a problem of the whole file
         assert re.search(r"sample|line \d|t=[-0-9.e]+ s|empty file|no samples|samples:|"
                          r"at least", errors[0]), errors[0]
@@ -309,3 +309,44 @@ def test_large_malformed_file_is_refused_at_its_first_bad_row(tmp_path: Path) ->
     path.write_text("\n".join(body) + "\n")
     with pytest.raises(loopdyn.InputError, match=r"big.csv: line 12, column y: not a number"):
         loopdyn.read_trajectory(path)
+
+
+# --- rolling robots: path and torque CSVs --------------------------------------------------
+def _path_text(kind: str, n: int = 12) -> str:
+    t = np.linspace(0.0, 1.1, n)
+    if kind == "diff-drive":  # a feasible arc: heading along the velocity
+        sigma = 0.3 * t
+        x, y = np.cumsum(np.cos(sigma)) * 0.05, np.cumsum(np.sin(sigma)) * 0.05
+    else:
+        sigma, x, y = 0.2 * t, 0.3 * t**2, -0.1 * t
+    rows = ["t,x,y,sigma"] + [f"{a:.12g},{b:.12g},{c:.12g},{d:.12g}"
+                              for a, b, c, d in zip(t, x, y, sigma)]
+    return "\n".join(rows) + "\n"
+
+
+@FAST
+@given(data=st.data())
+def test_fuzz_rolling_path_csv(data: st.DataObject) -> None:
+    kind = data.draw(st.sampled_from(["omni", "diff-drive"]))
+    text = data.draw(mutated_csv(_path_text(kind)))
+    with tempfile.TemporaryDirectory() as tmp:
+        path, out = Path(tmp) / "path.csv", Path(tmp) / "torques.csv"
+        path.write_text(text, encoding="utf-8", newline="")
+        if _run(["rolling", "inverse", kind, str(path), "-o", str(out)], out,
+                names="path.csv") == 0:
+            assert np.all(np.isfinite(np.loadtxt(out, delimiter=",", skiprows=1)))
+
+
+@FAST
+@given(data=st.data())
+def test_fuzz_rolling_torques_csv(data: st.DataObject) -> None:
+    kind = data.draw(st.sampled_from(["omni", "diff-drive"]))
+    n = 3 if kind == "omni" else 2
+    rows = ["t," + ",".join(f"tau{i}" for i in range(1, n + 1))]
+    rows += [",".join(["%.3g" % (0.1 * k)] + ["0.05"] * n) for k in range(8)]
+    text = data.draw(mutated_csv("\n".join(rows) + "\n"))
+    with tempfile.TemporaryDirectory() as tmp:
+        path, out = Path(tmp) / "torques.csv", Path(tmp) / "path.csv"
+        path.write_text(text, encoding="utf-8", newline="")
+        _run(["rolling", "simulate", kind, str(path), "-o", str(out)], out,
+             names="torques.csv")
