@@ -184,3 +184,11 @@ def test_bad_simulate_inputs(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     torques.write_text("t,tau1,tau2\n0,0,0\n1,0,0\n")
     _bad(capsys, ["rolling", "simulate", "omni", str(torques), "-o", str(out)], out,
          "missing required column(s) tau3")
+    _bad(capsys, ["rolling", "simulate", "diff-drive", str(torques), "-o", str(out),
+                  "--caster-angle", "nan"], out, "--caster-angle", "must be finite")
+    torques.write_text("t,tau1,tau2\n0,1e7,0\n1,1e7,0\n")
+    _bad(capsys, ["rolling", "simulate", "diff-drive", str(torques), "-o", str(out)], out,
+         "sample 1 (t=0 s)", "implausibly large torque")
+    torques.write_text("t,tau1,tau2\n0,1e5,0\n1,1e5,0\n")  # a run-away: stopped, time named
+    _bad(capsys, ["rolling", "simulate", "diff-drive", str(torques), "-o", str(out)], out,
+         str(torques), "rad/s: the torques are far too large")

@@ -73,6 +73,13 @@ def _check_plot(args: argparse.Namespace, inputs: list[str]) -> Path | None:
     return plot
 
 
+def _finite(args: argparse.Namespace, *names: str) -> None:
+    for name in names:
+        value = getattr(args, name)
+        if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
+            raise InputError(None, "--" + name.replace("_", "-"), f"must be finite, got {value}")
+
+
 def _rates_columns(rates: np.ndarray, angles: np.ndarray, psi: np.ndarray | None
                    ) -> dict[str, np.ndarray]:
     k = rates.shape[1]
@@ -93,6 +100,9 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     out = Path(args.output)
     _check_output(out, [args.path, args.robot])
     plot = _check_plot(args, [args.path, args.robot])
+    _finite(args, "caster_angle")
+    if not args.slip_tolerance >= 0.0:
+        raise InputError(None, "--slip-tolerance", f"must not be negative, got {args.slip_tolerance}")
     robot = load_rolling(args.robot)
     path = read_path(args.path)
     result = inverse_path(robot, path, caster_angle=args.caster_angle,
@@ -117,6 +127,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(args.output)
     _check_output(out, [args.torques, args.robot])
     plot = _check_plot(args, [args.torques, args.robot])
+    _finite(args, "caster_angle", "start", "start_rates", "rate", "rtol", "atol")
     robot = load_rolling(args.robot)
     if args.start_rates is not None and len(args.start_rates) != robot.n_wheels:
         raise InputError(None, "--start-rates", f"{robot.name} has {robot.n_wheels} driven "

@@ -32,6 +32,7 @@ from .paths import PlatformPath, Torques, with_path_derivatives
 DEFAULT_CASTER_ANGLE = np.pi / 2  # [rad] caster straight behind its swivel axis
 DEFAULT_SLIP_TOLERANCE = 1e-3     # sideways speed allowed, relative to max |ċ| + (l/2)|ω|
 INTERPOLATIONS = ("cubic", "linear")
+MAX_WHEEL_RATE = 1e3              # [rad/s] ~10,000 rpm (100 m/s on a 0.1 m wheel): a run stops there
 
 
 @dataclass(frozen=True)
@@ -337,6 +338,8 @@ def simulate(robot: RollingRobot, torques: Torques | Callable[[float], Array], *
     rates0 = np.zeros(k) if start_rates is None else np.asarray(start_rates, dtype=float)
     if rates0.shape != (k,):
         raise InputError(None, "start rates", f"expected {k} wheel rates, got {rates0.size}")
+    if not np.abs(rates0).max() < MAX_WHEEL_RATE:
+        raise InputError(None, "start rates", f"at most {MAX_WHEEL_RATE:g} rad/s")
     i0 = _first_rate(robot)
     y0 = np.zeros(i0 + k + 2)
     y0[0:3] = start
@@ -347,12 +350,29 @@ def simulate(robot: RollingRobot, torques: Torques | Callable[[float], Array], *
     def rhs(time: float, y: Array) -> Array:
         return _derivative(robot, y, np.asarray(tau_of(time), dtype=float))[0]
 
+    if not np.all(np.isfinite(y0)):
+        raise InputError(None, "start", "the start pose, rates and caster angle must be finite")
+    def runaway(time: float, y: Array) -> float:
+        return MAX_WHEEL_RATE - float(np.abs(y[i0:i0 + k]).max())
+
+    runaway.terminal = True  # type: ignore[attr-defined]
     if span[1] > span[0]:
-        sol = solve_ivp(rhs, span, y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
+        with np.errstate(all="ignore"):  # a motion that is not finite is reported below
+            sol = solve_ivp(rhs, span, y0, method="DOP853", t_eval=times, rtol=rtol,
+                            atol=atol, events=runaway)
+        if sol.status == 1:
+            t_stop = float(sol.t_events[0][0])
+            raise TrajectoryError(t_stop, f"a wheel reaches {MAX_WHEEL_RATE:g} rad/s: the "
+                                  "torques are far too large for this robot")
         if sol.status != 0:
-            raise TrajectoryError(float(sol.t[-1]) if sol.t.size else span[0],
+            t_fail = np.asarray(sol.t, dtype=float)
+            raise TrajectoryError(float(t_fail[-1]) if t_fail.size else span[0],
                                   f"integration failed: {sol.message}")
         Y = sol.y.T
+        bad = ~np.isfinite(Y).all(axis=1)
+        if bad.any():
+            raise TrajectoryError(float(times[int(np.argmax(bad))]), "the motion is not finite "
+                                  "(torques far too large?)")
     else:
         Y = np.repeat(y0[None], len(times), axis=0)
     return _outputs(robot, times, Y, tau_of)

@@ -27,6 +27,7 @@ from ..spatial import Array
 
 PATH_COLUMNS = ("t", "x", "y", "sigma")
 PATH_GROUP = ("omega", "vx", "vy", "domega", "ax", "ay")
+MAX_TORQUE = 1e6  # [N m] as the descriptions' limit: no wheel motor gives more
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,19 @@ class PlatformPath:
         n = len(self.t)
         if n == 0:
             raise InputError(self.source, None, "no samples")
+        for name in ("t", "x", "y", "sigma", "omega", "v", "domega", "a"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            value = np.asarray(value, dtype=float)
+            if len(value) != n:
+                raise InputError(self.source, None, f"{name} has {len(value)} samples, t has {n}")
+            bad = ~np.isfinite(value.reshape(n, -1)).all(axis=1)
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise InputError(self.source, f"line {self.first_line + k}",
+                                 f"{name} is not finite")
+            object.__setattr__(self, name, value)
         dt = np.diff(self.t)
         if np.any(~(dt > 0.0)):
             i = int(np.argmax(~(dt > 0.0))) + 1
@@ -137,6 +151,12 @@ class Torques:
     def __post_init__(self) -> None:
         if len(self.t) == 0:
             raise InputError(self.source, None, "no samples")
+        if not (np.all(np.isfinite(self.t)) and np.all(np.isfinite(self.tau))):
+            raise InputError(self.source, None, "torques and times must be finite")
+        if np.abs(self.tau).max(initial=0.0) > MAX_TORQUE:
+            k = int(np.argmax(np.abs(self.tau).max(axis=1)))
+            raise InputError(self.source, f"sample {k + 1} (t={self.t[k]:.6g} s)",
+                             f"implausibly large torque (limit {MAX_TORQUE:g} N m)")
         if np.any(~(np.diff(self.t) > 0.0)):
             raise InputError(self.source, None, "t must be strictly increasing")
 
