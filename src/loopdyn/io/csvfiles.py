@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, TrajectoryError
 from ..fileutil import write_atomic
 from ..spatial import Array
 
@@ -162,16 +162,26 @@ def _scan_table(path: Path, wanted: Callable[[list[str]], tuple[str, ...]],
     return header, names, np.concatenate(blocks), np.concatenate(line_blocks)
 
 
+MAX_MAGNITUDE = 1e9  # SI units: no time, position, angle, rate or effort is larger
+
+
 def _load(path: Path, wanted: Callable[[list[str]], tuple[str, ...]]
           ) -> tuple[tuple[str, ...], Array, Array]:
-    """(names read, data (n, k), file line of each row), fast path first."""
+    """(names read, data (n, k), file line of each row), fast path first. Values beyond
+    ``MAX_MAGNITUDE`` are refused (they can only overflow the computations)."""
     fast = _fast_table(path)
     if fast is not None:
         header, table, first = fast
         names = wanted(header)
         data = table[:, [header.index(n) for n in names]]
-        return names, data, first + np.arange(len(data))
-    _, names, data, lines = _scan_table(path, wanted)
+        lines = first + np.arange(len(data))
+    else:
+        _, names, data, lines = _scan_table(path, wanted)
+    big = np.abs(data) > MAX_MAGNITUDE
+    if big.any():
+        i, k = (int(v) for v in np.argwhere(big)[0])
+        raise InputError(path, f"line {int(lines[i])}, column {names[k]}",
+                         f"implausibly large: {data[i, k]:.6g} (limit {MAX_MAGNITUDE:g})")
     return names, data, lines
 
 
@@ -245,7 +255,19 @@ def read_efforts(path: str | Path) -> Efforts:
 
 def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
                   ) -> Iterator[str]:
-    """The CSV text in pieces of ``rows`` rows (long tables are never held whole)."""
+    """The CSV text in pieces of ``rows`` rows (long tables are never held whole).
+
+    Raises:
+        TrajectoryError: a value is not finite (nothing is written: a wrong number is
+            worse than none); the first column is taken as the time.
+    """
+    for c in columns:
+        bad = ~np.isfinite(np.asarray(c, dtype=float).reshape(len(c), -1)).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            t = float(np.asarray(columns[0]).reshape(-1)[i])
+            raise TrajectoryError(t, "a result is not finite (inputs too large?); nothing "
+                                  "written", index=i)
     fmt = ",".join(["%.15g"] * len(header))
     yield ",".join(header) + "\n"
     for s in range(0, len(columns[0]), rows):
