@@ -275,3 +275,21 @@ def worst_urdf_tree_error(robot: loopdyn.ParallelRobot, tree: UrdfTree,
         return free_flyer_acceleration(s.pose, s.omega, s.v, ddq[:6])
 
     return _worst_platform_error(robot, rng, n_states, accelerate)
+
+
+# --------------------------------------------------------------------- command line
+def assert_refused(capsys, argv: list[str], out, *needles: str) -> str:
+    """Run ``loopdyn argv``: exit status 2, one stderr line holding every needle, no
+    output file and no temporary file left; returns the line."""
+    from loopdyn.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    assert not out.exists()
+    assert not list(out.parent.glob(f".{out.name}.*")), "temporary file left behind"
+    return lines[0]

@@ -17,6 +17,7 @@ from loopdyn.cli import main
 from loopdyn.description.shipped import shipped_text
 from loopdyn.io.csvfiles import read_trajectory, trajectory_text
 from loopdyn.samples import sample_trajectory
+from helpers import assert_refused
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -33,17 +34,7 @@ def _efforts(path: Path) -> np.ndarray:
     return np.loadtxt(path, delimiter=",", skiprows=1)
 
 
-def _bad(capsys: pytest.CaptureFixture[str], argv: list[str], out: Path, *needles: str) -> str:
-    code = main(argv)
-    err = capsys.readouterr().err
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    assert not out.exists()
-    assert not list(out.parent.glob(f".{out.name}.*")), "temporary file left behind"
-    return lines[0]
+_bad = assert_refused
 
 
 def _bad_inverse(tmp_path: Path, capsys: pytest.CaptureFixture[str], robot: str,

@@ -11,6 +11,7 @@ import pytest
 from loopdyn.cli import main
 from loopdyn.rolling import PlatformPath, inverse_path, kinematic_path, load, read_path, write_path
 from loopdyn.rolling.description import shipped_rolling_text
+from helpers import assert_refused
 
 
 def _omni_path(tmp_path: Path, n: int = 201, duration: float = 2.0) -> Path:
@@ -45,17 +46,7 @@ def _table(path: Path) -> tuple[list[str], np.ndarray]:
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
-def _bad(capsys: pytest.CaptureFixture[str], argv: list[str], out: Path, *needles: str) -> str:
-    code = main(argv)
-    err = capsys.readouterr().err
-    assert code == 2
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], lines[0]
-    assert not out.exists()
-    assert not list(out.parent.glob(f".{out.name}.*")), "temporary file left behind"
-    return lines[0]
+_bad = assert_refused
 
 
 @pytest.mark.parametrize("robot, make, wheels", [("omni", _omni_path, 3),
