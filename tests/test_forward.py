@@ -86,7 +86,8 @@ def test_round_trip_through_effort_samples(robots, tmp_path: Path) -> None:
     sim = simulate(robot, Efforts(inv.t, inv.efforts), t_out=ref.t[::50], rtol=1e-10,
                    atol=1e-12)
     pos, rot = _pose_errors(sim.trajectory, replace(ref, t=ref.t[::50], xyz=ref.xyz[::50],
-                                                    rpy=ref.rpy[::50]))
+                                                    rpy=ref.rpy[::50], omega=None, v=None,
+                                                    domega=None, a=None))
     assert pos < 1e-6 and rot < 1e-6, (pos, rot)
     np.testing.assert_allclose(sim.q, inv.q[::50], atol=1e-6)
 

@@ -22,6 +22,38 @@ POSE_COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
 DERIVATIVE_COLUMNS = ("wx", "wy", "wz", "vx", "vy", "vz", "dwx", "dwy", "dwz", "ax", "ay", "az")
 
 
+def check_samples(samples: object, fields: tuple[str, ...]) -> None:
+    """Validate a frozen dataclass of samples (``t`` first; ``source``, ``first_line``):
+    at least one sample, every given field a finite array with one row a sample (stored
+    back as float arrays), ``t`` strictly increasing.
+
+    Raises:
+        InputError: naming the source and the line of the first bad sample.
+    """
+    source, first = getattr(samples, "source"), getattr(samples, "first_line")
+    n = len(getattr(samples, "t"))
+    if n == 0:
+        raise InputError(source, None, "no samples")
+    for name in fields:
+        value = getattr(samples, name)
+        if value is None:
+            continue
+        value = np.asarray(value, dtype=float)
+        if len(value) != n:
+            raise InputError(source, None, f"{name} has {len(value)} samples, t has {n}")
+        bad = ~np.isfinite(value.reshape(n, -1)).all(axis=1)
+        if bad.any():
+            raise InputError(source, f"line {first + int(np.argmax(bad))}",
+                             f"{name} is not finite")
+        object.__setattr__(samples, name, value)
+    t = getattr(samples, "t")
+    dt = np.diff(t)
+    if np.any(~(dt > 0.0)):
+        i = int(np.argmax(~(dt > 0.0))) + 1
+        raise InputError(source, f"line {first + i}", f"time t={t[i]:.9g} does not increase "
+                         f"(previous {t[i - 1]:.9g}); t must be strictly increasing")
+
+
 @dataclass(frozen=True)
 class Trajectory:
     """Platform trajectory samples (world axes, SI; see the README conventions).
@@ -41,15 +73,7 @@ class Trajectory:
     first_line: int = 2  # file line of sample 0, for messages
 
     def __post_init__(self) -> None:
-        n = len(self.t)
-        if n == 0:
-            raise InputError(self.source, None, "no samples")
-        dt = np.diff(self.t)
-        if np.any(dt <= 0.0):
-            i = int(np.argmax(dt <= 0.0)) + 1
-            raise InputError(self.source, f"line {self.first_line + i}",
-                             f"time t={self.t[i]:.9g} does not increase (previous "
-                             f"{self.t[i - 1]:.9g}); t must be strictly increasing")
+        check_samples(self, ("t", "xyz", "rpy", "omega", "v", "domega", "a"))
 
     @property
     def has_derivatives(self) -> bool:

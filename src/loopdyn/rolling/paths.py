@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileutil import write_atomic
-from ..io.csvfiles import _increasing, _load, _require, _table_text
+from ..io.csvfiles import _increasing, _load, _require, _table_text, check_samples
 from ..io.derivatives import spline_derivatives
 from ..spatial import Array
 
@@ -47,28 +47,7 @@ class PlatformPath:
     first_line: int = 2  # file line of sample 0, for messages
 
     def __post_init__(self) -> None:
-        n = len(self.t)
-        if n == 0:
-            raise InputError(self.source, None, "no samples")
-        for name in ("t", "x", "y", "sigma", "omega", "v", "domega", "a"):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            value = np.asarray(value, dtype=float)
-            if len(value) != n:
-                raise InputError(self.source, None, f"{name} has {len(value)} samples, t has {n}")
-            bad = ~np.isfinite(value.reshape(n, -1)).all(axis=1)
-            if bad.any():
-                k = int(np.argmax(bad))
-                raise InputError(self.source, f"line {self.first_line + k}",
-                                 f"{name} is not finite")
-            object.__setattr__(self, name, value)
-        dt = np.diff(self.t)
-        if np.any(~(dt > 0.0)):
-            i = int(np.argmax(~(dt > 0.0))) + 1
-            raise InputError(self.source, f"line {self.first_line + i}",
-                             f"time t={self.t[i]:.9g} does not increase (previous "
-                             f"{self.t[i - 1]:.9g}); t must be strictly increasing")
+        check_samples(self, ("t", "x", "y", "sigma", "omega", "v", "domega", "a"))
 
     @property
     def has_derivatives(self) -> bool:
