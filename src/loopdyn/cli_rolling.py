@@ -183,7 +183,12 @@ def rolling_figure(robot, t_path: np.ndarray, x: np.ndarray, y: np.ndarray, sigm
     ax_path.quiver(x[::every], y[::every], hx, hy, angles="xy", scale_units="xy",
                    scale=12.0 / span, width=0.004, color="#d62728", label=label)
     ax_path.plot(x[:1], y[:1], "o", color="k", ms=5, label="start")
-    ax_path.set_aspect("equal", adjustable="datalim")
+    half = 0.55 * span  # a square box around the whole path, equal axes
+    cx, cy = 0.5 * (float(np.min(x)) + float(np.max(x))), 0.5 * (float(np.min(y)) + float(
+        np.max(y)))
+    ax_path.set_xlim(cx - half, cx + half)
+    ax_path.set_ylim(cy - half, cy + half)
+    ax_path.set_aspect("equal", adjustable="box")
     ax_path.set_xlabel("x [m]")
     ax_path.set_ylabel("y [m]")
     ax_path.set_title("path (world frame)")
