@@ -224,6 +224,27 @@ def _require(path: Path, header: list[str], names: tuple[str, ...], what: str) -
                          f"(header: {', '.join(header)})")
 
 
+def read_columns(path: Path, required: tuple[str, ...], group: tuple[str, ...] = ()
+                 ) -> tuple[Array, Array, bool]:
+    """The ``required`` columns (``t`` first) and, when present, the whole optional
+    ``group`` after them: (data, file line of each row, whether the group was read).
+    Time must increase strictly.
+
+    Raises:
+        InputError: as :func:`read_trajectory` (a partial group names what is missing).
+    """
+    def wanted(header: list[str]) -> tuple[str, ...]:
+        _require(path, header, required, "required")
+        present = [c for c in group if c in header]
+        if present and len(present) != len(group):
+            _require(path, header, group, "derivative-group")
+        return required + (group if present else ())
+
+    names, data, lines = _load(path, wanted)
+    _increasing(path, data[:, 0], lines)
+    return data, lines, len(names) > len(required)
+
+
 def read_trajectory(path: str | Path) -> Trajectory:
     """Read a trajectory CSV: ``t, x, y, z, roll, pitch, yaw`` and the optional group.
 
@@ -232,18 +253,9 @@ def read_trajectory(path: str | Path) -> Trajectory:
             non-numeric or non-finite value, non-increasing time (file and line named).
     """
     path = Path(path)
-
-    def wanted(header: list[str]) -> tuple[str, ...]:
-        _require(path, header, POSE_COLUMNS, "required")
-        present = [c for c in DERIVATIVE_COLUMNS if c in header]
-        if present and len(present) != len(DERIVATIVE_COLUMNS):
-            _require(path, header, DERIVATIVE_COLUMNS, "derivative-group")
-        return POSE_COLUMNS + (DERIVATIVE_COLUMNS if present else ())
-
-    names, data, lines = _load(path, wanted)
-    _increasing(path, data[:, 0], lines)
+    data, lines, grouped = read_columns(path, POSE_COLUMNS, DERIVATIVE_COLUMNS)
     kw: dict[str, Array] = {}
-    if len(names) > len(POSE_COLUMNS):
+    if grouped:
         d = data[:, 7:]
         kw = dict(omega=d[:, 0:3], v=d[:, 3:6], domega=d[:, 6:9], a=d[:, 9:12])
     return Trajectory(data[:, 0], data[:, 1:4], data[:, 4:7], source=str(path),
@@ -266,14 +278,7 @@ def read_efforts(path: str | Path) -> Efforts:
         InputError: as :func:`read_trajectory`.
     """
     path = Path(path)
-    names = ("t",) + tuple(f"f{i}" for i in range(1, 7))
-
-    def wanted(header: list[str]) -> tuple[str, ...]:
-        _require(path, header, names, "required")
-        return names
-
-    _, data, lines = _load(path, wanted)
-    _increasing(path, data[:, 0], lines)
+    data, _, _ = read_columns(path, ("t",) + tuple(f"f{i}" for i in range(1, 7)))
     return Efforts(data[:, 0], data[:, 1:], str(path))
 
 

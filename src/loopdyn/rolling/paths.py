@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileutil import write_atomic
-from ..io.csvfiles import _increasing, _load, _require, _table_text, check_samples
+from ..io.csvfiles import _increasing, _load, _require, _table_text, check_samples, read_columns
 from ..io.derivatives import spline_derivatives
 from ..spatial import Array
 
@@ -83,18 +83,9 @@ def read_path(path: str | Path) -> PlatformPath:
             non-finite value, non-increasing time (file and line named).
     """
     path = Path(path)
-
-    def wanted(header: list[str]) -> tuple[str, ...]:
-        _require(path, header, PATH_COLUMNS, "required")
-        present = [c for c in PATH_GROUP if c in header]
-        if present and len(present) != len(PATH_GROUP):
-            _require(path, header, PATH_GROUP, "derivative-group")
-        return PATH_COLUMNS + (PATH_GROUP if present else ())
-
-    names, data, lines = _load(path, wanted)
-    _increasing(path, data[:, 0], lines)
+    data, lines, grouped = read_columns(path, PATH_COLUMNS, PATH_GROUP)
     kw: dict[str, Array] = {}
-    if len(names) > len(PATH_COLUMNS):
+    if grouped:
         g = data[:, 4:]
         kw = dict(omega=g[:, 0], v=g[:, 1:3], domega=g[:, 3], a=g[:, 4:6])
     return PlatformPath(data[:, 0], data[:, 1], data[:, 2], data[:, 3], source=str(path),
