@@ -65,7 +65,8 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
                                 max_condition=args.max_condition,
                                 progress=_Progress("inverse", args.quiet),
-                                keep_theta=plot is not None)
+                                keep_theta=plot is not None,
+                                condition=args.report_condition or plot is not None)
     extra = {"cond": result.condition} if args.report_condition else None
     write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
     save_inverse_plot(plot, result, robot, traj)  # viz: --plot

@@ -39,7 +39,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
                        wrench: Array | None = None, method: str = "recursive",
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
                        progress: Callable[[int, int], None] | None = None,
-                       keep_theta: bool = True) -> InverseResult:
+                       keep_theta: bool = True, condition: bool = True) -> InverseResult:
     """Actuator efforts for every sample of ``traj``.
 
     ``method="recursive"`` (default) is the batched recursive path of
@@ -47,6 +47,10 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     sample (the reference). The assembly branch is followed from home (q_home) to the
     first sample, then from sample to sample. Derivatives missing from ``traj`` come
     from :func:`loopdyn.io.derivatives.with_derivatives`.
+
+    ``max_condition`` is checked on every sample in any case (by cheap bounds, and the
+    exact number where a bound exceeds it); ``condition=False`` leaves
+    ``InverseResult.condition`` NaN on the recursive path and saves its SVDs.
 
     Raises:
         WorkspaceError, JointLimitError, SingularConfigurationError: naming the sample.
@@ -60,7 +64,8 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
         try:
             phi, q, qd, theta, cond = inverse_chunks(robot, traj, wrench=wrench,
                                                      max_condition=max_condition,
-                                                     progress=progress, keep_theta=keep_theta)
+                                                     progress=progress, keep_theta=keep_theta,
+                                                     condition=condition)
         except TrajectoryError as err:
             raise err.at_source(traj.source) from None
         return InverseResult(traj.t.copy(), phi, q, qd, theta, cond)

@@ -1,26 +1,23 @@
 """The recursive inverse dynamics, batched over the samples of a trajectory.
 
-Per sample, Pinocchio is called on the combined model of the six legs
-(:class:`loopdyn.model.legs.LegsModel`) three times: joint Jacobians (then the six
-frame Jacobians J_J at C_M), the classical drift J̇_J θ̇_J, and one RNEA for all 36 leg
-joints at the leg motion the platform imposes. Everything else is NumPy over all
-samples at once: the poses and twists, the closed-form leg inverse kinematics of the
-shipped architectures, J_J⁻¹, T, θ̇_J = J_J⁻¹ t_M (Eq. 12.17), θ̈_J = J_J⁻¹(ṫ_M − J̇_J θ̇_J)
-(Eq. 12.23), and
+For a chunk of samples: the closed-form leg inverse kinematics of the shipped
+architectures (:mod:`loopdyn.kinematics.closed_form`, here compiled), then, compiled
+(:mod:`loopdyn.dynamics.kernels`), per sample the leg Jacobians J_J at C_M, J_J⁻¹, T,
+θ̇_J = J_J⁻¹ t_M (Eq. 12.17) and θ̈_J = J_J⁻¹(ṫ_M − J̇_J θ̇_J) (Eq. 12.23); one call of
+Pinocchio's RNEA on the combined model of the six legs
+(:class:`loopdyn.model.legs.LegsModel`) for all samples of the chunk; and
 
     φ = Tᵀ [M_M ṫ_M + W_M M_M t_M − w^W − w^G + Σ_J J_J⁻ᵀ τ_J]
 
 (Eqs. 12.11, 12.18 and 12.20 combined; τ_J the RNEA efforts plus joint damping). No
-mass matrix is formed. Samples are processed in chunks, so the work buffers stay
-bounded, and long trajectories are split between two processes (the seed's
-"parallelizable"), which pays from some 20,000 samples on.
+mass matrix is formed. Chunks keep the work buffers bounded; within a chunk the
+samples are shared between the cores (the seed's "parallelizable"): numba threads for
+the kernels, OpenMP threads for Pinocchio's ``rneaInParallel``.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
-import signal
 from collections.abc import Callable
 
 import numpy as np
@@ -38,6 +35,7 @@ from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose
+from . import kernels
 
 CHUNK = 4096
 
@@ -63,6 +61,27 @@ class BatchedRobot:
         self.lower = np.array([leg.lower for leg in robot.legs])
         self.upper = np.array([leg.upper for leg in robot.legs])
         self.prismatic = np.array([leg.prismatic for leg in robot.legs])
+        self.arrays = kernels.LegArrays(robot)
+        self.closed_args = [None if cf is None else _closed_args(leg, cf)
+                            for leg, cf in zip(robot.legs, self.closed)]
+        # RNEA over all samples of a chunk in one Pinocchio call (OpenMP threads)
+        self.threads = min(2, os.cpu_count() or 1)
+        self.pool = pin.ModelPool(self.legs.model, self.threads)
+
+
+_CODES = {"UPS": kernels.UPS, "RUS": kernels.RUS, "SRU": kernels.SRU}
+
+
+def _closed_args(leg, cf: ClosedFormLeg) -> tuple:
+    """The arguments of :func:`kernels.closed_form_leg` for a recognised leg."""
+    E = leg.end_in_platform * cf.joint6_from_tip  # last joint's frame in the platform
+    prm = cf.params
+    params = np.array([prm["h"], prm["l"]] if cf.architecture == "RUS" else
+                      [prm["l1"], prm["l2"]] if cf.architecture == "SRU" else [0.0, 0.0])
+    Ru = np.array(prm["Ru"], dtype=float) if "Ru" in prm else np.eye(3)
+    return (_CODES[cf.architecture], params, Ru, float(cf.branch),
+            np.array(cf.q_home, dtype=float), np.array(cf.base.rotation),
+            np.array(cf.base.translation), np.array(E.rotation), np.array(E.translation))
 
 
 def batched_robot(robot: ParallelRobot) -> BatchedRobot:
@@ -82,12 +101,14 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     robot = b.robot
     n = len(p)
     theta = np.empty((n, 6, 6))
-    for j, (leg, cf) in enumerate(zip(robot.legs, b.closed)):
-        E = leg.end_in_platform * cf.joint6_from_tip if cf else None
-        if cf is not None and E is not None:
-            R6 = R @ E.rotation
-            p6 = p + R @ E.translation
-            q, ok = cf.solve(R6, p6)
+    R = np.ascontiguousarray(R, dtype=float)
+    p = np.ascontiguousarray(p, dtype=float)
+    q = np.empty((n, 6))
+    ok = np.empty(n, dtype=np.bool_)
+    edges = kernels.blocks(n)
+    for j, (leg, args) in enumerate(zip(robot.legs, b.closed_args)):
+        if args is not None:
+            kernels.closed_form_leg(*args, R, p, q, ok, edges)
             if not ok.all():
                 i = int(np.argmin(ok))
                 raise WorkspaceError(float(t[i]), f"leg {j + 1} ({leg.name}) cannot reach "
@@ -132,26 +153,19 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     return theta
 
 
-def _singular(J: Array, ks: Array) -> bool:
-    try:
-        np.linalg.inv(np.linalg.inv(J)[np.arange(6), ks, :])
-    except np.linalg.LinAlgError:
-        return True
-    return False
-
-
 def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega: Array,
                   v: Array, domega: Array, a: Array, *, wrench: Array | None = None,
                   max_condition: float | None = None,
                   previous: tuple[Pose, Array] | None = None, first_index: int = 0,
-                  ) -> tuple[Array, Array, Array, Array, Array]:
+                  condition: bool = True) -> tuple[Array, Array, Array, Array, Array]:
     """Efforts for n samples at once (see the module docstring).
 
     Args:
         wrench: External (f, m) at the declared platform mass center, world axes: (6,)
             for all samples or (n, 6).
     Returns:
-        (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,)).
+        (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,),
+        NaN unless ``condition``).
     Raises:
         WorkspaceError, JointLimitError, BranchLostError, SingularConfigurationError
         naming the sample (``first_index`` is added to the indices).
@@ -162,11 +176,13 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
     core = _core(robot, t, R, np.asarray(xyz, dtype=float), np.concatenate([omega, c_dot], 1),
                  np.concatenate([domega, c_ddot], 1), wrench=wrench,
-                 max_condition=max_condition, previous=previous, first_index=first_index)
+                 max_condition=max_condition, previous=previous, first_index=first_index,
+                 condition=condition)
     b = batched_robot(robot)
     idx = np.arange(6)
+    cond = core["cond_T"] if core["cond_T"] is not None else np.full(len(t), np.nan)
     return (core["phi"], core["theta"][:, idx, b.ks], core["theta_d"][:, idx, b.ks],
-            core["theta"], core["cond_T"])
+            core["theta"], cond)
 
 
 def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
@@ -214,103 +230,89 @@ def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
 def _core(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array, tw_dot: Array, *,
           wrench: Array | None = None, max_condition: float | None = None,
           previous: tuple[Pose, Array] | None = None, first_index: int = 0,
-          checks: bool = True) -> dict[str, Array]:
+          checks: bool = True, condition: bool = False) -> dict[str, Array]:
     """The batched recursive path from poses and twists at C_M (angular first)."""
     with np.errstate(all="ignore"):  # non-finite results are caught and reported
         return _core_unchecked(robot, t, R, p, tw, tw_dot, wrench=wrench,
                                max_condition=max_condition, previous=previous,
-                               first_index=first_index, checks=checks)
+                               first_index=first_index, checks=checks, condition=condition)
 
 
 def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
                     tw_dot: Array, *, wrench: Array | None, max_condition: float | None,
                     previous: tuple[Pose, Array] | None, first_index: int,
-                    checks: bool) -> dict[str, Array]:
-    from ..kinematics.jacobians import scaled_condition_batch, scaled_condition_batch_exact
+                    checks: bool, condition: bool) -> dict[str, Array]:
+    from ..kinematics.jacobians import scaled_condition_batch_exact, scaled_condition_T
 
     b = batched_robot(robot)
-    model, data = b.legs.model, b.legs.data
     n = len(t)
-    omega, c_dot, domega, c_ddot = tw[:, :3], tw[:, 3:], tw_dot[:, :3], tw_dot[:, 3:]
     theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
                        first_index=first_index, from_home=previous is None, checks=checks)
-    r = R @ robot.com
-    # pass 1: leg Jacobians J_J (Eq. 12.13) from the world-frame joint Jacobians: a
-    # column (v_o; ω) moves C_M (at c) with ċ = v_o + ω × c; angular rows first
-    Jw = np.empty((n, 6, 36))
-    q36 = theta.reshape(n, 36)
-    joint_jacobians = pin.computeJointJacobians
-    for i in range(n):
-        Jw[i] = joint_jacobians(model, data, q36[i])
-    c = p + r
-    Jw = Jw.reshape(n, 6, 6, 6).transpose(0, 2, 1, 3)  # (n, leg, row, joint)
-    J = np.empty((n, 6, 6, 6))
-    J[:, :, :3] = Jw[:, :, 3:]
-    J[:, :, 3:] = Jw[:, :, :3] + np.cross(Jw[:, :, 3:], c[:, None, :, None], axisa=2,
-                                          axisb=2, axisc=2)
-    try:
-        J_inv = np.linalg.inv(J)
-        T_inv = J_inv[:, np.arange(6), b.ks, :]
-        T = np.linalg.inv(T_inv)
-    except np.linalg.LinAlgError:
-        i = next((i for i in range(n) if _singular(J[i], b.ks)), 0)
-        raise SingularConfigurationError(float(t[i]), "singular configuration (T or a leg "
+    c = p + R @ robot.com
+    # leg Jacobians at C_M, J_J⁻¹, T, θ̇_J (Eq. 12.17) and θ̈_J (Eq. 12.23): compiled
+    J_inv = np.empty((n, 6, 6, 6))
+    T = np.empty((n, 6, 6))
+    theta_d = np.empty((n, 6, 6))
+    theta_dd = np.empty((n, 6, 6))
+    arr = b.arrays
+    tw = np.ascontiguousarray(tw, dtype=float)
+    tw_dot = np.ascontiguousarray(tw_dot, dtype=float)
+    bound_T = np.empty(n)
+    bound_legs = np.empty((n, 6))
+    c = np.ascontiguousarray(c)
+    bad = kernels.batch_kinematics(*arr.geometry, arr.ks, theta, c, tw, tw_dot, J_inv, T,
+                                   theta_d, theta_dd, *arr.scales, bound_T, bound_legs,
+                                   kernels.blocks(n))
+    if bad >= 0:
+        raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
                                          "Jacobian is not invertible)",
-                                         index=first_index + i) from None
-    cond_T, bound_legs = scaled_condition_batch(robot, J, T, J_inv)
+                                         index=first_index + bad) from None
+    cond_T = scaled_condition_T(robot, T) if condition else None
     if max_condition is not None:
-        bad_T = ~(cond_T < max_condition)
-        maybe = np.flatnonzero(~(bound_legs.max(axis=1) < max_condition))
         bad_legs = np.zeros(n, dtype=bool)
-        if len(maybe):  # exact 2-norm only where the cheap bound says it may be too large
-            exact = scaled_condition_batch_exact(robot, J[maybe])
+        bad_T = np.zeros(n, dtype=bool)
+        maybe = np.flatnonzero(~(bound_legs.max(axis=1) < max_condition)
+                               | ~(bound_T < max_condition))
+        if len(maybe):  # exact 2-norms only where the cheap bounds say they may be too large
+            J = np.empty((len(maybe), 6, 6, 6))
+            kernels.batch_jacobians(*arr.geometry, theta[maybe], c[maybe], J)
+            exact = scaled_condition_batch_exact(robot, J)
             bad_legs[maybe[~(exact.max(axis=1) < max_condition)]] = True
+            exact_T = scaled_condition_T(robot, T[maybe])
+            bad_T[maybe[~(exact_T < max_condition)]] = True
         if np.any(bad_T | bad_legs):
             i = int(np.argmax(bad_T | bad_legs))
             if bad_T[i]:
-                msg = (f"platform near-singular: condition number of T {cond_T[i]:.3g} "
+                value = scaled_condition_T(robot, T[i:i + 1])[0]
+                msg = (f"platform near-singular: condition number of T {value:.3g} "
                        f"exceeds {max_condition:.3g}")
             else:
-                c_legs = scaled_condition_batch_exact(robot, J[i:i + 1])[0]
+                J = np.empty((1, 6, 6, 6))
+                kernels.batch_jacobians(*arr.geometry, theta[i:i + 1], c[i:i + 1], J)
+                c_legs = scaled_condition_batch_exact(robot, J)[0]
                 leg = int(np.argmax(c_legs))
                 msg = (f"leg {leg + 1} near-singular: condition number of its Jacobian "
                        f"{c_legs[leg]:.3g} exceeds {max_condition:.3g}")
             raise SingularConfigurationError(float(t[i]), msg, index=first_index + i)
-    theta_d = np.einsum("njab,nb->nja", J_inv, tw)
-    # pass 2: drift J̇_J θ̇_J, the classical acceleration of C_M at zero joint acceleration:
-    # the world-frame spatial acceleration (v̇_o; ω̇) = J̇_w θ̇ gives c̈ = v̇_o + ω̇ × c + ω × ċ
-    dJw = np.empty((n, 6, 36))
+    # RNEA of all legs at once (Pinocchio, all samples in one call), plus joint damping
+    q36 = theta.reshape(n, 36)
     qd36 = theta_d.reshape(n, 36)
-    time_variation = pin.computeJointJacobiansTimeVariation
-    for i in range(n):
-        dJw[i] = time_variation(model, data, q36[i], qd36[i])
-    spatial = np.einsum("nrjk,njk->njr", dJw.reshape(n, 6, 6, 6), theta_d)  # (n, leg, 6)
-    drift = np.empty((n, 6, 6))
-    drift[:, :, :3] = spatial[:, :, 3:]
-    drift[:, :, 3:] = (spatial[:, :, :3] + np.cross(spatial[:, :, 3:], c[:, None, :])
-                       + np.cross(omega[:, None, :], c_dot[:, None, :]))
-    theta_dd = np.einsum("njab,njb->nja", J_inv, tw_dot[:, None, :] - drift)
-    # pass 3: RNEA of all legs at once, plus joint damping
-    tau = np.empty((n, 36))
     qdd36 = theta_dd.reshape(n, 36)
-    for i in range(n):
-        tau[i] = pin.rnea(model, data, q36[i], qd36[i], qdd36[i])
+    tau = np.empty((n, 36))
+    pin.rneaInParallel(b.threads, b.pool, q36.T, qd36.T, qdd36.T, tau.T)
     tau += b.legs.damping * qd36
-    legs_wrench = np.einsum("njba,njb->na", J_inv, tau.reshape(n, 6, 6))  # Σ J⁻ᵀ τ_J
-    # platform Newton-Euler (Eq. 12.11) at C_M, world axes
-    Ic = R @ robot.inertia @ R.transpose(0, 2, 1)
-    Iw = np.einsum("nab,nb->na", Ic, omega)
-    w = np.empty((n, 6))
-    w[:, :3] = np.einsum("nab,nb->na", Ic, domega) + np.cross(omega, Iw)
-    w[:, 3:] = robot.mass * (c_ddot - robot.gravity)
+    # platform Newton-Euler (Eq. 12.11) at C_M, world axes, the legs' reactions (Eq.
+    # 12.18) and φ = Tᵀ w: compiled
+    w_ext = np.zeros((n, 6))
     if wrench is not None:
         W = np.broadcast_to(np.asarray(wrench, dtype=float), (n, 6))
         f, m = W[:, :3], W[:, 3:]
         offset = R @ (robot.declared_com - robot.com)
-        w[:, :3] -= m + np.cross(offset, f)
-        w[:, 3:] -= f
-    w += legs_wrench
-    phi = np.einsum("nba,nb->na", T, w)
+        w_ext[:, :3] = m + np.cross(offset, f)
+        w_ext[:, 3:] = f
+    phi = np.empty((n, 6))
+    kernels.batch_efforts(J_inv, T, tau, np.ascontiguousarray(R), arr.inertia, arr.mass,
+                          arr.gravity, tw, tw_dot, w_ext, phi)
     if not np.all(np.isfinite(phi)):
         i = int(np.argmax(~np.isfinite(phi).all(axis=1)))
         raise TrajectoryError(float(t[i]), "the efforts are not finite (velocities or "
@@ -321,11 +323,9 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
 
 
 
-PARALLEL_MIN = 20_000  # samples; below this a second process costs more than it saves
-
-
 def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_condition,
-               chunk: int, progress=None, total: int = 0, keep_theta: bool = True):
+               chunk: int, progress=None, total: int = 0, keep_theta: bool = True,
+               condition: bool = True):
     """Samples [start, stop) chunk by chunk, the branch followed from home or from the
     sample before ``start`` (which closed-form legs reproduce exactly). Without
     ``keep_theta`` the leg joints are not kept (an empty array is returned for them)."""
@@ -345,7 +345,8 @@ def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_co
         sl = slice(s, e)
         res = inverse_batch(robot, traj.t[sl], traj.xyz[sl], traj.rpy[sl], traj.omega[sl],
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
-                            max_condition=max_condition, previous=previous, first_index=s)
+                            max_condition=max_condition, previous=previous, first_index=s,
+                            condition=condition)
         for buf, r in zip(out, res):
             if len(buf):
                 buf[s - start:e - start] = r
@@ -356,62 +357,11 @@ def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_co
     return out
 
 
-_JOB: tuple = ()
-
-
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which stops the pool and reports once."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _worker(bounds: tuple[int, int]):
-    robot, traj, wrench, max_condition, chunk, keep_theta = _JOB
-    try:
-        return "ok", _run_block(robot, traj, bounds[0], bounds[1], wrench, max_condition, chunk,
-                                keep_theta=keep_theta)
-    except TrajectoryError as err:  # sent back as plain data: the class and its fields
-        return "error", (type(err).__name__, err.t, err.message, err.index)
-
-
 def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
                    max_condition: float | None = None, chunk: int = CHUNK,
                    progress: Callable[[int, int], None] | None = None,
-                   workers: int | None = None, keep_theta: bool = True):
-    """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time.
-
-    With ``workers`` > 1 (default: 2 for trajectories of ``PARALLEL_MIN`` samples or more
-    on a machine with two cores, when every leg has a closed form), the samples are
-    split into contiguous blocks computed in forked processes.
-    """
-    n = len(traj)
-    b = batched_robot(robot)
-    if workers is None:
-        workers = 2 if (n >= PARALLEL_MIN and (os.cpu_count() or 1) >= 2
-                        and all(cf is not None for cf in b.closed)) else 1
-    if workers <= 1 or any(cf is None for cf in b.closed):
-        return _run_block(robot, traj, 0, n, wrench, max_condition, chunk, progress, n,
-                          keep_theta)
-    global _JOB
-    _JOB = (robot, traj, wrench, max_condition, chunk, keep_theta)
-    edges = np.linspace(0, n, workers + 1).astype(int)
-    blocks = [(int(edges[k]), int(edges[k + 1])) for k in range(workers)]
-    ctx = multiprocessing.get_context("fork")
-    try:
-        with ctx.Pool(workers, initializer=_ignore_sigint) as pool:
-            results = []
-            for k, result in enumerate(pool.imap(_worker, blocks)):
-                results.append(result)
-                if progress is not None:
-                    progress(blocks[k][1], n)
-    finally:
-        _JOB = ()
-    errors = [r[1] for r in results if r[0] == "error"]
-    if errors:
-        name, t_s, message, index = min(errors, key=lambda e: e[3] if e[3] is not None else n)
-        raise _ERRORS[name](t_s, message, index=index)
-    parts = [r[1] for r in results]
-    return tuple(np.concatenate([p[k] for p in parts]) for k in range(5))
-
-
-_ERRORS = {cls.__name__: cls for cls in (WorkspaceError, JointLimitError, BranchLostError,
-                                         SingularConfigurationError, TrajectoryError)}
+                   keep_theta: bool = True, condition: bool = True):
+    """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time (the
+    compiled kernels and Pinocchio's RNEA use both cores within each chunk)."""
+    return _run_block(robot, traj, 0, len(traj), wrench, max_condition, chunk, progress,
+                      len(traj), keep_theta, condition)

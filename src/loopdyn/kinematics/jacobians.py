@@ -116,3 +116,18 @@ def scaled_condition_batch_exact(robot: ParallelRobot, J: Array) -> Array:
     r = np.array([1.0] * 3 + [1.0 / length] * 3)
     c = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs])
     return np.linalg.cond((r[None, None, :, None] * J) * c[None, :, None, :])
+
+
+def _T_scales(robot: ParallelRobot) -> tuple[Array, Array]:
+    length = robot.length
+    rows = np.array([length] * 3 + [1.0] * 3)
+    cols = np.where(robot.actuated_prismatic, 1.0, 1.0 / length)
+    return rows, cols
+
+
+def scaled_condition_T(robot: ParallelRobot, T: Array) -> Array:
+    """2-norm scaled condition numbers (n,) of stacked T (n, 6, 6), as in
+    :func:`scaled_condition`."""
+    rows, cols = _T_scales(robot)
+    return np.linalg.cond((rows[None, :, None] * T) * cols[None, None, :])
+

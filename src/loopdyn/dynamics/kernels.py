@@ -1,0 +1,655 @@
+"""Compiled (numba) kernels for the per-sample algebra of the reduced model.
+
+What Pinocchio does for the legs (RNEA, CRBA) stays with Pinocchio. What is left per
+sample is small fixed-size algebra: the legs' forward kinematics and joint screws, the
+leg Jacobians J_J at C_M (Eq. 12.13) and their inverses, T (Eq. 12.21), the leg rates
+and accelerations (Eqs. 12.17 and 12.23), the platform's Newton-Euler equation (Eq.
+12.11), the reduced mass matrix (Eq. 12.27a) and, for the simulator, the all-legs Newton
+step of the leg inverse kinematics. From Python each of these is some tens of small
+NumPy calls per sample; compiled, one call does a sample (or all samples of a chunk).
+
+Conventions: twists and wrenches angular first, world axes; a joint screw is the
+Plücker vector [ω; v_O] of the joint's unit motion, v_O the velocity of the body point
+at the world origin (Pinocchio's world-frame joint Jacobian, rows swapped). A leg
+Jacobian column at C_M (at c) is [ω; v_O + ω × c].
+
+The kernels are compiled on first use and cached next to this file (``cache=True``),
+so a given install compiles them once.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+from numba import get_num_threads, njit, prange
+
+Scratch = namedtuple("Scratch", "S W T_inv tR tp v6a v6b v6c")
+
+
+@njit(cache=True)
+def scratch():
+    """Work arrays of :func:`sample_kinematics`, allocated once per call site."""
+    return Scratch(np.empty((6, 6, 6)), np.empty((6, 12)), np.empty((6, 6)),
+                   np.empty((6, 3, 3)), np.empty((6, 3)), np.empty(6), np.empty(6),
+                   np.empty(6))
+
+# --- small dense algebra --------------------------------------------------------------
+
+
+@njit(cache=True)
+def inv6(A, out, W):
+    """Inverse of the 6×6 ``A`` into ``out`` by Gauss-Jordan elimination with partial
+    pivoting, W a (6, 12) scratch. Returns False (``out`` undefined) if a pivot is zero
+    or not finite."""
+    n = 6
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = A[i, j]
+            W[i, 6 + j] = 1.0 if i == j else 0.0
+    for col in range(n):
+        piv = col
+        best = abs(W[col, col])
+        for r in range(col + 1, n):
+            v = abs(W[r, col])
+            if v > best:
+                best, piv = v, r
+        if not (best > 0.0) or not np.isfinite(best):
+            return False
+        if piv != col:
+            for j in range(2 * n):
+                tmp = W[col, j]
+                W[col, j] = W[piv, j]
+                W[piv, j] = tmp
+        d = 1.0 / W[col, col]
+        for j in range(2 * n):
+            W[col, j] *= d
+        for r in range(n):
+            if r != col:
+                f = W[r, col]
+                if f != 0.0:
+                    for j in range(2 * n):
+                        W[r, j] -= f * W[col, j]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = W[i, 6 + j]
+    return True
+
+
+@njit(cache=True)
+def mm(A, B):
+    """A B for small matrices (loops: BLAS calls cost more than the work at this size)."""
+    n, m, p = A.shape[0], A.shape[1], B.shape[1]
+    out = np.empty((n, p))
+    for i in range(n):
+        for j in range(p):
+            s = 0.0
+            for k in range(m):
+                s += A[i, k] * B[k, j]
+            out[i, j] = s
+    return out
+
+
+@njit(cache=True)
+def mv(A, x):
+    """A x for a small matrix."""
+    out = np.empty(A.shape[0])
+    for i in range(A.shape[0]):
+        s = 0.0
+        for k in range(A.shape[1]):
+            s += A[i, k] * x[k]
+        out[i] = s
+    return out
+
+
+@njit(cache=True)
+def _rot_axis(axis, angle, out):
+    """Rotation by ``angle`` about the unit ``axis`` (Rodrigues) into ``out``."""
+    x, y, z = axis[0], axis[1], axis[2]
+    c, s = np.cos(angle), np.sin(angle)
+    C = 1.0 - c
+    out[0, 0] = c + x * x * C
+    out[0, 1] = x * y * C - z * s
+    out[0, 2] = x * z * C + y * s
+    out[1, 0] = y * x * C + z * s
+    out[1, 1] = c + y * y * C
+    out[1, 2] = y * z * C - x * s
+    out[2, 0] = z * x * C - y * s
+    out[2, 1] = z * y * C + x * s
+    out[2, 2] = c + z * z * C
+
+
+@njit(cache=True)
+def _log3(R, out):
+    """Rotation vector of the rotation matrix ``R`` (angle in [0, π])."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    cos_a = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
+    a = np.arccos(cos_a)
+    wx = R[2, 1] - R[1, 2]
+    wy = R[0, 2] - R[2, 0]
+    wz = R[1, 0] - R[0, 1]
+    if a < 1e-6:  # a / (2 sin a) = 1/2 + a²/12 + ...
+        k = 0.5 + a * a / 12.0
+        out[0], out[1], out[2] = k * wx, k * wy, k * wz
+        return
+    if a < np.pi - 1e-6:
+        k = a / (2.0 * np.sin(a))
+        out[0], out[1], out[2] = k * wx, k * wy, k * wz
+        return
+    # near π: from the symmetric part, R + I = 2 u uᵀ (sign from the skew part)
+    i = 0
+    if R[1, 1] > R[i, i]:
+        i = 1
+    if R[2, 2] > R[i, i]:
+        i = 2
+    u = np.empty(3)
+    u[i] = np.sqrt(max(0.0, 0.5 * (R[i, i] + 1.0)))
+    for j in range(3):
+        if j != i:
+            u[j] = 0.5 * (R[i, j] + R[j, i]) / (2.0 * u[i])
+    sgn = 1.0
+    if u[0] * wx + u[1] * wy + u[2] * wz < 0.0:
+        sgn = -1.0
+    out[0], out[1], out[2] = sgn * a * u[0], sgn * a * u[1], sgn * a * u[2]
+
+
+# --- leg kinematics ---------------------------------------------------------------------
+
+
+@njit(cache=True)
+def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
+    """Forward kinematics of the six legs at joint values ``theta`` (6, 6).
+
+    XR, Xp (6, 6, 3, 3), (6, 6, 3): joint placements in the parent joint frame (the
+    first one in the world); axis (6, 6, 3) unit axes in the joint frames; prism (6, 6)
+    True for prismatic joints. Writes the world joint screws S (6 legs, 6 joints, 6)
+    and, with tipR, tipp (6, 3, 3), (6, 3) the tip frames in the last joint frames,
+    their world poses into tip_R_out, tip_p_out.
+    """
+    Rj = np.empty((3, 3))
+    Rq = np.empty((3, 3))
+    Rw = np.empty((3, 3))
+    pw = np.empty(3)
+    for leg in range(6):
+        # world pose (Rw, pw) of the current joint's parent frame
+        for a in range(3):
+            pw[a] = 0.0
+            for b in range(3):
+                Rw[a, b] = 1.0 if a == b else 0.0
+        for k in range(6):
+            # joint frame before its motion: (Rw, pw) · X_k
+            o0 = pw[0] + Rw[0, 0] * Xp[leg, k, 0] + Rw[0, 1] * Xp[leg, k, 1] + Rw[0, 2] * Xp[leg, k, 2]
+            o1 = pw[1] + Rw[1, 0] * Xp[leg, k, 0] + Rw[1, 1] * Xp[leg, k, 1] + Rw[1, 2] * Xp[leg, k, 2]
+            o2 = pw[2] + Rw[2, 0] * Xp[leg, k, 0] + Rw[2, 1] * Xp[leg, k, 1] + Rw[2, 2] * Xp[leg, k, 2]
+            for a in range(3):
+                for b in range(3):
+                    Rj[a, b] = Rw[a, 0] * XR[leg, k, 0, b] + Rw[a, 1] * XR[leg, k, 1, b] + \
+                        Rw[a, 2] * XR[leg, k, 2, b]
+            # world axis
+            u0 = Rj[0, 0] * axis[leg, k, 0] + Rj[0, 1] * axis[leg, k, 1] + Rj[0, 2] * axis[leg, k, 2]
+            u1 = Rj[1, 0] * axis[leg, k, 0] + Rj[1, 1] * axis[leg, k, 1] + Rj[1, 2] * axis[leg, k, 2]
+            u2 = Rj[2, 0] * axis[leg, k, 0] + Rj[2, 1] * axis[leg, k, 1] + Rj[2, 2] * axis[leg, k, 2]
+            q = theta[leg, k]
+            if prism[leg, k]:
+                S[leg, k, 0] = 0.0
+                S[leg, k, 1] = 0.0
+                S[leg, k, 2] = 0.0
+                S[leg, k, 3] = u0
+                S[leg, k, 4] = u1
+                S[leg, k, 5] = u2
+                pw[0] = o0 + u0 * q
+                pw[1] = o1 + u1 * q
+                pw[2] = o2 + u2 * q
+                for a in range(3):
+                    for b in range(3):
+                        Rw[a, b] = Rj[a, b]
+            else:
+                S[leg, k, 0] = u0
+                S[leg, k, 1] = u1
+                S[leg, k, 2] = u2
+                S[leg, k, 3] = o1 * u2 - o2 * u1  # o × ω
+                S[leg, k, 4] = o2 * u0 - o0 * u2
+                S[leg, k, 5] = o0 * u1 - o1 * u0
+                _rot_axis(axis[leg, k], q, Rq)
+                for a in range(3):
+                    for b in range(3):
+                        Rw[a, b] = Rj[a, 0] * Rq[0, b] + Rj[a, 1] * Rq[1, b] + Rj[a, 2] * Rq[2, b]
+                pw[0], pw[1], pw[2] = o0, o1, o2
+        for a in range(3):
+            s = pw[a]
+            for b in range(3):
+                s += Rw[a, b] * tipp[leg, b]
+            tip_p_out[leg, a] = s
+            for b in range(3):
+                tip_R_out[leg, a, b] = Rw[a, 0] * tipR[leg, 0, b] + Rw[a, 1] * tipR[leg, 1, b] + \
+                    Rw[a, 2] * tipR[leg, 2, b]
+
+
+@njit(cache=True)
+def _jacobians_at(S, c, J):
+    """Leg Jacobians J (6, 6, 6) at the point c from the world screws S: column k of
+    leg j is [ω; v_O + ω × c]."""
+    for j in range(6):
+        for k in range(6):
+            w0, w1, w2 = S[j, k, 0], S[j, k, 1], S[j, k, 2]
+            J[j, 0, k] = w0
+            J[j, 1, k] = w1
+            J[j, 2, k] = w2
+            J[j, 3, k] = S[j, k, 3] + w1 * c[2] - w2 * c[1]
+            J[j, 4, k] = S[j, k, 4] + w2 * c[0] - w0 * c[2]
+            J[j, 5, k] = S[j, k, 5] + w0 * c[1] - w1 * c[0]
+
+
+@njit(cache=True)
+def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                      J, J_inv, T, theta_d, theta_dd, sc):
+    """One sample: J_J at C_M (c), J_J⁻¹, T = (rows k_J of J_J⁻¹)⁻¹, θ̇_J = J_J⁻¹ t_M
+    (Eq. 12.17) and θ̈_J = J_J⁻¹ (ṫ_M − J̇_J θ̇_J) (Eq. 12.23).
+
+    The drift J̇_J θ̇_J is the classical acceleration of C_M at zero joint accelerations:
+    with V the spatial velocity of a joint's parent body, the screw s_k moves as
+    ṡ_k = V ×̂ s_k, so the end body's spatial acceleration is A = Σ (V ×̂ s_k) θ̇_k, and
+    [ω̇; c̈] = [A_ω; A_v + A_ω × c + ω × ċ]. Returns 0, or 1 if a leg Jacobian or T⁻¹ is
+    singular. ``sc`` is a :class:`Scratch`.
+    """
+    S, W, T_inv, rhs, V, A = sc.S, sc.W, sc.T_inv, sc.v6a, sc.v6b, sc.v6c
+    leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, sc.tR, sc.tp)
+    _jacobians_at(S, c, J)
+    for j in range(6):
+        if not inv6(J[j], J_inv[j], W):
+            return 1
+    for j in range(6):
+        for b in range(6):
+            T_inv[j, b] = J_inv[j, ks[j], b]
+    if not inv6(T_inv, T, W):
+        return 1
+    w0, w1, w2 = tw[0], tw[1], tw[2]
+    cd0, cd1, cd2 = tw[3], tw[4], tw[5]
+    for j in range(6):
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += J_inv[j, a, b] * tw[b]
+            theta_d[j, a] = s
+        # drift of leg j
+        for a in range(6):
+            V[a] = 0.0
+            A[a] = 0.0
+        for k in range(6):
+            qd = theta_d[j, k]
+            s0, s1, s2, s3, s4, s5 = S[j, k, 0], S[j, k, 1], S[j, k, 2], S[j, k, 3], \
+                S[j, k, 4], S[j, k, 5]
+            # V ×̂ s = [Vw × sw; Vw × sv + Vv × sw]
+            A[0] += qd * (V[1] * s2 - V[2] * s1)
+            A[1] += qd * (V[2] * s0 - V[0] * s2)
+            A[2] += qd * (V[0] * s1 - V[1] * s0)
+            A[3] += qd * (V[1] * s5 - V[2] * s4 + V[4] * s2 - V[5] * s1)
+            A[4] += qd * (V[2] * s3 - V[0] * s5 + V[5] * s0 - V[3] * s2)
+            A[5] += qd * (V[0] * s4 - V[1] * s3 + V[3] * s1 - V[4] * s0)
+            V[0] += qd * s0
+            V[1] += qd * s1
+            V[2] += qd * s2
+            V[3] += qd * s3
+            V[4] += qd * s4
+            V[5] += qd * s5
+        rhs[0] = tw_dot[0] - A[0]
+        rhs[1] = tw_dot[1] - A[1]
+        rhs[2] = tw_dot[2] - A[2]
+        rhs[3] = tw_dot[3] - (A[3] + A[1] * c[2] - A[2] * c[1] + w1 * cd2 - w2 * cd1)
+        rhs[4] = tw_dot[4] - (A[4] + A[2] * c[0] - A[0] * c[2] + w2 * cd0 - w0 * cd2)
+        rhs[5] = tw_dot[5] - (A[5] + A[0] * c[1] - A[1] * c[0] + w0 * cd1 - w1 * cd0)
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += J_inv[j, a, b] * rhs[b]
+            theta_dd[j, a] = s
+    return 0
+
+
+@njit(cache=True)
+def _frobenius_condition(A, A_inv, rows, cols):
+    """‖D_r A D_c‖_F ‖D_c⁻¹ A⁻¹ D_r⁻¹‖_F, an upper bound of the scaled 2-norm condition
+    number (and at most 6 times it)."""
+    s1 = 0.0
+    s2 = 0.0
+    for a in range(6):
+        ra, ia = rows[a], 1.0 / rows[a]
+        for b in range(6):
+            x = ra * A[a, b] * cols[b]
+            y = A_inv[b, a] * ia / cols[b]
+            s1 += x * x
+            s2 += y * y
+    return np.sqrt(s1 * s2)
+
+
+def blocks(n: int) -> np.ndarray:
+    """Edges of contiguous blocks of ``n`` samples, one per thread: the parallel kernels
+    run a prange over blocks, so that each thread allocates its work arrays once."""
+    k = max(1, min(get_num_threads(), n // 64))
+    return (np.arange(k + 1, dtype=np.int64) * n) // k
+
+
+@njit(cache=True, parallel=True)
+def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                     J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
+                     bound_T, bound_J, blocks):
+    """:func:`sample_kinematics` for n samples (leading axis), with the Frobenius bounds
+    of the scaled condition numbers of T (n,) and of the legs (n, 6): T scaled by
+    rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is not kept
+    (:func:`batch_jacobians` gives it); ``blocks`` from :func:`blocks`. Returns the index
+    of the first singular sample, or -1."""
+    n = theta.shape[0]
+    status = np.zeros(n, dtype=np.bool_)
+    for blk in prange(len(blocks) - 1):
+        sc = scratch()
+        T_inv = np.empty((6, 6))
+        J = np.empty((6, 6, 6))
+        for i in range(blocks[blk], blocks[blk + 1]):
+            if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
+                                 tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
+                status[i] = True
+                continue
+            for j in range(6):
+                for b in range(6):
+                    T_inv[j, b] = J_inv[i, j, ks[j], b]
+                bound_J[i, j] = _frobenius_condition(J[j], J_inv[i, j], rows_J, cols_J[j])
+            bound_T[i] = _frobenius_condition(T[i], T_inv, rows_T, cols_T)
+    for i in range(n):
+        if status[i]:
+            return i
+    return -1
+
+
+@njit(cache=True)
+def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
+    """Leg Jacobians J (n, 6, 6, 6) at C_M (c (n, 3)) for leg joints theta (n, 6, 6)."""
+    sc = scratch()
+    for i in range(theta.shape[0]):
+        leg_screws(XR, Xp, axis, prism, theta[i], sc.S, tipR, tipp, sc.tR, sc.tp)
+        _jacobians_at(sc.S, c[i], J[i])
+
+
+# --- the platform -----------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, out):
+    """out = [I_c ω̇ + ω × I_c ω; m (c̈ − g)] − w^W + Σ J_J⁻ᵀ τ_J (Eqs. 12.11, 12.18)."""
+    Ic = mm(mm(R, inertia), R.T)
+    w = tw[:3]
+    Iw = mv(Ic, w)
+    Id = mv(Ic, tw_dot[:3])
+    out[0] = Id[0] + w[1] * Iw[2] - w[2] * Iw[1]
+    out[1] = Id[1] + w[2] * Iw[0] - w[0] * Iw[2]
+    out[2] = Id[2] + w[0] * Iw[1] - w[1] * Iw[0]
+    for a in range(3):
+        out[3 + a] = mass * (tw_dot[3 + a] - gravity[a])
+    for a in range(6):
+        s = out[a] - w_ext[a]
+        for j in range(6):
+            for b in range(6):
+                s += J_inv[j, b, a] * tau[6 * j + b]
+        out[a] = s
+
+
+@njit(cache=True)
+def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, phi):
+    """φ = Tᵀ w for n samples (w of :func:`_platform_wrench`); w_ext (n, 6)."""
+    w = np.empty(6)
+    for i in range(tau.shape[0]):
+        _platform_wrench(J_inv[i], tau[i], R[i], inertia, mass, gravity, tw[i], tw_dot[i],
+                         w_ext[i], w)
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += T[i, b, a] * w[b]
+            phi[i, a] = s
+
+
+@njit(cache=True)
+def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
+    """ṫ_M = T M⁻¹ (φ − c), M = Tᵀ M_M T + Σ L_Jᵀ I_J L_J (Eq. 12.27a), L_J = J_J⁻¹ T,
+    I_J the diagonal 6×6 blocks of the combined CRBA matrix M36. Returns False if M is
+    singular."""
+    Ic = mm(mm(R, inertia), R.T)
+    MM = np.zeros((6, 6))
+    for a in range(3):
+        for b in range(3):
+            MM[a, b] = Ic[a, b]
+        MM[3 + a, 3 + a] = mass
+    M = mm(mm(T.T, MM), T)
+    for j in range(6):
+        L = mm(J_inv[j], T)
+        M += mm(L.T, mm(M36[6 * j:6 * j + 6, 6 * j:6 * j + 6], L))
+    Ms = 0.5 * (M + M.T)
+    Mi = np.empty((6, 6))
+    if not inv6(Ms, Mi, np.empty((6, 12))):
+        return False
+    qdd = mv(Mi, phi_minus_bias)
+    for a in range(6):
+        s = 0.0
+        for b in range(6):
+            s += T[a, b] * qdd[b]
+        tdot[a] = s
+    return True
+
+
+# --- leg inverse kinematics -------------------------------------------------------------
+
+
+@njit(cache=True)
+def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol, max_iter,
+                out):
+    """Leg joints closing every loop: Newton's method on all legs at once from
+    ``guess`` (6, 6), the residual of leg j the world rotation vector of
+    target_R[j] tip_Rᵀ and the tip position error, the Jacobian the legs' screws at
+    the tip. Once the largest residual is below ``tol`` one more step is taken (the
+    solution is then at round-off). Returns the number of iterations, or -1 if it did
+    not converge or met a singular Jacobian."""
+    S = np.empty((6, 6, 6))
+    tR = np.empty((6, 3, 3))
+    tp = np.empty((6, 3))
+    Jt = np.empty((6, 6))
+    Ji = np.empty((6, 6))
+    Wk = np.empty((6, 12))
+    dR = np.empty((3, 3))
+    e = np.empty(6)
+    rv = np.empty(3)
+    for j in range(6):
+        for k in range(6):
+            out[j, k] = guess[j, k]
+    for it in range(max_iter):
+        leg_screws(XR, Xp, axis, prism, out, S, tipR, tipp, tR, tp)
+        worst = 0.0
+        for j in range(6):
+            for a in range(3):
+                for b in range(3):
+                    dR[a, b] = target_R[j, a, 0] * tR[j, b, 0] + target_R[j, a, 1] * \
+                        tR[j, b, 1] + target_R[j, a, 2] * tR[j, b, 2]
+            _log3(dR, rv)
+            e[0], e[1], e[2] = rv[0], rv[1], rv[2]
+            for a in range(3):
+                e[3 + a] = target_p[j, a] - tp[j, a]
+            for a in range(6):
+                worst = max(worst, abs(e[a]))
+            # Jacobian of [rotation; tip position] of leg j: its screws taken at the tip
+            for k in range(6):
+                w0, w1, w2 = S[j, k, 0], S[j, k, 1], S[j, k, 2]
+                Jt[0, k] = w0
+                Jt[1, k] = w1
+                Jt[2, k] = w2
+                Jt[3, k] = S[j, k, 3] + w1 * tp[j, 2] - w2 * tp[j, 1]
+                Jt[4, k] = S[j, k, 4] + w2 * tp[j, 0] - w0 * tp[j, 2]
+                Jt[5, k] = S[j, k, 5] + w0 * tp[j, 1] - w1 * tp[j, 0]
+            if not inv6(Jt, Ji, Wk):
+                return -1
+            for a in range(6):
+                s = 0.0
+                for b in range(6):
+                    s += Ji[a, b] * e[b]
+                out[j, a] += s
+        if not np.isfinite(worst):
+            return -1
+        if worst < tol:
+            return it + 1
+    return -1
+
+
+# --- the robot's arrays -----------------------------------------------------------------
+
+
+class LegArrays:
+    """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
+
+    def __init__(self, robot) -> None:
+        self.XR = np.empty((6, 6, 3, 3))
+        self.Xp = np.empty((6, 6, 3))
+        self.axis = np.empty((6, 6, 3))
+        self.prism = np.zeros((6, 6), dtype=np.bool_)
+        self.tipR = np.empty((6, 3, 3))
+        self.tipp = np.empty((6, 3))
+        for j, leg in enumerate(robot.legs):
+            for k in range(6):
+                joint = leg.model.joints[k + 1]
+                X = leg.model.jointPlacements[k + 1]
+                self.XR[j, k], self.Xp[j, k] = X.rotation, X.translation
+                self.axis[j, k] = joint.extract().axis
+                self.prism[j, k] = "Prismatic" in joint.shortname()
+            self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
+        self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
+        self.inertia = np.array(robot.inertia, dtype=float)
+        self.mass = float(robot.mass)
+        self.gravity = np.array(robot.gravity, dtype=float)
+        self.com = np.array(robot.com, dtype=float)
+        self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
+        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
+        length = robot.length
+        self.rows_T = np.array([length] * 3 + [1.0] * 3)
+        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
+        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
+        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
+                               dtype=float)
+        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
+
+
+# --- closed-form leg inverse kinematics (see kinematics.closed_form) ----------------------
+
+UPS, RUS, SRU = 0, 1, 2
+
+
+@njit(cache=True)
+def _rot_xyz(kind, a, out):
+    """Rotation by ``a`` about x (0), y (1) or z (2)."""
+    c, s = np.cos(a), np.sin(a)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = 0.0
+    if kind == 0:
+        out[0, 0] = 1.0
+        out[1, 1], out[1, 2], out[2, 1], out[2, 2] = c, -s, s, c
+    elif kind == 1:
+        out[1, 1] = 1.0
+        out[0, 0], out[0, 2], out[2, 0], out[2, 2] = c, s, -s, c
+    else:
+        out[2, 2] = 1.0
+        out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -s, s, c
+
+
+@njit(cache=True)
+def _near(angle, ref):
+    """``angle`` shifted by a multiple of 2π to lie within π of ``ref``."""
+    x = angle - ref
+    return ref + np.arctan2(np.sin(x), np.cos(x))
+
+
+@njit(cache=True)
+def _clip1(x):
+    return min(1.0, max(-1.0, x))
+
+
+@njit(cache=True)
+def _last_three(B, W, out):
+    """(q4, q5, q6) with Bᵀ W = Rx(q4) Ry(q5) Rz(q6), |q5| < π/2, into out[3:6]."""
+    Wr = mm(B.T, W)
+    out[4] = np.arcsin(_clip1(Wr[0, 2]))
+    out[3] = np.arctan2(-Wr[1, 2], Wr[2, 2])
+    out[5] = np.arctan2(-Wr[0, 1], Wr[0, 0])
+
+
+@njit(cache=True, parallel=True)
+def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, blocks):
+    """Joint values out (n, 6) of one recognised leg for platform poses R (n, 3, 3),
+    p (n, 3): the last joint's frame is at (R ER, p + R Ep), the leg's first joint at
+    (R0, A) in the world; ok (n,) False where the leg cannot reach. ``params`` holds
+    (h, l) for RUS and (l1, l2) for SRU; ``Ru`` the RUS crank-to-universal rotation."""
+    for blk in prange(len(blocks) - 1):
+        _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok,
+                           blocks[blk], blocks[blk + 1])
+
+
+@njit(cache=True)
+def _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok,
+                       start, stop):
+    Ra = np.empty((3, 3))
+    Rb = np.empty((3, 3))
+    d = np.empty(3)
+    for i in range(start, stop):
+        R6 = mm(R[i], ER)
+        p6 = p[i] + mv(R[i], Ep)
+        W = mm(R0.T, R6)
+        for a in range(3):
+            d[a] = R0[0, a] * (p6[0] - A[0]) + R0[1, a] * (p6[1] - A[1]) + \
+                R0[2, a] * (p6[2] - A[2])
+        q = out[i]
+        if code == UPS:
+            q3 = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            ok[i] = q3 > 0.0
+            s = q3 if q3 > 0.0 else 1.0
+            q[1] = np.arcsin(_clip1(d[0] / s))
+            q[0] = np.arctan2(-d[1] / s, d[2] / s)
+            q[2] = q3
+            _rot_xyz(0, q[0], Ra)
+            _rot_xyz(1, q[1], Rb)
+            _last_three(mm(Ra, Rb), W, q)
+        elif code == RUS:
+            h, rod = params[0], params[1]
+            rho = np.hypot(d[0], d[1])
+            cc = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + h * h - rod * rod) / (2.0 * h)
+            ratio = cc / (rho if rho > 0.0 else 1.0)
+            ok[i] = abs(ratio) <= 1.0
+            q1 = np.arctan2(d[1], d[0]) + branch * np.arccos(_clip1(ratio))
+            q1 = _near(q1, q_home[0])
+            _rot_xyz(2, q1, Ra)
+            Rc = mm(Ra, Ru)
+            e0, e1, e2 = d[0] - h * np.cos(q1), d[1] - h * np.sin(q1), d[2]
+            w0 = (Rc[0, 0] * e0 + Rc[1, 0] * e1 + Rc[2, 0] * e2) / rod
+            w1 = (Rc[0, 1] * e0 + Rc[1, 1] * e1 + Rc[2, 1] * e2) / rod
+            w2 = (Rc[0, 2] * e0 + Rc[1, 2] * e1 + Rc[2, 2] * e2) / rod
+            q[0] = q1
+            q[2] = np.arcsin(_clip1(w0))
+            q[1] = np.arctan2(-w1, w2)
+            _rot_xyz(0, q[1], Ra)
+            _rot_xyz(1, q[2], Rb)
+            _last_three(mm(mm(Rc, Ra), Rb), W, q)
+        else:
+            l1, l2 = params[0], params[1]
+            cos4 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+            good = abs(cos4) <= 1.0
+            q4 = np.sign(q_home[3]) * np.arccos(_clip1(cos4))
+            vy, vz = -l2 * np.sin(q4), l1 + l2 * np.cos(q4)
+            w0 = W[0, 0] * d[0] + W[1, 0] * d[1] + W[2, 0] * d[2]
+            w1 = W[0, 1] * d[0] + W[1, 1] * d[1] + W[2, 1] * d[2]
+            w2 = W[0, 2] * d[0] + W[1, 2] * d[1] + W[2, 2] * d[2]
+            ratio = w1 / np.hypot(vy, vz)
+            ok[i] = good and abs(ratio) <= 1.0
+            alpha = np.arctan2(vz, vy) + branch * np.arccos(_clip1(ratio))
+            alpha = _near(alpha, q_home[3] + q_home[4])
+            zp = -np.sin(alpha) * vy + np.cos(alpha) * vz
+            q6 = np.arctan2(-w0 / zp, w2 / zp)
+            _rot_xyz(1, -q6, Ra)
+            _rot_xyz(0, -alpha, Rb)
+            Rs = mm(mm(W, Ra), Rb)
+            q[1] = np.arcsin(_clip1(Rs[0, 2]))
+            q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
+            q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
+            q[3], q[4], q[5] = q4, alpha - q4, q6
