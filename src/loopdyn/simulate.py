@@ -72,12 +72,15 @@ def _quat_from_R(R: Array) -> Array:
     return np.array(pin.Quaternion(np.array(R)).coeffs())  # x, y, z, w
 
 
-def _R_from_quat(q: Array) -> Array:
-    x, y, z, w = q / np.sqrt(q @ q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+def _R_from_quats(q: Array) -> Array:
+    """Rotation matrices (n, 3, 3) of quaternions (n, 4) (x, y, z, w), normalised first."""
+    q = q / np.linalg.norm(q, axis=1)[:, None]
+    x, y, z, w = q.T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)],
+        -2)
 
 
 def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[[float], Array]:
@@ -140,6 +143,8 @@ class Simulator:
         self._combined = CombinedDynamics(self.robot)
         self._last_key = b""
         self._last_J_inv: Array | None = None
+        self._kin: tuple[Array, ...] | None = None
+        self._last_c = self.robot.home.p + self.robot.home.R @ self.robot.com
         self._lower = np.array([leg.lower for leg in self.robot.legs])
         self._upper = np.array([leg.upper for leg in self.robot.legs])
 
@@ -149,10 +154,6 @@ class Simulator:
         c = pose.p + r
         return np.concatenate([c, _quat_from_R(pose.R), omega, v_origin + cross(omega, r)])
 
-    def pose_of(self, y: Array) -> Pose:
-        R = _R_from_quat(y[3:7])
-        return Pose.trusted(y[0:3] - R @ self.robot.com, R)
-
     def legs(self, y: Array, t: float) -> tuple[Pose, Array]:
         """Pose and leg joint values for state ``y``, following the branch: Newton on all
         legs at once from the last solution, or, if that fails or jumps, leg by leg with
@@ -160,24 +161,21 @@ class Simulator:
         key = y.tobytes()
         if key == self._last_key:
             return self._last.pose, self._last.theta
-        pose = self.pose_of(y)
-        theta = self._combined.solve_legs(pose, self._predict(pose))
-        if theta is None or np.abs(theta - self._last.theta).max() > MAX_JUMP:
+        last = self._last
+        y = np.ascontiguousarray(y, dtype=float)
+        pose, theta, kin = self._combined.follow_state(y, last.theta, last.pose.R,
+                                                       self._last_c, self._last_J_inv,
+                                                       MAX_JUMP)
+        if theta is None:
+            twist = y[7:13]
             theta = solve_legs(self.robot, pose, previous=self._last.pose,
                                guess=self._last.theta, t=t, check=False)
+            kin = self._combined.kinematics(pose, theta, twist)
+        self._kin = kin  # J_J, J_J⁻¹, T, θ̇_J, θ̈_J at this state (None: singular)
         self._last = _Cache(pose, theta)
+        self._last_c = y[0:3].copy()
         self._last_key = key
         return pose, theta
-
-    def _predict(self, pose: Pose) -> Array:
-        """First-order guess of the leg joints at ``pose`` from the last solution:
-        θ + J_J⁻¹ δξ, δξ the small twist from the last pose (rotation vector, C_M shift)."""
-        last = self._last
-        if self._last_J_inv is None:
-            return last.theta
-        dw = pin.log3(pose.R @ last.pose.R.T)
-        dc = (pose.p + pose.R @ self.robot.com) - (last.pose.p + last.pose.R @ self.robot.com)
-        return last.theta + self._last_J_inv @ np.concatenate([dw, dc])
 
     def _wrench(self, t: float, pose: Pose, y: Array) -> Array | None:
         if self.wrench is None or not callable(self.wrench):
@@ -185,10 +183,10 @@ class Simulator:
         state = platform_state_from_twist(self.robot, pose, y[7:13], np.zeros(6))
         return np.asarray(self.wrench(t, state), dtype=float)
 
-    def accelerate(self, t: float, y: Array) -> tuple[Pose, Array, Array, Array]:
-        """(pose, leg joints, T⁻¹, ṫ_M) at state ``y``."""
+    def derivative(self, t: float, y: Array) -> Array:
+        """dy/dt (Eq. 12.32 in the pose-twist state)."""
+        self.evaluations += 1
         pose, theta = self.legs(y, t)
-        twist = y[7:13]
         try:
             phi = np.asarray(self.phi(t), dtype=float)
             if self.controller is not None:
@@ -197,21 +195,16 @@ class Simulator:
                 def phi(q: Array, qd: Array) -> Array:  # type: ignore[misc]
                     return phi0 + np.asarray(ctrl(t, q, qd), dtype=float)
             w = self._wrench(t, pose, y)
-            w_cm = np.zeros(6) if w is None else external_wrench(self.robot, pose, w)
-            tdot, J_inv, T_inv = self._combined.forward(pose, twist, theta, phi, w_cm)
-            self._last_J_inv = J_inv
+            w_cm = None if w is None else external_wrench(self.robot, pose, w)
+            kin = self._kin
+            if kin is None:
+                raise np.linalg.LinAlgError("singular")
+            dy = self._combined.derivative(kin, pose, np.ascontiguousarray(y, dtype=float),
+                                           theta, phi, w_cm)
+            self._last_J_inv = kin[1]
         except np.linalg.LinAlgError:
             raise SingularConfigurationError(t, "singular configuration") from None
-        return pose, theta, T_inv, tdot
-
-    def derivative(self, t: float, y: Array) -> Array:
-        """dy/dt (Eq. 12.32 in the pose-twist state)."""
-        self.evaluations += 1
-        twist = y[7:13]
-        tdot = self.accelerate(t, y)[3]
-        w, qv, qw = twist[:3], y[3:6], y[6]
-        dquat = 0.5 * np.concatenate([qw * w + cross(w, qv), [-(w @ qv)]])
-        return np.concatenate([twist[3:], dquat, tdot])
+        return dy
 
     # --- events -----------------------------------------------------------------------
     def margins(self, t: float, y: Array) -> tuple[float, float, Array]:
@@ -222,7 +215,9 @@ class Simulator:
         cond = np.inf
         if self.max_condition is not None:
             try:
-                J, J_inv, T, _ = self._combined.jacobians(pose, theta)
+                if self._kin is None:
+                    raise np.linalg.LinAlgError("singular")
+                J, J_inv, T = self._kin[:3]
                 cond_T, bound = scaled_condition_batch(self.robot, J[None], T[None],
                                                        J_inv[None])
                 worst = max(float(cond_T[0]), float(bound.max()))
@@ -232,12 +227,8 @@ class Simulator:
                 cond = np.log(self.max_condition) - np.log(worst)
             except np.linalg.LinAlgError:
                 cond = -np.inf
-        legs = self._combined.legs
-        pin.framesForwardKinematics(legs.model, legs.data, theta.ravel())
-        P = pin.SE3(np.array(pose.R), np.array(pose.p))
-        for f, e in zip(legs.tip_frames, self._combined.ends):
-            err = float(np.linalg.norm(pin.log6(legs.data.oMf[f].actInv(P * e)).vector))
-            self.closure_error = max(self.closure_error, err)
+        self.closure_error = max(self.closure_error, self._combined.closure(
+            pose.R[None], pose.p[None], theta[None]))
         return lim + LIMIT_SLACK, cond, theta
 
     def event_error(self, t: float, y: Array) -> TrajectoryError:
@@ -416,9 +407,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
         return SimulationResult(None, np.empty((0, 6)), np.empty((0, 6)), np.empty((0, 6, 6)),
                                 stopped, sim.closure_error, sim.evaluations, t_end)
     Y = np.array(ys)
-    quat = Y[:, 3:7] / np.linalg.norm(Y[:, 3:7], axis=1)[:, None]
-    R = np.array([np.array(pin.Quaternion(qq[3], qq[0], qq[1], qq[2]).toRotationMatrix())
-                  for qq in quat])
+    R = _R_from_quats(Y[:, 3:7])
     r = R @ robot.com
     p = Y[:, 0:3] - r
     tw = Y[:, 7:13]
@@ -440,14 +429,8 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     rpy = np.unwrap(np.column_stack([np.arctan2(R[:, 2, 1], R[:, 2, 2]),
                                      np.arctan2(-R[:, 2, 0], np.hypot(R[:, 0, 0], R[:, 1, 0])),
                                      np.arctan2(R[:, 1, 0], R[:, 0, 0])]), axis=0)
-    # the loop closure, measured on the combined legs model at every output
-    legs = sim._combined.legs
-    for i in range(n):
-        pin.framesForwardKinematics(legs.model, legs.data, out["theta"][i].ravel())
-        P = pin.SE3(R[i], p[i])
-        for f, e in zip(legs.tip_frames, sim._combined.ends):
-            err = np.linalg.norm(pin.log6(legs.data.oMf[f].actInv(P * e)).vector)
-            sim.closure_error = max(sim.closure_error, float(err))
+    # the loop closure at every output: the legs' tips against the platform's end frames
+    sim.closure_error = max(sim.closure_error, sim._combined.closure(R, p, out["theta"]))
     traj = Trajectory(np.asarray(t, dtype=float), p, rpy, w.copy(), v, dw.copy(), a,
                       source="simulation")
     return SimulationResult(traj, out["q"], out["qd"], out["theta"], stopped,

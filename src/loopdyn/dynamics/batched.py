@@ -38,6 +38,9 @@ from ..spatial import Array, Pose
 from . import kernels
 
 CHUNK = 4096
+# flat indices of the six diagonal 6×6 blocks of a 36×36 matrix, as (6, 6, 6)
+_DIAGONAL_BLOCKS = (36 * (6 * np.arange(6)[:, None, None] + np.arange(6)[None, :, None])
+                    + 6 * np.arange(6)[:, None, None] + np.arange(6)[None, None, :])
 
 
 def rotations_from_rpy(rpy: Array) -> Array:
@@ -210,20 +213,18 @@ def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
     model, data = b.legs.model, b.legs.data
     q36 = core["theta"].reshape(n, 36)
     blocks = np.empty((n, 6, 6, 6))
-    for i in range(n):
-        M36 = pin.crba(model, data, q36[i])
-        for j in range(6):
-            blocks[i, j] = M36[6 * j:6 * j + 6, 6 * j:6 * j + 6]
-    T = core["T"]
-    L = core["J_inv"] @ T[:, None]
-    Ic = R @ robot.inertia @ R.transpose(0, 2, 1)
-    MM = np.zeros((n, 6, 6))
-    MM[:, :3, :3] = Ic
-    MM[:, 3:, 3:] = robot.mass * np.eye(3)
-    M = T.transpose(0, 2, 1) @ MM @ T + np.einsum("njba,njbc,njcd->nad", L, blocks, L)
-    M = 0.5 * (M + M.transpose(0, 2, 1))
-    qdd = np.linalg.solve(M, (np.asarray(phi, float) - core["phi"])[..., None])[..., 0]
-    return {"tdot": np.einsum("nab,nb->na", T, qdd), "theta": core["theta"], "q": q,
+    diagonal = _DIAGONAL_BLOCKS
+    crba = pin.crba
+    for i in range(n):  # the legs' inertia matrices I_J: diagonal blocks of one CRBA
+        blocks[i] = crba(model, data, q36[i]).ravel()[diagonal]
+    tdot = np.empty((n, 6))
+    bad = kernels.batch_forward(core["J_inv"], core["T"], blocks, np.ascontiguousarray(R),
+                                b.arrays.inertia, b.arrays.mass,
+                                np.ascontiguousarray(np.asarray(phi, float) - core["phi"]), tdot)
+    if bad >= 0:
+        raise SingularConfigurationError(float(t[bad]), "singular reduced mass matrix",
+                                         index=bad)
+    return {"tdot": tdot, "theta": core["theta"], "q": q,
             "qd": qd, "phi": np.asarray(phi, float)}
 
 

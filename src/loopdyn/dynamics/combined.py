@@ -1,23 +1,23 @@
-"""One-sample kinematics and forward dynamics on the combined model of the six legs.
+"""One-state kinematics and forward dynamics: what the simulator evaluates at every step.
 
-The same equations as :func:`loopdyn.dynamics.parallel.forward_dynamics`, with the
-Pinocchio work done by a handful of calls on :class:`loopdyn.model.legs.LegsModel`
-(one frame placement pass and one joint-Jacobian pass per Newton step of the leg
-inverse kinematics; one joint-Jacobian, one Jacobian-time-variation, one RNEA and one
-CRBA pass per evaluation) and the linear algebra stacked over the legs. This is what
-the simulator evaluates at every step.
+The same equations as :func:`loopdyn.dynamics.parallel.forward_dynamics`: the compiled
+kernels of :mod:`loopdyn.dynamics.kernels` do the leg kinematics (an all-legs Newton
+step for the leg joints, J_J, J_J⁻¹, T, the leg rates and accelerations) and the 6×6
+algebra; Pinocchio does the legs' dynamics on the combined model
+(:class:`loopdyn.model.legs.LegsModel`), one RNEA and one CRBA per evaluation.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pinocchio as pin
 
-from collections.abc import Callable
-
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Pose, cross, skew
+from ..spatial import Array, Pose, cross
+from . import kernels
 
 
 class CombinedDynamics:
@@ -28,7 +28,11 @@ class CombinedDynamics:
         self.legs = LegsModel(robot)
         self.ends = [leg.end_in_platform for leg in robot.legs]
         self.ks = np.array([leg.k for leg in robot.legs])
-        self.cols = [slice(6 * j, 6 * j + 6) for j in range(6)]
+        self.arrays = kernels.LegArrays(robot)
+        self._end_R = np.array([e.rotation for e in self.ends])
+        self._end_p = np.array([e.translation for e in self.ends])
+        self._zero6 = np.zeros(6)
+        self._nan666 = np.full((6, 6, 6), np.nan)
 
     def solve_legs(self, pose: Pose, guess: Array, *, tol: float = 1e-9, max_iter: int = 8
                    ) -> Array | None:
@@ -37,41 +41,163 @@ class CombinedDynamics:
 
         Newton converges quadratically: once the residual is below ``tol`` [m, rad], the
         step then taken leaves it at round-off (about tol², checked in the tests)."""
+        R = np.ascontiguousarray(pose.R, dtype=float)
+        target_R = R @ self._end_R
+        target_p = pose.p + self._end_p @ R.T
+        out = np.empty((6, 6))
+        it = kernels.newton_legs(*self.arrays.geometry, target_R, target_p,
+                                 np.ascontiguousarray(guess, dtype=float), tol, max_iter, out)
+        return out if it > 0 else None
+
+    def follow_legs(self, pose: Pose, theta_last: Array, pose_last: Pose,
+                    J_inv_last: Array | None, max_jump: float) -> Array | None:
+        """Leg joints at ``pose`` following the branch from the last solution (at
+        ``pose_last``): first-order prediction with ``J_inv_last`` (if given), then
+        all-legs Newton. ``None`` if Newton fails or a joint jumps by more than
+        ``max_jump``."""
+        a = self.arrays
+        R = np.ascontiguousarray(pose.R, dtype=float)
+        c_last = pose_last.p + pose_last.R @ a.com
+        Ji = self._nan666 if J_inv_last is None else J_inv_last
+        out = np.empty((6, 6))
+        it = kernels.state_legs(*a.geometry, R, np.asarray(pose.p, dtype=float), a.com,
+                                self._end_R, self._end_p,
+                                np.ascontiguousarray(theta_last, dtype=float),
+                                np.ascontiguousarray(pose_last.R, dtype=float), c_last, Ji,
+                                1e-9, 8, max_jump, out)
+        return out if it > 0 else None
+
+    def follow(self, pose: Pose, twist: Array, theta_last: Array, pose_last: Pose,
+               J_inv_last: Array | None, max_jump: float
+               ) -> tuple[Array | None, tuple[Array, ...] | None]:
+        """:meth:`follow_legs` and, at the twist ``twist`` (zero platform acceleration),
+        the kinematics (J_J, J_J⁻¹, T, θ̇_J, θ̈_J), in one compiled call.
+
+        Returns:
+            (θ, kinematics); (None, None) if Newton failed or jumped (follow the legs
+            another way, then call :meth:`kinematics`); (θ, None) if singular.
+        """
+        a = self.arrays
+        R = np.ascontiguousarray(pose.R, dtype=float)
+        c_last = pose_last.p + pose_last.R @ a.com
+        Ji_last = self._nan666 if J_inv_last is None else J_inv_last
+        theta = np.empty((6, 6))
+        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
+        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+        it = kernels.state_follow(*a.geometry, a.ks, R, np.asarray(pose.p, dtype=float), a.com,
+                                  self._end_R, self._end_p,
+                                  np.ascontiguousarray(theta_last, dtype=float),
+                                  np.ascontiguousarray(pose_last.R, dtype=float), c_last,
+                                  Ji_last, 1e-9, 8, max_jump,
+                                  np.ascontiguousarray(twist, dtype=float), theta, J, J_inv, T,
+                                  th_d, th_dd)
+        if it == -3:
+            return theta, None
+        if it < 0:
+            return None, None
+        return theta, (J, J_inv, T, th_d, th_dd)
+
+    def follow_state(self, y: Array, theta_last: Array, R_last: Array, c_last: Array,
+                     J_inv_last: Array | None, max_jump: float
+                     ) -> tuple[Pose, Array | None, tuple[Array, ...] | None]:
+        """:meth:`follow` from the simulator's state y = (c_M, quaternion, t_M):
+        (pose, θ, kinematics) with the same None conventions."""
+        a = self.arrays
+        R, p = np.empty((3, 3)), np.empty(3)
+        theta = np.empty((6, 6))
+        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
+        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+        it = kernels.state_follow_y(*a.geometry, a.ks, y, a.com, self._end_R, self._end_p,
+                                    theta_last, R_last, c_last,
+                                    self._nan666 if J_inv_last is None else J_inv_last,
+                                    1e-9, 8, max_jump, R, p, theta, J, J_inv, T, th_d, th_dd)
+        pose = Pose.trusted(p, R)
+        if it == -3:
+            return pose, theta, None
+        if it < 0:
+            return pose, None, None
+        return pose, theta, (J, J_inv, T, th_d, th_dd)
+
+    def derivative(self, kin: tuple[Array, ...], pose: Pose, y: Array, theta: Array,
+                   phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
+                   ) -> Array:
+        """dy/dt of the simulator's state (see :func:`kernels.state_derivative`)."""
+        a = self.arrays
         model, data = self.legs.model, self.legs.data
-        P = pin.SE3(np.array(pose.R), np.array(pose.p))
-        targets = [P * e for e in self.ends]
-        q = np.array(guess, dtype=float).ravel()
-        tips, cols = self.legs.tip_frames, self.cols
-        for _ in range(max_iter):
-            pin.framesForwardKinematics(model, data, q)
-            err = np.concatenate([pin.log6(data.oMf[f].actInv(T)).vector
-                                  for f, T in zip(tips, targets)])
-            pin.computeJointJacobians(model, data, q)
-            Js = np.array([pin.getFrameJacobian(model, data, f, pin.LOCAL)[:, c]
-                           for f, c in zip(tips, cols)])
-            try:
-                dq = np.linalg.solve(Js, err.reshape(6, 6, 1))[..., 0].ravel()
-            except np.linalg.LinAlgError:
-                return None
-            q = q + dq
-            if np.abs(err).max() < tol:  # the step just taken polishes to round-off
-                return q.reshape(6, 6)
-        return None
+        _, J_inv, T, th_d, th_dd = kin
+        if callable(phi):
+            idx = np.arange(6)
+            phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
+        q, qd = theta.ravel(), th_d.ravel()
+        tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
+        M36 = pin.crba(model, data, q)
+        dy = np.empty(13)
+        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
+        if not kernels.state_derivative(J_inv, T, tau, M36, pose.R, a.inertia, a.mass,
+                                        a.gravity, y, w_ext, np.asarray(phi, dtype=float), dy):
+            raise np.linalg.LinAlgError("singular reduced mass matrix")
+        return dy
+
+    def kinematics(self, pose: Pose, theta: Array, twist: Array) -> tuple[Array, ...] | None:
+        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at the twist and zero platform acceleration, or
+        None if the configuration is singular."""
+        try:
+            return self._kinematics(pose, theta, twist, self._zero6)
+        except np.linalg.LinAlgError:
+            return None
+
+    def forward_from(self, kin: tuple[Array, ...], pose: Pose, twist: Array, theta: Array,
+                     phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
+                     ) -> Array:
+        """ṫ_M as :meth:`forward`, from the kinematics of :meth:`follow`."""
+        a = self.arrays
+        model, data = self.legs.model, self.legs.data
+        _, J_inv, T, th_d, th_dd = kin
+        if callable(phi):
+            idx = np.arange(6)
+            phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
+        q, qd = theta.ravel(), th_d.ravel()
+        tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
+        M36 = pin.crba(model, data, q)
+        tdot = np.empty(6)
+        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
+        if not kernels.state_forward(J_inv, T, tau, M36, np.ascontiguousarray(pose.R),
+                                     a.inertia, a.mass, a.gravity,
+                                     np.ascontiguousarray(twist, float), w_ext,
+                                     np.asarray(phi, dtype=float), tdot):
+            raise np.linalg.LinAlgError("singular reduced mass matrix")
+        return tdot
+
+    def closure(self, R: Array, p: Array, theta: Array) -> float:
+        """Largest loop-closure residual [m, rad] (norm of the rotation vector and the
+        position error of each leg's tip against the platform's end frame) over the
+        states R (n, 3, 3), p (n, 3), theta (n, 6, 6)."""
+        R = np.asarray(R, dtype=float)
+        target_R = np.ascontiguousarray(R[:, None] @ self._end_R[None])
+        target_p = np.ascontiguousarray(p[:, None, :] + np.einsum("nab,jb->nja", R,
+                                                                  self._end_p))
+        return float(kernels.batch_closure(*self.arrays.geometry,
+                                           np.ascontiguousarray(theta, dtype=float),
+                                           target_R, target_p))
+
+    def _kinematics(self, pose: Pose, theta: Array, twist: Array, tdot: Array
+                    ) -> tuple[Array, Array, Array, Array, Array]:
+        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at C_M; LinAlgError if singular."""
+        a = self.arrays
+        c = pose.p + pose.R @ a.com
+        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
+        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+        if kernels.state_kinematics(*a.geometry, a.ks, np.ascontiguousarray(theta, float), c,
+                                    np.ascontiguousarray(twist, float),
+                                    np.ascontiguousarray(tdot, float), J, J_inv, T, th_d,
+                                    th_dd):
+            raise np.linalg.LinAlgError("singular leg Jacobian or T")
+        return J, J_inv, T, th_d, th_dd
 
     def jacobians(self, pose: Pose, theta: Array) -> tuple[Array, Array, Array, Array]:
-        """(J_J (6, 6, 6), J_J⁻¹, T, T⁻¹) at C_M, angular rows first, from one pass of
-        Pinocchio's world-frame joint Jacobians (a column (v_o; ω) moves C_M at c with
-        ċ = v_o + ω × c)."""
-        model, data = self.legs.model, self.legs.data
-        c = pose.p + pose.R @ self.robot.com
-        Jw = pin.computeJointJacobians(model, data, theta.ravel()).reshape(6, 6, 6)
-        Jw = Jw.transpose(1, 0, 2)
-        J = np.empty((6, 6, 6))
-        J[:, :3] = Jw[:, 3:]
-        J[:, 3:] = Jw[:, :3] - skew(c) @ Jw[:, 3:]
-        J_inv = np.linalg.inv(J)
-        T_inv = J_inv[np.arange(6), self.ks, :]
-        return J, J_inv, np.linalg.inv(T_inv), T_inv
+        """(J_J (6, 6, 6), J_J⁻¹, T, T⁻¹) at C_M, angular rows first."""
+        J, J_inv, T, _, _ = self._kinematics(pose, theta, self._zero6, self._zero6)
+        return J, J_inv, T, J_inv[np.arange(6), self.ks, :]
 
     def forward(self, pose: Pose, twist: Array, theta: Array,
                 phi: Array | Callable[[Array, Array], Array], wrench_cm: Array
@@ -79,55 +205,27 @@ class CombinedDynamics:
         """(ṫ_M, J_J⁻¹ (6, 6, 6), T⁻¹) under efforts φ and the external wrench w^W at C_M
         ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``. ``phi``
         may be a function of the actuated joint values and rates (q, q̇)."""
-        robot = self.robot
-        jac = self.jacobians(pose, theta)
-        _, J_inv, T, T_inv = jac
-        if callable(phi):
-            phi = phi(theta[np.arange(6), self.ks], T_inv @ twist)
-        bias = self._recursive(pose, twist, np.zeros(6), theta, wrench_cm, jac)
-        M_legs = pin.crba(self.legs.model, self.legs.data, theta.ravel())
-        L = J_inv @ T
-        blocks = np.array([M_legs[cc, cc] for cc in self.cols])
-        MM = np.zeros((6, 6))
-        MM[:3, :3], MM[3:, 3:] = pose.R @ robot.inertia @ pose.R.T, robot.mass * np.eye(3)
-        M = T.T @ MM @ T + np.einsum("jba,jbc,jcd->ad", L, blocks, L)  # Eq. 12.27a
-        tdot = T @ np.linalg.solve(0.5 * (M + M.T), np.asarray(phi, float) - bias)
-        return tdot, J_inv, T_inv
+        kin = self._kinematics(pose, theta, twist, self._zero6)
+        tdot = self.forward_from(kin, pose, twist, theta, phi, wrench_cm)
+        J_inv = kin[1]
+        return tdot, J_inv, J_inv[np.arange(6), self.ks, :]
 
     def inverse(self, pose: Pose, twist: Array, tdot: Array, theta: Array,
                 wrench_cm: Array | None = None) -> tuple[Array, Array, Array]:
         """(φ, J_J⁻¹, T⁻¹): the recursive inverse dynamics of one sample on the combined
         model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
-        jac = self.jacobians(pose, theta)
-        return self._recursive(pose, twist, tdot, theta, wrench_cm, jac), jac[1], jac[3]
-
-    def _recursive(self, pose: Pose, twist: Array, tdot: Array, theta: Array,
-                   wrench_cm: Array | None, jac: tuple[Array, Array, Array, Array]) -> Array:
-        """φ for the platform motion (t_M, ṫ_M): the legs' motion (Eqs. 12.17, 12.23) and
-        RNEA, the platform's Newton-Euler equation, Tᵀ."""
-        robot = self.robot
+        a = self.arrays
         model, data = self.legs.model, self.legs.data
-        _, J_inv, T, _ = jac
-        q = theta.ravel()
-        R = pose.R
-        c = pose.p + R @ robot.com
-        th_d = J_inv @ twist
-        dJ = pin.computeJointJacobiansTimeVariation(model, data, q, th_d.ravel())
-        spatial = np.einsum("rjk,jk->jr", dJ.reshape(6, 6, 6), th_d)
-        w, c_dot = twist[:3], twist[3:]
-        drift = np.empty((6, 6))
-        drift[:, :3] = spatial[:, 3:]
-        drift[:, 3:] = spatial[:, :3] + spatial[:, 3:] @ skew(c) + cross(w, c_dot)
-        th_dd = np.einsum("jab,jb->ja", J_inv, tdot[None, :] - drift)
-        tau = pin.rnea(model, data, q, th_d.ravel(), th_dd.ravel()) + self.legs.damping * \
-            th_d.ravel()
-        Ic = R @ robot.inertia @ R.T
-        w_plat = np.concatenate([Ic @ tdot[:3] + cross(w, Ic @ w),
-                                 robot.mass * (tdot[3:] - robot.gravity)])
-        if wrench_cm is not None:
-            w_plat -= wrench_cm
-        w_plat += np.einsum("jba,jb->a", J_inv, tau.reshape(6, 6))
-        return T.T @ w_plat
+        twist = np.ascontiguousarray(twist, float)
+        tdot = np.ascontiguousarray(tdot, float)
+        _, J_inv, T, th_d, th_dd = self._kinematics(pose, theta, twist, tdot)
+        qd = th_d.ravel()
+        tau = pin.rnea(model, data, theta.ravel(), qd, th_dd.ravel()) + \
+            self.legs.damping * qd
+        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
+        phi = kernels.state_efforts(J_inv, T, tau, np.ascontiguousarray(pose.R), a.inertia,
+                                    a.mass, a.gravity, twist, tdot, w_ext)
+        return phi, J_inv, J_inv[np.arange(6), self.ks, :]
 
 
 class InverseStream:

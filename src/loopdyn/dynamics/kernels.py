@@ -409,8 +409,8 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
 @njit(cache=True)
 def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
     """ṫ_M = T M⁻¹ (φ − c), M = Tᵀ M_M T + Σ L_Jᵀ I_J L_J (Eq. 12.27a), L_J = J_J⁻¹ T,
-    I_J the diagonal 6×6 blocks of the combined CRBA matrix M36. Returns False if M is
-    singular."""
+    I_J the diagonal 6×6 blocks of the combined CRBA matrix M36 (36, 36), or I_J = M36[J]
+    for a stack of blocks (6, 6, 6). Returns False if M is singular."""
     Ic = mm(mm(R, inertia), R.T)
     MM = np.zeros((6, 6))
     for a in range(3):
@@ -418,9 +418,31 @@ def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
             MM[a, b] = Ic[a, b]
         MM[3 + a, 3 + a] = mass
     M = mm(mm(T.T, MM), T)
+    L = np.empty((6, 6))
+    IL = np.empty((6, 6))
     for j in range(6):
-        L = mm(J_inv[j], T)
-        M += mm(L.T, mm(M36[6 * j:6 * j + 6, 6 * j:6 * j + 6], L))
+        for a in range(6):
+            for b in range(6):
+                s = 0.0
+                for k in range(6):
+                    s += J_inv[j, a, k] * T[k, b]
+                L[a, b] = s
+        for a in range(6):
+            for b in range(6):
+                s = 0.0
+                if M36.ndim == 3:
+                    for k in range(6):
+                        s += M36[j, a, k] * L[k, b]
+                else:
+                    for k in range(6):
+                        s += M36[6 * j + a, 6 * j + k] * L[k, b]
+                IL[a, b] = s
+        for a in range(6):
+            for b in range(6):
+                s = 0.0
+                for k in range(6):
+                    s += L[k, a] * IL[k, b]
+                M[a, b] += s
     Ms = 0.5 * (M + M.T)
     Mi = np.empty((6, 6))
     if not inv6(Ms, Mi, np.empty((6, 12))):
@@ -653,3 +675,182 @@ def _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, ou
             q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
             q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
             q[3], q[4], q[5] = q4, alpha - q4, q6
+
+
+# --- one state at a time (simulator, control loops) ---------------------------------------
+
+
+@njit(cache=True)
+def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                     J, J_inv, T, theta_d, theta_dd):
+    """:func:`sample_kinematics` for one state, its work arrays allocated here."""
+    return sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                             J, J_inv, T, theta_d, theta_dd, scratch())
+
+
+@njit(cache=True)
+def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
+    """φ = Tᵀ w for one state (w of :func:`_platform_wrench`)."""
+    w = np.empty(6)
+    _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, w)
+    phi = np.empty(6)
+    for a in range(6):
+        s = 0.0
+        for b in range(6):
+            s += T[b, a] * w[b]
+        phi[a] = s
+    return phi
+
+
+@njit(cache=True)
+def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi, tdot):
+    """ṫ_M under efforts φ for one state: c = Tᵀ w at ṫ_M = 0 from the RNEA efforts
+    ``tau_bias`` of the legs at zero platform acceleration, then
+    :func:`forward_solve`. Returns False if M is singular."""
+    zero = np.zeros(6)
+    w = np.empty(6)
+    _platform_wrench(J_inv, tau_bias, R, inertia, mass, gravity, tw, zero, w_ext, w)
+    rhs = np.empty(6)
+    for a in range(6):
+        s = phi[a]
+        for b in range(6):
+            s -= T[b, a] * w[b]
+        rhs[a] = s
+    return forward_solve(J_inv, T, M36, R, inertia, mass, rhs, tdot)
+
+
+@njit(cache=True)
+def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
+    """:func:`forward_solve` for n states, I_J stacked in blocks (n, 6, 6, 6). Returns the
+    index of the first state with a singular M, or -1."""
+    for i in range(T.shape[0]):
+        if not forward_solve(J_inv[i], T[i], blocks[i], R[i], inertia, mass,
+                             phi_minus_bias[i], tdot[i]):
+            return i
+    return -1
+
+
+@njit(cache=True)
+def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
+    """Largest loop-closure residual over n states: for each leg the norm of (rotation
+    vector of target_R tip_Rᵀ, target_p − tip_p) [rad, m], legs' tips from theta
+    (n, 6, 6), targets (n, 6, 3, 3), (n, 6, 3)."""
+    sc = scratch()
+    dR = np.empty((3, 3))
+    rv = np.empty(3)
+    worst = 0.0
+    for i in range(theta.shape[0]):
+        leg_screws(XR, Xp, axis, prism, theta[i], sc.S, tipR, tipp, sc.tR, sc.tp)
+        for j in range(6):
+            for a in range(3):
+                for b in range(3):
+                    dR[a, b] = target_R[i, j, a, 0] * sc.tR[j, b, 0] + \
+                        target_R[i, j, a, 1] * sc.tR[j, b, 1] + \
+                        target_R[i, j, a, 2] * sc.tR[j, b, 2]
+            _log3(dR, rv)
+            e = rv[0] ** 2 + rv[1] ** 2 + rv[2] ** 2
+            for a in range(3):
+                e += (target_p[i, j, a] - sc.tp[j, a]) ** 2
+            worst = max(worst, np.sqrt(e))
+    return worst
+
+
+@njit(cache=True)
+def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last, R_last,
+               c_last, J_inv_last, tol, max_iter, max_jump, out):
+    """Leg joints out (6, 6) at the platform pose (R, p), following the branch from the
+    last solution: first-order prediction θ + J_J⁻¹ [log(R R_lastᵀ); c − c_last] (no
+    prediction when ``J_inv_last`` holds NaN), then :func:`newton_legs`. Returns the
+    iterations; -1 if Newton fails, -2 if a joint moved by more than ``max_jump`` from
+    the last solution (the caller then falls back to a careful solve)."""
+    target_R = np.empty((6, 3, 3))
+    target_p = np.empty((6, 3))
+    for j in range(6):
+        target_R[j] = mm(R, end_R[j])
+        target_p[j] = p + mv(R, end_p[j])
+    guess = theta_last.copy()
+    if np.isfinite(J_inv_last[0, 0, 0]):
+        dR = mm(R, R_last.T)
+        dxi = np.empty(6)
+        _log3(dR, dxi[:3])
+        c = p + mv(R, com)
+        for a in range(3):
+            dxi[3 + a] = c[a] - c_last[a]
+        for j in range(6):
+            for a in range(6):
+                s = 0.0
+                for b in range(6):
+                    s += J_inv_last[j, a, b] * dxi[b]
+                guess[j, a] += s
+    it = newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
+                     max_iter, out)
+    if it < 0:
+        return -1
+    for j in range(6):
+        for a in range(6):
+            if not abs(out[j, a] - theta_last[j, a]) <= max_jump:
+                return -2
+    return it
+
+
+@njit(cache=True)
+def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
+                 R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, theta, J, J_inv, T,
+                 theta_d, theta_dd):
+    """:func:`state_legs` then :func:`sample_kinematics` at the twist ``tw`` and zero
+    platform acceleration, in one call. Returns the Newton iterations, or -1 / -2 as
+    :func:`state_legs` (nothing else computed), or -3 if the configuration is singular."""
+    it = state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last,
+                    R_last, c_last, J_inv_last, tol, max_iter, max_jump, theta)
+    if it < 0:
+        return it
+    c = p + mv(R, com)
+    if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, np.zeros(6), J,
+                         J_inv, T, theta_d, theta_dd, scratch()):
+        return -3
+    return it
+
+
+@njit(cache=True)
+def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
+                   R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
+                   T, theta_d, theta_dd):
+    """:func:`state_follow` from the simulator's state y = (c_M, quaternion (x, y, z, w),
+    t_M): the platform pose is written to R, p first (whatever the outcome)."""
+    x, yq, z, w = y[3], y[4], y[5], y[6]
+    s = 1.0 / np.sqrt(x * x + yq * yq + z * z + w * w)
+    x, yq, z, w = x * s, yq * s, z * s, w * s
+    R[0, 0] = 1 - 2 * (yq * yq + z * z)
+    R[0, 1] = 2 * (x * yq - z * w)
+    R[0, 2] = 2 * (x * z + yq * w)
+    R[1, 0] = 2 * (x * yq + z * w)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (yq * z - x * w)
+    R[2, 0] = 2 * (x * z - yq * w)
+    R[2, 1] = 2 * (yq * z + x * w)
+    R[2, 2] = 1 - 2 * (x * x + yq * yq)
+    r = mv(R, com)
+    for a in range(3):
+        p[a] = y[a] - r[a]
+    return state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p,
+                        theta_last, R_last, c_last, J_inv_last, tol, max_iter, max_jump,
+                        y[7:13], theta, J, J_inv, T, theta_d, theta_dd)
+
+
+@njit(cache=True)
+def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ext, phi, dy):
+    """dy/dt of the simulator's state y = (c_M, quaternion, t_M): ċ_M, the quaternion
+    rate ½ [q_w ω + ω × q_v; −ω·q_v] (ω in world axes) and ṫ_M of
+    :func:`state_forward`. Returns False if M is singular."""
+    tw = y[7:13]
+    if not state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi,
+                         dy[7:13]):
+        return False
+    w0, w1, w2 = y[7], y[8], y[9]
+    qx, qy, qz, qw = y[3], y[4], y[5], y[6]
+    dy[0], dy[1], dy[2] = y[10], y[11], y[12]
+    dy[3] = 0.5 * (qw * w0 + w1 * qz - w2 * qy)
+    dy[4] = 0.5 * (qw * w1 + w2 * qx - w0 * qz)
+    dy[5] = 0.5 * (qw * w2 + w0 * qy - w1 * qx)
+    dy[6] = -0.5 * (w0 * qx + w1 * qy + w2 * qz)
+    return True
