@@ -98,7 +98,9 @@ def main() -> None:
         traj = sample_trajectory(name, robot.home, duration=9.999, rate=1000.0)
         n = len(traj)
         sub = sample_trajectory(name, robot.home, times=traj.t[:m])
-        c = per_sample(lambda: inverse_chunks(robot, traj), n)
+        inverse_chunks(robot, sub, condition=False)  # warm-up: kernels loaded or compiled
+        c = min(per_sample(lambda: inverse_chunks(robot, traj, condition=False), n)
+                for _ in range(3))
         ref = loopdyn.inverse_trajectory(robot, traj)
         a = per_sample(lambda: loopdyn.inverse_trajectory(robot, sub, method="textbook",
                                                           max_condition=None), m)
@@ -161,7 +163,7 @@ def main() -> None:
     for n in (1_000, 10_000, 100_000):
         traj = sample_trajectory("flight-simulator", robot.home, duration=(n - 1) / 1000,
                                  rate=1000.0)
-        us = per_sample(lambda: inverse_chunks(robot, traj), n)
+        us = per_sample(lambda: inverse_chunks(robot, traj, condition=False), n)
         print(f"  {n:>7,d} samples: {us:6.1f} µs/sample, {us * n / 1e6:6.2f} s")
     tracemalloc.start()
     loopdyn.inverse_trajectory(robot, traj)

@@ -14,10 +14,13 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ..errors import SingularConfigurationError
+from ..kinematics.ik import MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
 from . import kernels
+from .parallel import external_wrench
 
 
 class CombinedDynamics:
@@ -67,11 +70,11 @@ class CombinedDynamics:
                                 1e-9, 8, max_jump, out)
         return out if it > 0 else None
 
-    def follow(self, pose: Pose, twist: Array, theta_last: Array, pose_last: Pose,
-               J_inv_last: Array | None, max_jump: float
+    def follow(self, pose: Pose, twist: Array, tdot: Array, theta_last: Array,
+               pose_last: Pose, J_inv_last: Array | None, max_jump: float
                ) -> tuple[Array | None, tuple[Array, ...] | None]:
-        """:meth:`follow_legs` and, at the twist ``twist`` (zero platform acceleration),
-        the kinematics (J_J, J_J⁻¹, T, θ̇_J, θ̈_J), in one compiled call.
+        """:meth:`follow_legs` and, at the twist ``twist`` and its rate ``tdot``, the
+        kinematics (J_J, J_J⁻¹, T, θ̇_J, θ̈_J), in one compiled call.
 
         Returns:
             (θ, kinematics); (None, None) if Newton failed or jumped (follow the legs
@@ -88,14 +91,25 @@ class CombinedDynamics:
                                   self._end_R, self._end_p,
                                   np.ascontiguousarray(theta_last, dtype=float),
                                   np.ascontiguousarray(pose_last.R, dtype=float), c_last,
-                                  Ji_last, 1e-9, 8, max_jump,
-                                  np.ascontiguousarray(twist, dtype=float), theta, J, J_inv, T,
+                                  Ji_last, 1e-9, 8, max_jump, twist, tdot, theta, J, J_inv, T,
                                   th_d, th_dd)
         if it == -3:
             return theta, None
         if it < 0:
             return None, None
         return theta, (J, J_inv, T, th_d, th_dd)
+
+    def efforts(self, kin: tuple[Array, ...], pose: Pose, twist: Array, tdot: Array,
+                theta: Array, wrench_cm: Array | None) -> Array:
+        """φ from the kinematics of :meth:`follow` (RNEA of the legs, then the platform)."""
+        a = self.arrays
+        _, J_inv, T, th_d, th_dd = kin
+        qd = th_d.ravel()
+        tau = pin.rnea(self.legs.model, self.legs.data, theta.ravel(), qd, th_dd.ravel())
+        tau += self.legs.damping * qd
+        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
+        return kernels.state_efforts(J_inv, T, tau, np.ascontiguousarray(pose.R), a.inertia,
+                                     a.mass, a.gravity, twist, tdot, w_ext)
 
     def follow_state(self, y: Array, theta_last: Array, R_last: Array, c_last: Array,
                      J_inv_last: Array | None, max_jump: float
@@ -141,8 +155,14 @@ class CombinedDynamics:
     def kinematics(self, pose: Pose, theta: Array, twist: Array) -> tuple[Array, ...] | None:
         """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at the twist and zero platform acceleration, or
         None if the configuration is singular."""
+        return self.kinematics_at(pose, theta, twist, self._zero6)
+
+    def kinematics_at(self, pose: Pose, theta: Array, twist: Array, tdot: Array
+                      ) -> tuple[Array, ...] | None:
+        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at the twist and its rate, or None if the
+        configuration is singular."""
         try:
-            return self._kinematics(pose, theta, twist, self._zero6)
+            return self._kinematics(pose, theta, twist, tdot)
         except np.linalg.LinAlgError:
             return None
 
@@ -214,17 +234,11 @@ class CombinedDynamics:
                 wrench_cm: Array | None = None) -> tuple[Array, Array, Array]:
         """(φ, J_J⁻¹, T⁻¹): the recursive inverse dynamics of one sample on the combined
         model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
-        a = self.arrays
-        model, data = self.legs.model, self.legs.data
         twist = np.ascontiguousarray(twist, float)
         tdot = np.ascontiguousarray(tdot, float)
-        _, J_inv, T, th_d, th_dd = self._kinematics(pose, theta, twist, tdot)
-        qd = th_d.ravel()
-        tau = pin.rnea(model, data, theta.ravel(), qd, th_dd.ravel()) + \
-            self.legs.damping * qd
-        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
-        phi = kernels.state_efforts(J_inv, T, tau, np.ascontiguousarray(pose.R), a.inertia,
-                                    a.mass, a.gravity, twist, tdot, w_ext)
+        kin = self._kinematics(pose, theta, twist, tdot)
+        phi = self.efforts(kin, pose, twist, tdot, theta, wrench_cm)
+        J_inv = kin[1]
         return phi, J_inv, J_inv[np.arange(6), self.ks, :]
 
 
@@ -244,37 +258,32 @@ class InverseStream:
         self.J_inv: Array | None = None
 
     def step(self, pose: Pose, omega: Array, v: Array, domega: Array, a: Array,
-             wrench: Array | None = None) -> Array:
+             wrench: Array | None = None, t: float = float("nan")) -> Array:
         """Efforts for this platform motion (contract terms, world axes; ``wrench`` (f, m)
-        at the declared mass center).
+        at the declared mass center; ``t`` the sample time, for error messages).
 
         Raises:
             WorkspaceError: the legs cannot follow to this pose.
+            SingularConfigurationError: a leg Jacobian or T is singular there.
         """
-        from ..errors import WorkspaceError
-        from ..kinematics.ik import solve_legs
 
         robot = self.robot
-        guess = self.theta
-        if self.J_inv is not None:
-            dw = pin.log3(pose.R @ self.pose.R.T)
-            dc = (pose.p + pose.R @ robot.com) - (self.pose.p + self.pose.R @ robot.com)
-            guess = self.theta + self.J_inv @ np.concatenate([dw, dc])
-        theta = self.combined.solve_legs(pose, guess)
-        if theta is None:
-            try:
-                theta = solve_legs(robot, pose, previous=self.pose, guess=self.theta,
-                                   check=False)
-            except WorkspaceError:
-                raise
         r = pose.R @ robot.com
         twist = np.concatenate([omega, v + cross(omega, r)])
         tdot = np.concatenate([domega, a + cross(domega, r) + cross(omega, cross(omega, r))])
+        combined = self.combined
+        theta, kin = combined.follow(pose, twist, tdot, self.theta, self.pose, self.J_inv,
+                                     MAX_JUMP)
+        if theta is None:  # Newton from the prediction failed or jumped: careful solve
+            theta = solve_legs(robot, pose, previous=self.pose, guess=self.theta, t=t,
+                               check=False)
+            kin = combined.kinematics_at(pose, theta, twist, tdot)
+        if kin is None:
+            raise SingularConfigurationError(t, "singular configuration (T or a leg "
+                                             "Jacobian is not invertible)")
         w_cm = None
         if wrench is not None:
-            from .parallel import external_wrench
-
             w_cm = external_wrench(robot, pose, np.asarray(wrench, dtype=float))
-        phi, self.J_inv, _ = self.combined.inverse(pose, twist, tdot, theta, w_cm)
-        self.pose, self.theta = pose, theta
+        phi = combined.efforts(kin, pose, twist, tdot, theta, w_cm)
+        self.pose, self.theta, self.J_inv = pose, theta, kin[1]
         return phi

@@ -795,17 +795,17 @@ def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_l
 
 @njit(cache=True)
 def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
-                 R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, theta, J, J_inv, T,
-                 theta_d, theta_dd):
-    """:func:`state_legs` then :func:`sample_kinematics` at the twist ``tw`` and zero
-    platform acceleration, in one call. Returns the Newton iterations, or -1 / -2 as
+                 R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
+                 J_inv, T, theta_d, theta_dd):
+    """:func:`state_legs` then :func:`sample_kinematics` at the twist ``tw`` and twist
+    rate ``tw_dot``, in one call. Returns the Newton iterations, or -1 / -2 as
     :func:`state_legs` (nothing else computed), or -3 if the configuration is singular."""
     it = state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last,
                     R_last, c_last, J_inv_last, tol, max_iter, max_jump, theta)
     if it < 0:
         return it
     c = p + mv(R, com)
-    if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, np.zeros(6), J,
+    if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot, J,
                          J_inv, T, theta_d, theta_dd, scratch()):
         return -3
     return it
@@ -834,7 +834,7 @@ def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, th
         p[a] = y[a] - r[a]
     return state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p,
                         theta_last, R_last, c_last, J_inv_last, tol, max_iter, max_jump,
-                        y[7:13], theta, J, J_inv, T, theta_d, theta_dd)
+                        y[7:13], np.zeros(6), theta, J, J_inv, T, theta_d, theta_dd)
 
 
 @njit(cache=True)
