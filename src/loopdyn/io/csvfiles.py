@@ -297,11 +297,14 @@ def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
             t = float(np.asarray(columns[0]).reshape(-1)[i])
             raise TrajectoryError(t, "a result is not finite (inputs too large?); nothing "
                                   "written", index=i)
-    fmt = ",".join(["%.15g"] * len(header))
+    line = ",".join(["%.15g"] * len(header)) + "\n"
     yield ",".join(header) + "\n"
-    for s in range(0, len(columns[0]), rows):
+    n = len(columns[0])
+    full = line * rows
+    for s in range(0, n, rows):
         data = np.column_stack([c[s:s + rows] for c in columns])
-        yield "\n".join(fmt % tuple(row) for row in data.tolist()) + "\n"
+        # one formatting operation per piece (not one per row)
+        yield (full if len(data) == rows else line * len(data)) % tuple(data.ravel().tolist())
 
 
 def _table_text(header: list[str], columns: list[Array]) -> str:

@@ -1,7 +1,8 @@
 """All six legs in one Pinocchio model (six chains from the world, 36 joints).
 
 One call of CRBA, RNEA or the joint Jacobians then serves the six legs: the batched
-paths use it to keep the Pinocchio calls per sample few. Frames ``<leg>/tip`` and
+paths use it to keep the Pinocchio calls per sample few. Joints along +x, +y or +z get
+Pinocchio's axis-specific joint types (RX, PY, …), which its algorithms run faster. Frames ``<leg>/tip`` and
 ``<leg>/com`` (the platform mass center C_M, rigidly on the last joint) are added per leg.
 """
 
@@ -11,6 +12,22 @@ import numpy as np
 import pinocchio as pin
 
 from .robot import ParallelRobot
+
+
+_ALIGNED = {("Revolute", 0): pin.JointModelRX, ("Revolute", 1): pin.JointModelRY,
+            ("Revolute", 2): pin.JointModelRZ, ("Prismatic", 0): pin.JointModelPX,
+            ("Prismatic", 1): pin.JointModelPY, ("Prismatic", 2): pin.JointModelPZ}
+
+
+def _specialised(joint: pin.JointModel) -> pin.JointModel:
+    """The same joint as Pinocchio's axis-specific type when its axis is +x, +y or +z
+    (their algorithms skip the products with the zero entries of the axis)."""
+    axis = np.asarray(joint.extract().axis, dtype=float)
+    kind = "Prismatic" if "Prismatic" in joint.shortname() else "Revolute"
+    for i in range(3):
+        if np.array_equal(axis, np.eye(3)[i]):
+            return _ALIGNED[(kind, i)]()
+    return joint
 
 
 class LegsModel:
@@ -30,7 +47,8 @@ class LegsModel:
         for j, leg in enumerate(robot.legs):
             parent = 0
             for k in range(1, 7):
-                parent = model.addJoint(parent, leg.model.joints[k], leg.model.jointPlacements[k],
+                parent = model.addJoint(parent, _specialised(leg.model.joints[k]),
+                                        leg.model.jointPlacements[k],
                                         f"leg{j + 1}/{leg.model.names[k]}")
                 model.appendBodyToJoint(parent, leg.model.inertias[k], pin.SE3.Identity())
             com = pin.SE3(leg.model.frames[leg.com_frame].placement)
