@@ -18,7 +18,7 @@ the kernels, OpenMP threads for Pinocchio's ``rneaInParallel``.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -324,37 +324,38 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
 
 
 
-def _run_block(robot: ParallelRobot, traj, start: int, stop: int, wrench, max_condition,
-               chunk: int, progress=None, total: int = 0, keep_theta: bool = True,
-               condition: bool = True):
-    """Samples [start, stop) chunk by chunk, the branch followed from home or from the
-    sample before ``start`` (which closed-form legs reproduce exactly). Without
-    ``keep_theta`` the leg joints are not kept (an empty array is returned for them)."""
-    n = stop - start
-    out = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
-           np.empty((n if keep_theta else 0, 6, 6)), np.empty(n))
+def iter_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
+                max_condition: float | None = None, chunk: int = CHUNK,
+                condition: bool = True) -> Iterator[tuple[int, int, tuple]]:
+    """(start, stop, :func:`inverse_batch` result) for the samples of ``traj``, ``chunk``
+    at a time, the branch followed from home and then from chunk to chunk."""
     previous = None
-    if start > 0:  # recompute the sample before the block: its joints seed the branch check
-        res = inverse_batch(robot, traj.t[start - 1:start], traj.xyz[start - 1:start],
-                            traj.rpy[start - 1:start], traj.omega[start - 1:start],
-                            traj.v[start - 1:start], traj.domega[start - 1:start],
-                            traj.a[start - 1:start], wrench=wrench, first_index=start - 1)
-        previous = (Pose(traj.xyz[start - 1], rotations_from_rpy(
-            traj.rpy[start - 1:start])[0]), res[3][0])
-    for s in range(start, stop, chunk):
-        e = min(stop, s + chunk)
+    for s in range(0, len(traj), chunk):
+        e = min(len(traj), s + chunk)
         sl = slice(s, e)
         res = inverse_batch(robot, traj.t[sl], traj.xyz[sl], traj.rpy[sl], traj.omega[sl],
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
                             max_condition=max_condition, previous=previous, first_index=s,
                             condition=condition)
-        for buf, r in zip(out, res):
-            if len(buf):
-                buf[s - start:e - start] = r
         previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
                     res[3][-1])
+        yield s, e, res
+
+
+def _run_block(robot: ParallelRobot, traj, wrench, max_condition, chunk: int, progress=None,
+               keep_theta: bool = True, condition: bool = True):
+    """All samples, chunk by chunk. Without ``keep_theta`` the leg joints are not kept (an
+    empty array is returned for them)."""
+    n = len(traj)
+    out = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
+           np.empty((n if keep_theta else 0, 6, 6)), np.empty(n))
+    for s, e, res in iter_chunks(robot, traj, wrench=wrench, max_condition=max_condition,
+                                 chunk=chunk, condition=condition):
+        for buf, r in zip(out, res):
+            if len(buf):
+                buf[s:e] = r
         if progress is not None:
-            progress(e, total)
+            progress(e, n)
     return out
 
 
@@ -364,5 +365,5 @@ def inverse_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
                    keep_theta: bool = True, condition: bool = True):
     """:func:`inverse_batch` over a whole trajectory, ``chunk`` samples at a time (the
     compiled kernels and Pinocchio's RNEA use both cores within each chunk)."""
-    return _run_block(robot, traj, 0, len(traj), wrench, max_condition, chunk, progress,
-                      len(traj), keep_theta, condition)
+    return _run_block(robot, traj, wrench, max_condition, chunk, progress, keep_theta,
+                      condition)

@@ -27,7 +27,7 @@ from numba import get_num_threads, njit, prange
 Scratch = namedtuple("Scratch", "S W T_inv tR tp v6a v6b v6c")
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scratch():
     """Work arrays of :func:`sample_kinematics`, allocated once per call site."""
     return Scratch(np.empty((6, 6, 6)), np.empty((6, 12)), np.empty((6, 6)),
@@ -37,7 +37,7 @@ def scratch():
 # --- small dense algebra --------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def inv6(A, out, W):
     """Inverse of the 6×6 ``A`` into ``out`` by Gauss-Jordan elimination with partial
     pivoting, W a (6, 12) scratch. Returns False (``out`` undefined) if a pivot is zero
@@ -76,7 +76,7 @@ def inv6(A, out, W):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def mm(A, B):
     """A B for small matrices (loops: BLAS calls cost more than the work at this size)."""
     n, m, p = A.shape[0], A.shape[1], B.shape[1]
@@ -90,7 +90,7 @@ def mm(A, B):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def mv(A, x):
     """A x for a small matrix."""
     out = np.empty(A.shape[0])
@@ -102,7 +102,7 @@ def mv(A, x):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rot_axis(axis, angle, out):
     """Rotation by ``angle`` about the unit ``axis`` (Rodrigues) into ``out``."""
     x, y, z = axis[0], axis[1], axis[2]
@@ -119,7 +119,7 @@ def _rot_axis(axis, angle, out):
     out[2, 2] = c + z * z * C
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _log3(R, out):
     """Rotation vector of the rotation matrix ``R`` (angle in [0, π])."""
     tr = R[0, 0] + R[1, 1] + R[2, 2]
@@ -156,7 +156,7 @@ def _log3(R, out):
 # --- leg kinematics ---------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
     """Forward kinematics of the six legs at joint values ``theta`` (6, 6).
 
@@ -225,7 +225,7 @@ def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
                     Rw[a, 2] * tipR[leg, 2, b]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jacobians_at(S, c, J):
     """Leg Jacobians J (6, 6, 6) at the point c from the world screws S: column k of
     leg j is [ω; v_O + ω × c]."""
@@ -240,7 +240,7 @@ def _jacobians_at(S, c, J):
             J[j, 5, k] = S[j, k, 5] + w0 * c[1] - w1 * c[0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                       J, J_inv, T, theta_d, theta_dd, sc):
     """One sample: J_J at C_M (c), J_J⁻¹, T = (rows k_J of J_J⁻¹)⁻¹, θ̇_J = J_J⁻¹ t_M
@@ -306,7 +306,7 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _frobenius_condition(A, A_inv, rows, cols):
     """‖D_r A D_c‖_F ‖D_c⁻¹ A⁻¹ D_r⁻¹‖_F, an upper bound of the scaled 2-norm condition
     number (and at most 6 times it)."""
@@ -329,7 +329,7 @@ def blocks(n: int) -> np.ndarray:
     return (np.arange(k + 1, dtype=np.int64) * n) // k
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
                      bound_T, bound_J, blocks):
@@ -360,7 +360,7 @@ def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
     """Leg Jacobians J (n, 6, 6, 6) at C_M (c (n, 3)) for leg joints theta (n, 6, 6)."""
     sc = scratch()
@@ -372,7 +372,7 @@ def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
 # --- the platform -----------------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, out):
     """out = [I_c ω̇ + ω × I_c ω; m (c̈ − g)] − w^W + Σ J_J⁻ᵀ τ_J (Eqs. 12.11, 12.18)."""
     Ic = mm(mm(R, inertia), R.T)
@@ -392,7 +392,7 @@ def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, o
         out[a] = s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, phi):
     """φ = Tᵀ w for n samples (w of :func:`_platform_wrench`); w_ext (n, 6)."""
     w = np.empty(6)
@@ -406,7 +406,7 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
             phi[i, a] = s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
     """ṫ_M = T M⁻¹ (φ − c), M = Tᵀ M_M T + Σ L_Jᵀ I_J L_J (Eq. 12.27a), L_J = J_J⁻¹ T,
     I_J the diagonal 6×6 blocks of the combined CRBA matrix M36 (36, 36), or I_J = M36[J]
@@ -459,7 +459,7 @@ def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
 # --- leg inverse kinematics -------------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol, max_iter,
                 out):
     """Leg joints closing every loop: Newton's method on all legs at once from
@@ -559,7 +559,7 @@ class LegArrays:
 UPS, RUS, SRU = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rot_xyz(kind, a, out):
     """Rotation by ``a`` about x (0), y (1) or z (2)."""
     c, s = np.cos(a), np.sin(a)
@@ -577,19 +577,19 @@ def _rot_xyz(kind, a, out):
         out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -s, s, c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _near(angle, ref):
     """``angle`` shifted by a multiple of 2π to lie within π of ``ref``."""
     x = angle - ref
     return ref + np.arctan2(np.sin(x), np.cos(x))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clip1(x):
     return min(1.0, max(-1.0, x))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _last_three(B, W, out):
     """(q4, q5, q6) with Bᵀ W = Rx(q4) Ry(q5) Rz(q6), |q5| < π/2, into out[3:6]."""
     Wr = mm(B.T, W)
@@ -598,7 +598,7 @@ def _last_three(B, W, out):
     out[5] = np.arctan2(-Wr[0, 1], Wr[0, 0])
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, blocks):
     """Joint values out (n, 6) of one recognised leg for platform poses R (n, 3, 3),
     p (n, 3): the last joint's frame is at (R ER, p + R Ep), the leg's first joint at
@@ -609,7 +609,7 @@ def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, 
                            blocks[blk], blocks[blk + 1])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok,
                        start, stop):
     Ra = np.empty((3, 3))
@@ -680,7 +680,7 @@ def _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, ou
 # --- one state at a time (simulator, control loops) ---------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J, J_inv, T, theta_d, theta_dd):
     """:func:`sample_kinematics` for one state, its work arrays allocated here."""
@@ -688,7 +688,7 @@ def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                              J, J_inv, T, theta_d, theta_dd, scratch())
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     """φ = Tᵀ w for one state (w of :func:`_platform_wrench`)."""
     w = np.empty(6)
@@ -702,7 +702,7 @@ def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     return phi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi, tdot):
     """ṫ_M under efforts φ for one state: c = Tᵀ w at ṫ_M = 0 from the RNEA efforts
     ``tau_bias`` of the legs at zero platform acceleration, then
@@ -719,7 +719,7 @@ def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext,
     return forward_solve(J_inv, T, M36, R, inertia, mass, rhs, tdot)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
     """:func:`forward_solve` for n states, I_J stacked in blocks (n, 6, 6, 6). Returns the
     index of the first state with a singular M, or -1."""
@@ -730,7 +730,7 @@ def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
     """Largest loop-closure residual over n states: for each leg the norm of (rotation
     vector of target_R tip_Rᵀ, target_p − tip_p) [rad, m], legs' tips from theta
@@ -755,7 +755,7 @@ def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
     return worst
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last, R_last,
                c_last, J_inv_last, tol, max_iter, max_jump, out):
     """Leg joints out (6, 6) at the platform pose (R, p), following the branch from the
@@ -793,7 +793,7 @@ def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_l
     return it
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
                  R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
                  J_inv, T, theta_d, theta_dd):
@@ -811,7 +811,7 @@ def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, t
     return it
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
                    R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
                    T, theta_d, theta_dd):
@@ -837,7 +837,7 @@ def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, th
                         y[7:13], np.zeros(6), theta, J, J_inv, T, theta_d, theta_dd)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ext, phi, dy):
     """dy/dt of the simulator's state y = (c_M, quaternion, t_M): ċ_M, the quaternion
     rate ½ [q_w ω + ω × q_v; −ω·q_v] (ω in world axes) and ṫ_M of
