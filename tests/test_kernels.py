@@ -1,0 +1,163 @@
+"""The compiled kernels against Pinocchio and NumPy: each quantity they compute by hand
+(forward kinematics, joint screws, leg Jacobians at C_M and their drift, the all-legs
+Newton step, the closed forms, 6×6 inverses, rotation logarithms) is compared with the
+same quantity from an independent implementation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numba
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import random_pose
+from test_closed_loop import perturbed_description
+from test_real_urdf import Arm, _ur5_urdf, _write_assembly
+
+import loopdyn
+from loopdyn.dynamics import kernels
+from loopdyn.dynamics.batched import batched_robot, rotations_from_rpy
+from loopdyn.dynamics.combined import CombinedDynamics
+from loopdyn.samples import sample_trajectory
+
+
+def _robots(tmp_path: Path) -> list[loopdyn.ParallelRobot]:
+    """Shipped, perturbed (no symmetry left) and UR5-legged robots."""
+    robots = [loopdyn.load(n) for n in ("flight-simulator", "seed-sru", "servo-rus")]
+    robots.append(loopdyn.load(perturbed_description("servo-rus", seed=11)))
+    urdf = _ur5_urdf()
+    robots.append(loopdyn.load(_write_assembly(tmp_path, urdf.read_text(encoding="utf-8"),
+                                               Arm(urdf))))
+    return robots
+
+
+@pytest.fixture(scope="module")
+def robots(tmp_path_factory: pytest.TempPathFactory) -> list[loopdyn.ParallelRobot]:
+    return _robots(tmp_path_factory.mktemp("kernels"))
+
+
+def _state(robot, rng):
+    pose = random_pose(robot, rng, size=0.01, angle=0.03)
+    theta = loopdyn.solve_legs(robot, pose)
+    return pose, theta
+
+
+def test_jacobians_and_drift_equal_pinocchio(robots, rng) -> None:
+    """J_J at C_M and the drift J̇_J θ̇_J against Pinocchio's frame Jacobian and classical
+    acceleration of the C_M frame, leg by leg on the legs' own models."""
+    for robot in robots:
+        a = kernels.LegArrays(robot)
+        for _ in range(3):
+            pose, theta = _state(robot, rng)
+            c = pose.p + pose.R @ robot.com
+            tw = rng.normal(size=6)
+            tw_dot = rng.normal(size=6)
+            J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
+            T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+            assert kernels.state_kinematics(*a.geometry, a.ks, theta, c, tw, tw_dot, J, J_inv,
+                                            T, th_d, th_dd) == 0
+            for j, leg in enumerate(robot.legs):
+                J_ref = leg.jacobian(theta[j])
+                assert np.abs(J[j] - J_ref).max() < 1e-13 * max(1.0, np.abs(J_ref).max())
+                np.testing.assert_allclose(J_inv[j] @ J_ref, np.eye(6), atol=1e-10)
+                # θ̈ = J⁻¹(ṫ − J̇θ̇): the drift from Pinocchio gives back ṫ
+                drift = leg.drift(theta[j], th_d[j])
+                np.testing.assert_allclose(J_ref @ th_dd[j] + drift, tw_dot, atol=1e-9)
+                np.testing.assert_allclose(J_ref @ th_d[j], tw, atol=1e-11)
+            # T from the actuated rows of J_J⁻¹ (Eq. 12.21)
+            T_inv = np.array([np.linalg.inv(leg.jacobian(theta[j]))[leg.k]
+                              for j, leg in enumerate(robot.legs)])
+            np.testing.assert_allclose(T @ T_inv, np.eye(6), atol=1e-9)
+
+
+def test_tip_poses_equal_pinocchio_forward_kinematics(robots, rng) -> None:
+    for robot in robots:
+        a = kernels.LegArrays(robot)
+        theta = robot.q_home + rng.normal(size=(6, 6)) * 0.05
+        S, tR, tp = np.empty((6, 6, 6)), np.empty((6, 3, 3)), np.empty((6, 3))
+        kernels.leg_screws(*a.geometry[:4], theta, S, a.tipR, a.tipp, tR, tp)
+        for j, leg in enumerate(robot.legs):
+            ref = leg.tip_pose(theta[j])
+            np.testing.assert_allclose(tR[j], ref.rotation, atol=1e-14)
+            np.testing.assert_allclose(tp[j], ref.translation, atol=1e-13)
+
+
+def test_newton_closes_the_loops(robots, rng) -> None:
+    """The compiled all-legs Newton from a perturbed guess reaches the leg joints of
+    loopdyn.solve_legs (Pinocchio Newton leg by leg) to round-off."""
+    for robot in robots:
+        comb = CombinedDynamics(robot)
+        for _ in range(3):
+            pose, theta = _state(robot, rng)
+            got = comb.solve_legs(pose, theta + rng.normal(size=(6, 6)) * 1e-3)
+            assert got is not None
+            np.testing.assert_allclose(got, theta, atol=1e-12)
+            closure = comb.closure(pose.R[None], pose.p[None], got[None])
+            assert closure < 1e-14
+        assert comb.solve_legs(loopdyn.Pose(robot.home.p + [0, 0, 10.0], robot.home.R),
+                               robot.q_home) is None  # out of reach: no convergence
+
+
+def test_compiled_closed_forms_equal_the_numpy_ones(rng) -> None:
+    for name in ("flight-simulator", "seed-sru", "servo-rus"):
+        robot = loopdyn.load(perturbed_description(name, seed=3))
+        b = batched_robot(robot)
+        n = 200
+        R = rotations_from_rpy(robot.home.rpy + 0.04 * rng.normal(size=(n, 3)))
+        p = robot.home.p + 0.01 * robot.length * rng.normal(size=(n, 3))
+        for leg, cf, args in zip(robot.legs, b.closed, b.closed_args):
+            E = leg.end_in_platform * cf.joint6_from_tip
+            ref, ok_ref = cf.solve(R @ E.rotation, p + R @ E.translation)
+            q, ok = np.empty((n, 6)), np.empty(n, dtype=bool)
+            kernels.closed_form_leg(*args, R, p, q, ok, kernels.blocks(n))
+            assert ok.all() and ok_ref.all()
+            np.testing.assert_allclose(q, ref, atol=1e-12)
+            # and the legs' tips reach the platform's end frames
+            for i in range(0, n, 50):
+                tip = leg.tip_pose(q[i])
+                np.testing.assert_allclose(tip.translation,
+                                           p[i] + R[i] @ leg.end_in_platform.translation,
+                                           atol=1e-12)
+
+
+def test_results_do_not_depend_on_the_number_of_threads(rng) -> None:
+    robot = loopdyn.load("servo-rus")
+    traj = sample_trajectory("servo-rus", robot.home, times=np.linspace(0.0, 2.0, 700))
+    two = loopdyn.inverse_trajectory(robot, traj)
+    b = batched_robot(robot)
+    threads, rnea_threads = numba.get_num_threads(), b.threads
+    numba.set_num_threads(1)
+    b.threads = 1
+    try:
+        one = loopdyn.inverse_trajectory(robot, traj)
+    finally:
+        numba.set_num_threads(threads)
+        b.threads = rnea_threads
+    assert np.array_equal(one.efforts, two.efforts)
+    assert np.array_equal(one.theta, two.theta)
+
+
+def test_small_algebra(rng) -> None:
+    W = np.empty((6, 12))
+    out = np.empty((6, 6))
+    for _ in range(50):
+        A = rng.normal(size=(6, 6)) + 3 * np.eye(6)
+        assert kernels.inv6(A, out, W)
+        np.testing.assert_allclose(out, np.linalg.inv(A), rtol=1e-12, atol=1e-12)
+    A = rng.normal(size=(6, 6))
+    A[4] = 2 * A[1]  # singular
+    A[4, 0] = 2 * A[1, 0]
+    assert not kernels.inv6(np.where(np.arange(6)[:, None] == 5, 0.0, A), out, W)
+    assert not kernels.inv6(np.full((6, 6), np.nan), out, W)
+    v = np.empty(3)
+    for angle in (0.0, 1e-9, 1e-5, 0.3, 2.0, np.pi - 1e-4, np.pi - 1e-8, np.pi):
+        for _ in range(5):
+            u = rng.normal(size=3)
+            u /= np.linalg.norm(u)
+            R = pin.exp3(angle * u)
+            kernels._log3(R, v)
+            if angle < np.pi - 1e-6:
+                np.testing.assert_allclose(v, angle * u, atol=1e-9 if angle > 3 else 1e-14)
+            else:  # at π the sign of the axis is not defined: the rotation is
+                np.testing.assert_allclose(pin.exp3(v), R, atol=1e-7)
