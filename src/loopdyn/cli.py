@@ -262,6 +262,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.command in ("inverse", "simulate") and not getattr(args, "quiet", False) \
+            and sys.stderr.isatty():
+        from .dynamics.kernels import cache_missing
+
+        if cache_missing():
+            print("loopdyn: compiling the numerical kernels (first run after installing, "
+                  "about 15 s)", file=sys.stderr)
     old = warnings.showwarning
     warnings.showwarning = _show_warning
     try:

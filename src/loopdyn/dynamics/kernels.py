@@ -20,6 +20,7 @@ so a given install compiles them once.
 from __future__ import annotations
 
 from collections import namedtuple
+from pathlib import Path
 
 import numpy as np
 from numba import get_num_threads, njit, prange
@@ -854,3 +855,12 @@ def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ex
     dy[5] = 0.5 * (qw * w2 + w0 * qy - w1 * qx)
     dy[6] = -0.5 * (w0 * qx + w1 * qy + w2 * qz)
     return True
+
+
+def cache_missing() -> bool:
+    """True when the main kernels have not been compiled and cached yet on this install
+    (their first use then compiles them: some 15 s, once)."""
+    try:
+        return not Path(batch_kinematics._cache._cache_file._index_path).exists()
+    except AttributeError:  # numba internals changed: say nothing
+        return False
