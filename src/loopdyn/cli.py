@@ -75,8 +75,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .dynamics.parallel import PlatformState
-    from .io.csvfiles import read_efforts, trajectory_text
-    from .fileutil import write_atomic
+    from .io.csvfiles import read_efforts, write_trajectory
     from .kinematics.ik import solve_legs
     from .loading import load
     from .simulate import simulate
@@ -109,7 +108,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if result.trajectory is not None and (result.stopped is None or args.keep_partial):
         extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
         extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
-        write_atomic(out, trajectory_text(result.trajectory, extra))
+        write_trajectory(out, result.trajectory, extra)
         save_simulation_plot(plot, result, robot, efforts)  # viz: --plot
     if result.stopped is not None:
         raise result.stopped.at_source(efforts.source)

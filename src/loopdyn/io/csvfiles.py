@@ -7,6 +7,10 @@ and the column of the first problem. Unknown columns are ignored.
 from __future__ import annotations
 
 import csv
+import os
+import shutil
+import signal
+import tempfile
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -282,14 +286,9 @@ def read_efforts(path: str | Path) -> Efforts:
     return Efforts(data[:, 0], data[:, 1:], str(path))
 
 
-def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
-                  ) -> Iterator[str]:
-    """The CSV text in pieces of ``rows`` rows (long tables are never held whole).
-
-    Raises:
-        TrajectoryError: a value is not finite (nothing is written: a wrong number is
-            worse than none); the first column is taken as the time.
-    """
+def _check_finite(columns: list[Array]) -> None:
+    """Raises TrajectoryError naming the first row with a non-finite value (nothing is
+    written: a wrong number is worse than none); the first column is taken as the time."""
     for c in columns:
         bad = ~np.isfinite(np.asarray(c, dtype=float).reshape(len(c), -1)).all(axis=1)
         if bad.any():
@@ -297,14 +296,84 @@ def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
             t = float(np.asarray(columns[0]).reshape(-1)[i])
             raise TrajectoryError(t, "a result is not finite (inputs too large?); nothing "
                                   "written", index=i)
-    line = ",".join(["%.15g"] * len(header)) + "\n"
-    yield ",".join(header) + "\n"
-    n = len(columns[0])
+
+
+def _rows_text(columns: list[Array], start: int, stop: int, rows: int = 8192
+               ) -> Iterator[str]:
+    """Rows [start, stop) of the table as text, ``rows`` rows per piece."""
+    line = ",".join(["%.15g"] * sum(np.asarray(c).reshape(len(c), -1).shape[1]
+                                     for c in columns)) + "\n"
     full = line * rows
-    for s in range(0, n, rows):
-        data = np.column_stack([c[s:s + rows] for c in columns])
+    for s in range(start, stop, rows):
+        e = min(stop, s + rows)
+        data = np.column_stack([c[s:e] for c in columns])
         # one formatting operation per piece (not one per row)
-        yield (full if len(data) == rows else line * len(data)) % tuple(data.ravel().tolist())
+        yield (full if e - s == rows else line * (e - s)) % tuple(data.ravel().tolist())
+
+
+def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
+                  ) -> Iterator[str]:
+    """The CSV text in pieces of ``rows`` rows (long tables are never held whole).
+
+    Raises:
+        TrajectoryError: a value is not finite (see :func:`_check_finite`).
+    """
+    _check_finite(columns)
+    yield ",".join(header) + "\n"
+    yield from _rows_text(columns, 0, len(columns[0]), rows)
+
+
+TWO_PROCESS_ROWS = 40_000  # from here on, a forked process formats half of the rows
+
+
+def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> None:
+    """Write the table atomically. Formatting numbers is most of the cost of a long
+    table, so from ``TWO_PROCESS_ROWS`` rows on (where fork is available and there are
+    two cores), a forked process formats the second half of the rows into a temporary
+    file while this one formats the first half; the parts are then joined."""
+    n = len(columns[0])
+    if n < TWO_PROCESS_ROWS or not hasattr(os, "fork") or (os.cpu_count() or 1) < 2:
+        write_atomic(path, _table_pieces(header, columns))
+        return
+    _check_finite(columns)
+    half = n // 2
+
+    def write(out) -> None:
+        folder = Path(path).parent if str(Path(path).parent) else Path(".")
+        fd, part = tempfile.mkstemp(prefix=f".{Path(path).name}.", suffix=".part", dir=folder)
+        os.close(fd)
+        pid = -1
+        try:
+            pid = os.fork()
+            if pid == 0:  # the child: second half of the rows, then leave at once
+                code = 1
+                try:
+                    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles it
+                    with open(part, "wb") as fh:
+                        for piece in _rows_text(columns, half, n):
+                            fh.write(piece.encode("ascii"))
+                    code = 0
+                finally:
+                    os._exit(code)
+            out.write((",".join(header) + "\n").encode("ascii"))
+            for piece in _rows_text(columns, 0, half):
+                out.write(piece.encode("ascii"))
+            _, status = os.waitpid(pid, 0)
+            pid = -1
+            if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
+                raise InputError(path, None, "cannot write: the formatting process failed")
+            with open(part, "rb") as fh:
+                shutil.copyfileobj(fh, out, 1 << 20)
+        finally:
+            if pid > 0:  # interrupted or failed before the child was reaped
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+            try:
+                os.unlink(part)
+            except OSError:
+                pass
+
+    write_atomic(path, write)
 
 
 def _table_text(header: list[str], columns: list[Array]) -> str:
@@ -313,11 +382,11 @@ def _table_text(header: list[str], columns: list[Array]) -> str:
 
 def efforts_text(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
                  extra: dict[str, Array] | None = None) -> str:
-    return "".join(_efforts_pieces(t, f, q, qd, extra))
+    return "".join(_table_pieces(*_efforts_table(t, f, q, qd, extra)))
 
 
-def _efforts_pieces(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
-                    extra: dict[str, Array] | None = None) -> Iterator[str]:
+def _efforts_table(t: Array, f: Array, q: Array | None = None, qd: Array | None = None,
+                   extra: dict[str, Array] | None = None) -> tuple[list[str], list[Array]]:
     header = ["t"] + [f"f{i}" for i in range(1, 7)]
     cols = [t[:, None], f]
     if q is not None and qd is not None:
@@ -326,10 +395,11 @@ def _efforts_pieces(t: Array, f: Array, q: Array | None = None, qd: Array | None
     for name, values in (extra or {}).items():
         header.append(name)
         cols.append(np.asarray(values).reshape(len(t), 1))
-    return _table_pieces(header, cols)
+    return header, cols
 
 
-def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> str:
+def _trajectory_table(traj: Trajectory, extra: dict[str, Array] | None = None
+                      ) -> tuple[list[str], list[Array]]:
     header = list(POSE_COLUMNS)
     cols = [traj.t[:, None], traj.xyz, traj.rpy]
     if traj.has_derivatives:
@@ -338,13 +408,19 @@ def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> 
     for name, values in (extra or {}).items():
         header.append(name)
         cols.append(np.asarray(values).reshape(len(traj.t), 1))
-    return _table_text(header, cols)
+    return header, cols
+
+
+def trajectory_text(traj: Trajectory, extra: dict[str, Array] | None = None) -> str:
+    return _table_text(*_trajectory_table(traj, extra))
 
 
 def write_efforts(path: str | Path, t: Array, f: Array, q: Array | None = None,
                   qd: Array | None = None, extra: dict[str, Array] | None = None) -> None:
-    write_atomic(path, _efforts_pieces(t, f, q, qd, extra))
+    _write_table(path, *_efforts_table(t, f, q, qd, extra))
 
 
-def write_trajectory(path: str | Path, traj: Trajectory) -> None:
-    write_atomic(path, trajectory_text(traj))
+def write_trajectory(path: str | Path, traj: Trajectory,
+                     extra: dict[str, Array] | None = None) -> None:
+    """Write a trajectory CSV (``extra``: more columns, name -> (n,) values)."""
+    _write_table(path, *_trajectory_table(traj, extra))
