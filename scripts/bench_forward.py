@@ -21,6 +21,7 @@ import pinocchio as pin
 from scipy import integrate, interpolate
 
 import loopdyn
+from loopdyn.io.csvfiles import Efforts
 from loopdyn.model.tree import build_tree
 from loopdyn.samples import sample_trajectory
 from loopdyn.simulate import simulate
@@ -46,8 +47,10 @@ def main() -> None:
     rtol, atol = args.rtol, args.rtol * 1e-2
     # --- loopdyn ---------------------------------------------------------------------
     t0 = time.perf_counter()
-    res = simulate(robot, lambda t: ff(t), t_span=(0.0, args.duration), t_out=ref.t,
-                   controller=pd, rtol=rtol, atol=atol)
+    # the feed-forward efforts as samples, as `loopdyn simulate` takes them (interpolated
+    # by the same not-a-knot cubic spline as ``ff`` below)
+    res = simulate(robot, Efforts(inv.t, inv.efforts), t_span=(0.0, args.duration),
+                   t_out=ref.t, controller=pd, rtol=rtol, atol=atol)
     wall_ld = time.perf_counter() - t0
     if res.stopped is not None:
         raise SystemExit(f"loopdyn run stopped: {res.stopped}")

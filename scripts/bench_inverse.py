@@ -4,7 +4,8 @@ One run, one table: µs per sample for
   (a) the textbook path (Eqs. 12.27-12.31, M and N formed), sample by sample;
   (b) the recursive path one sample at a time (``InverseStream``: leg joints followed
       from the previous sample, one Newton step on the combined legs model, RNEA);
-  (c) the recursive path batched (loopdyn's default);
+  (c) the recursive path batched (loopdyn's default; as the command line runs it, without
+      the optional exact condition numbers);
   (d) Pinocchio's closed-loop tree solved for efforts and constraint forces by Lagrange
       multipliers, per sample (the leg joint values are given to it untimed);
   (e) toolbox-parallel-robots' QP inverse dynamics on the same tree, if it imports.
@@ -112,7 +113,8 @@ def main() -> None:
             for i in range(m):
                 stream.step(poses_b[i], sub.omega[i], sub.v[i], sub.domega[i], sub.a[i])
 
-        b = per_sample(one_at_a_time, m)
+        one_at_a_time()  # warm-up
+        b = min(per_sample(one_at_a_time, m) for _ in range(3))
         tree = build_tree(robot)
         kkt = KKTInverse(tree, robot)
         poses = [loopdyn.Pose.from_xyz_rpy(sub.xyz[i], sub.rpy[i]) for i in range(m)]

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from .dynamics import kernels
 from .dynamics.combined import CombinedDynamics
 from .dynamics.parallel import (
     PlatformState,
@@ -83,19 +84,34 @@ def _R_from_quats(q: Array) -> Array:
         -2)
 
 
+class _Samples:
+    """φ(t) interpolated from effort samples; also takes an array of times (n,) -> (n, 6)."""
+
+    def __init__(self, t: Array, f: Array, interpolation: str) -> None:
+        self.t, self.f = t, f
+        self.spline = None
+        if interpolation == "cubic" and len(t) >= 4:
+            from scipy.interpolate import CubicSpline
+
+            self.spline = CubicSpline(t, f, axis=0, bc_type="not-a-knot")
+
+    def __call__(self, s: float | Array) -> Array:
+        if self.spline is not None:
+            return self.spline(s)
+        return np.stack([np.interp(s, self.t, self.f[:, j]) for j in range(6)], axis=-1)
+
+    def many(self, s: Array) -> Array:
+        return np.asarray(self(np.asarray(s, dtype=float)), dtype=float).reshape(len(s), 6)
+
+
 def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[[float], Array]:
     """φ(t) from effort samples (see the module docstring)."""
     t, f = efforts.t, efforts.f
     if len(t) < 2:
         raise LoopdynError(f"{efforts.source}: at least two effort samples are needed")
-    if interpolation == "cubic" and len(t) >= 4:
-        from scipy.interpolate import CubicSpline
-
-        spline = CubicSpline(t, f, axis=0, bc_type="not-a-knot")
-        return lambda s: spline(s)
     if interpolation not in ("cubic", "linear"):
         raise ValueError(f"interpolation must be 'cubic' or 'linear', got {interpolation!r}")
-    return lambda s: np.array([np.interp(s, t, f[:, j]) for j in range(6)])
+    return _Samples(t, f, interpolation)
 
 
 @dataclass
@@ -218,12 +234,15 @@ class Simulator:
                 if self._kin is None:
                     raise np.linalg.LinAlgError("singular")
                 J, J_inv, T = self._kin[:3]
-                cond_T, bound = scaled_condition_batch(self.robot, J[None], T[None],
+                a = self._combined.arrays
+                worst = max(kernels.state_bounds(J, J_inv, T, a.ks, *a.scales))
+                if worst >= self.max_condition / 6:  # the bounds are within 6x: be exact
+                    cond_T, _ = scaled_condition_batch(self.robot, J[None], T[None],
                                                        J_inv[None])
-                worst = max(float(cond_T[0]), float(bound.max()))
-                if worst >= self.max_condition / 6:  # the bound is within 6x: be exact
                     legs = scaled_condition_batch_exact(self.robot, J[None])
                     worst = max(float(cond_T[0]), float(legs.max()))
+                # far from the bound, the cheap bounds give a positive margin; near it
+                # (and so wherever the margin changes sign) the exact numbers do
                 cond = np.log(self.max_condition) - np.log(worst)
             except np.linalg.LinAlgError:
                 cond = -np.inf
@@ -411,7 +430,10 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     r = R @ robot.com
     p = Y[:, 0:3] - r
     tw = Y[:, 7:13]
-    phi_t = np.array([np.asarray(sim.phi(s), dtype=float) for s in t])
+    if isinstance(sim.phi, _Samples):  # all output times at once
+        phi_t = sim.phi.many(t)
+    else:
+        phi_t = np.array([np.asarray(sim.phi(s), dtype=float) for s in t])
     if sim.controller is not None:
         def phi(q: Array, qd: Array) -> Array:
             return phi_t + np.array([sim.controller(float(s), qq, dd)

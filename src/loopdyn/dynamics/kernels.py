@@ -864,3 +864,16 @@ def cache_missing() -> bool:
         return not Path(batch_kinematics._cache._cache_file._index_path).exists()
     except AttributeError:  # numba internals changed: say nothing
         return False
+
+
+@njit(cache=True, nogil=True)
+def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
+    """The Frobenius bounds of :func:`batch_kinematics` for one state: (bound for T,
+    largest bound over the legs)."""
+    T_inv = np.empty((6, 6))
+    worst = 0.0
+    for j in range(6):
+        for b in range(6):
+            T_inv[j, b] = J_inv[j, ks[j], b]
+        worst = max(worst, _frobenius_condition(J[j], J_inv[j], rows_J, cols_J[j]))
+    return _frobenius_condition(T, T_inv, rows_T, cols_T), worst
