@@ -78,6 +78,44 @@ def test_round_trip_simulate_of_inverse(robots, name: str, horizon: float, rtol:
     assert sim.closure_error < 1e-12  # loops hold by construction
 
 
+@pytest.mark.slow
+def test_round_trip_over_3_s_with_a_stabilising_loop(robots) -> None:
+    """servo-rus over the full 3 s, where its open-loop growth (9.0 /s) amplifies
+    round-off by 6e11: exact feed-forward efforts plus a PD loop on the actuated joints
+    toward loopdyn's own reference joints. The loop only stabilises: if inverse and
+    forward dynamics agree, its efforts stay negligible next to the feed-forward ones
+    (measured: 7e-13 of them), and the pose comes back to 1e-6 (measured: 6e-16 m and
+    9e-15 rad)."""
+    name = "servo-rus"
+    robot = robots[name]
+    horizon = 3.0
+    ref = sample_trajectory(name, robot.home, duration=horizon, rate=100.0)
+    inv = loopdyn.inverse_trajectory(robot, ref)
+    ff = _exact_efforts(robot, name)
+    fine = sample_trajectory(name, robot.home, duration=horizon, rate=2000.0)
+    joints = loopdyn.inverse_trajectory(robot, fine)
+    from scipy.interpolate import CubicSpline
+
+    q_ref = CubicSpline(joints.t, joints.q, axis=0)
+    qd_ref = CubicSpline(joints.t, joints.qd, axis=0)
+    theta = loopdyn.solve_legs(robot, robot.home)
+    M = loopdyn.sample_dynamics(robot, PlatformState.at_rest(robot.home), theta).M
+    wn = 40.0  # [rad/s], well above the 9 /s of the open-loop mode
+    Kp, Kd = wn ** 2 * M, 2.0 * wn * M
+
+    def pd(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return Kp @ (q_ref(t) - q) + Kd @ (qd_ref(t) - qd)
+
+    sim = simulate(robot, ff, t_span=(0.0, horizon), t_out=ref.t, controller=pd,
+                   rtol=1e-12, atol=1e-14)
+    assert sim.stopped is None
+    pos, rot = _pose_errors(sim.trajectory, ref)
+    assert pos < 1e-6 and rot < 1e-6, (pos, rot)
+    # the loop's efforts along the run (at the output times)
+    u = np.array([pd(t, q, qd) for t, q, qd in zip(ref.t, sim.q, sim.qd)])
+    assert np.abs(u).max() < 1e-9 * np.abs(inv.efforts).max(), np.abs(u).max()
+
+
 def test_round_trip_through_effort_samples(robots, tmp_path: Path) -> None:
     """The CLI path: efforts sampled at 1 kHz, cubic spline between samples."""
     robot = robots["flight-simulator"]

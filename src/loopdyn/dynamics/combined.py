@@ -52,29 +52,14 @@ class CombinedDynamics:
                                  np.ascontiguousarray(guess, dtype=float), tol, max_iter, out)
         return out if it > 0 else None
 
-    def follow_legs(self, pose: Pose, theta_last: Array, pose_last: Pose,
-                    J_inv_last: Array | None, max_jump: float) -> Array | None:
-        """Leg joints at ``pose`` following the branch from the last solution (at
-        ``pose_last``): first-order prediction with ``J_inv_last`` (if given), then
-        all-legs Newton. ``None`` if Newton fails or a joint jumps by more than
-        ``max_jump``."""
-        a = self.arrays
-        R = np.ascontiguousarray(pose.R, dtype=float)
-        c_last = pose_last.p + pose_last.R @ a.com
-        Ji = self._nan666 if J_inv_last is None else J_inv_last
-        out = np.empty((6, 6))
-        it = kernels.state_legs(*a.geometry, R, np.asarray(pose.p, dtype=float), a.com,
-                                self._end_R, self._end_p,
-                                np.ascontiguousarray(theta_last, dtype=float),
-                                np.ascontiguousarray(pose_last.R, dtype=float), c_last, Ji,
-                                1e-9, 8, max_jump, out)
-        return out if it > 0 else None
-
     def follow(self, pose: Pose, twist: Array, tdot: Array, theta_last: Array,
                pose_last: Pose, J_inv_last: Array | None, max_jump: float
                ) -> tuple[Array | None, tuple[Array, ...] | None]:
-        """:meth:`follow_legs` and, at the twist ``twist`` and its rate ``tdot``, the
-        kinematics (J_J, J_J⁻¹, T, θ̇_J, θ̈_J), in one compiled call.
+        """Leg joints at ``pose`` following the branch from the last solution (at
+        ``pose_last``: first-order prediction with ``J_inv_last`` if given, then
+        all-legs Newton, refused if a joint jumps by more than ``max_jump``) and, at the
+        twist ``twist`` and its rate ``tdot``, the kinematics (J_J, J_J⁻¹, T, θ̇_J, θ̈_J),
+        in one compiled call.
 
         Returns:
             (θ, kinematics); (None, None) if Newton failed or jumped (follow the legs
@@ -132,23 +117,31 @@ class CombinedDynamics:
             return pose, None, None
         return pose, theta, (J, J_inv, T, th_d, th_dd)
 
-    def derivative(self, kin: tuple[Array, ...], pose: Pose, y: Array, theta: Array,
-                   phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
-                   ) -> Array:
-        """dy/dt of the simulator's state (see :func:`kernels.state_derivative`)."""
-        a = self.arrays
+    def _legs_dynamics(self, kin: tuple[Array, ...], theta: Array,
+                       phi: Array | Callable[[Array, Array], Array]
+                       ) -> tuple[Array, Array, Array]:
+        """(φ, τ, M36): the efforts (``phi`` called with the actuated joints and rates if
+        it is a function), the legs' RNEA efforts at zero platform acceleration plus
+        damping, and their CRBA matrix."""
         model, data = self.legs.model, self.legs.data
-        _, J_inv, T, th_d, th_dd = kin
+        th_d, th_dd = kin[3], kin[4]
         if callable(phi):
             idx = np.arange(6)
             phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
         q, qd = theta.ravel(), th_d.ravel()
         tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
-        M36 = pin.crba(model, data, q)
+        return np.asarray(phi, dtype=float), tau, pin.crba(model, data, q)
+
+    def derivative(self, kin: tuple[Array, ...], pose: Pose, y: Array, theta: Array,
+                   phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
+                   ) -> Array:
+        """dy/dt of the simulator's state (see :func:`kernels.state_derivative`)."""
+        a = self.arrays
+        phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
         dy = np.empty(13)
         w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
-        if not kernels.state_derivative(J_inv, T, tau, M36, pose.R, a.inertia, a.mass,
-                                        a.gravity, y, w_ext, np.asarray(phi, dtype=float), dy):
+        if not kernels.state_derivative(kin[1], kin[2], tau, M36, pose.R, a.inertia, a.mass,
+                                        a.gravity, y, w_ext, phi, dy):
             raise np.linalg.LinAlgError("singular reduced mass matrix")
         return dy
 
@@ -171,20 +164,12 @@ class CombinedDynamics:
                      ) -> Array:
         """ṫ_M as :meth:`forward`, from the kinematics of :meth:`follow`."""
         a = self.arrays
-        model, data = self.legs.model, self.legs.data
-        _, J_inv, T, th_d, th_dd = kin
-        if callable(phi):
-            idx = np.arange(6)
-            phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
-        q, qd = theta.ravel(), th_d.ravel()
-        tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
-        M36 = pin.crba(model, data, q)
+        phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
         tdot = np.empty(6)
         w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
-        if not kernels.state_forward(J_inv, T, tau, M36, np.ascontiguousarray(pose.R),
+        if not kernels.state_forward(kin[1], kin[2], tau, M36, np.ascontiguousarray(pose.R),
                                      a.inertia, a.mass, a.gravity,
-                                     np.ascontiguousarray(twist, float), w_ext,
-                                     np.asarray(phi, dtype=float), tdot):
+                                     np.ascontiguousarray(twist, float), w_ext, phi, tdot):
             raise np.linalg.LinAlgError("singular reduced mass matrix")
         return tdot
 
@@ -213,11 +198,6 @@ class CombinedDynamics:
                                     th_dd):
             raise np.linalg.LinAlgError("singular leg Jacobian or T")
         return J, J_inv, T, th_d, th_dd
-
-    def jacobians(self, pose: Pose, theta: Array) -> tuple[Array, Array, Array, Array]:
-        """(J_J (6, 6, 6), J_J⁻¹, T, T⁻¹) at C_M, angular rows first."""
-        J, J_inv, T, _, _ = self._kinematics(pose, theta, self._zero6, self._zero6)
-        return J, J_inv, T, J_inv[np.arange(6), self.ks, :]
 
     def forward(self, pose: Pose, twist: Array, theta: Array,
                 phi: Array | Callable[[Array, Array], Array], wrench_cm: Array
