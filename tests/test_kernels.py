@@ -110,7 +110,7 @@ def test_compiled_closed_forms_equal_the_numpy_ones(rng) -> None:
             E = leg.end_in_platform * cf.joint6_from_tip
             ref, ok_ref = cf.solve(R @ E.rotation, p + R @ E.translation)
             q, ok = np.empty((n, 6)), np.empty(n, dtype=bool)
-            kernels.closed_form_leg(*args, R, p, q, ok, kernels.blocks(n))
+            kernels.closed_form_leg(*args, R, p, q, ok, 0, n)
             assert ok.all() and ok_ref.all()
             np.testing.assert_allclose(q, ref, atol=1e-12)
             # and the legs' tips reach the platform's end frames

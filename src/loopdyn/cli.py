@@ -267,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         if cache_missing():
             print("loopdyn: compiling the numerical kernels (first run after installing, "
-                  "about 15 s)", file=sys.stderr)
+                  "about 10 s)", file=sys.stderr)
     old = warnings.showwarning
     warnings.showwarning = _show_warning
     try:

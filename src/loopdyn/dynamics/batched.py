@@ -106,17 +106,22 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     theta = np.empty((n, 6, 6))
     R = np.ascontiguousarray(R, dtype=float)
     p = np.ascontiguousarray(p, dtype=float)
-    q = np.empty((n, 6))
-    ok = np.empty(n, dtype=np.bool_)
-    edges = kernels.blocks(n)
-    for j, (leg, args) in enumerate(zip(robot.legs, b.closed_args)):
-        if args is not None:
-            kernels.closed_form_leg(*args, R, p, q, ok, edges)
-            if not ok.all():
-                i = int(np.argmin(ok))
-                raise WorkspaceError(float(t[i]), f"leg {j + 1} ({leg.name}) cannot reach "
-                                     "the pose", index=first_index + i)
-            theta[:, j] = q
+    q = np.empty((6, n, 6))
+    ok = np.ones((6, n), dtype=np.bool_)
+    closed = [(j, args) for j, args in enumerate(b.closed_args) if args is not None]
+
+    def solve(start: int, stop: int) -> None:
+        for j, args in closed:
+            kernels.closed_form_leg(*args, R, p, q[j], ok[j], start, stop)
+
+    kernels.in_threads(solve, n)
+    for j, _ in closed:
+        if not ok[j].all():
+            i = int(np.argmin(ok[j]))
+            leg = robot.legs[j]
+            raise WorkspaceError(float(t[i]), f"leg {j + 1} ({leg.name}) cannot reach "
+                                 "the pose", index=first_index + i)
+        theta[:, j] = q[j]
     newton = [j for j, cf in enumerate(b.closed) if cf is None]
     if newton:
         prev_pose, prev_theta = previous
@@ -261,9 +266,11 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     bound_T = np.empty(n)
     bound_legs = np.empty((n, 6))
     c = np.ascontiguousarray(c)
-    bad = kernels.batch_kinematics(*arr.geometry, arr.ks, theta, c, tw, tw_dot, J_inv, T,
-                                   theta_d, theta_dd, *arr.scales, bound_T, bound_legs,
-                                   kernels.blocks(n))
+    found = [i for i in kernels.in_threads(
+        lambda start, stop: kernels.batch_kinematics(
+            *arr.geometry, arr.ks, theta, c, tw, tw_dot, J_inv, T, theta_d, theta_dd,
+            *arr.scales, bound_T, bound_legs, start, stop), n) if i >= 0]
+    bad = found[0] if found else -1
     if bad >= 0:
         raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
                                          "Jacobian is not invertible)",

@@ -23,7 +23,7 @@ from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
-from numba import get_num_threads, njit, prange
+from numba import get_num_threads, njit
 
 Scratch = namedtuple("Scratch", "S W T_inv tR tp v6a v6b v6c")
 
@@ -323,41 +323,47 @@ def _frobenius_condition(A, A_inv, rows, cols):
     return np.sqrt(s1 * s2)
 
 
-def blocks(n: int) -> np.ndarray:
-    """Edges of contiguous blocks of ``n`` samples, one per thread: the parallel kernels
-    run a prange over blocks, so that each thread allocates its work arrays once."""
+_POOL: list = []
+
+
+def in_threads(task, n: int) -> list:
+    """``task(start, stop)`` over [0, n) in contiguous blocks, one per thread (as many
+    threads as numba's thread count, ``NUMBA_NUM_THREADS``; one for short runs): the
+    kernels release the GIL, so the blocks run on all cores. Returns the results in
+    block order."""
     k = max(1, min(get_num_threads(), n // 64))
-    return (np.arange(k + 1, dtype=np.int64) * n) // k
+    if k == 1:
+        return [task(0, n)]
+    if not _POOL or _POOL[0]._max_workers < k:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL[:] = [ThreadPoolExecutor(max_workers=k, thread_name_prefix="loopdyn")]
+    edges = (np.arange(k + 1) * n) // k
+    futures = [_POOL[0].submit(task, int(edges[b]), int(edges[b + 1])) for b in range(k)]
+    return [f.result() for f in futures]
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True)
 def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
-                     bound_T, bound_J, blocks):
-    """:func:`sample_kinematics` for n samples (leading axis), with the Frobenius bounds
-    of the scaled condition numbers of T (n,) and of the legs (n, 6): T scaled by
-    rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is not kept
-    (:func:`batch_jacobians` gives it); ``blocks`` from :func:`blocks`. Returns the index
-    of the first singular sample, or -1."""
-    n = theta.shape[0]
-    status = np.zeros(n, dtype=np.bool_)
-    for blk in prange(len(blocks) - 1):
-        sc = scratch()
-        T_inv = np.empty((6, 6))
-        J = np.empty((6, 6, 6))
-        for i in range(blocks[blk], blocks[blk + 1]):
-            if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
-                                 tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
-                status[i] = True
-                continue
-            for j in range(6):
-                for b in range(6):
-                    T_inv[j, b] = J_inv[i, j, ks[j], b]
-                bound_J[i, j] = _frobenius_condition(J[j], J_inv[i, j], rows_J, cols_J[j])
-            bound_T[i] = _frobenius_condition(T[i], T_inv, rows_T, cols_T)
-    for i in range(n):
-        if status[i]:
+                     bound_T, bound_J, start, stop):
+    """:func:`sample_kinematics` for samples [start, stop) (leading axis), with the
+    Frobenius bounds of the scaled condition numbers of T (n,) and of the legs (n, 6): T
+    scaled by rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is
+    not kept (:func:`batch_jacobians` gives it). Returns the index of the first singular
+    sample, or -1."""
+    sc = scratch()
+    T_inv = np.empty((6, 6))
+    J = np.empty((6, 6, 6))
+    for i in range(start, stop):
+        if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
+                             tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
             return i
+        for j in range(6):
+            for b in range(6):
+                T_inv[j, b] = J_inv[i, j, ks[j], b]
+            bound_J[i, j] = _frobenius_condition(J[j], J_inv[i, j], rows_J, cols_J[j])
+        bound_T[i] = _frobenius_condition(T[i], T_inv, rows_T, cols_T)
     return -1
 
 
@@ -599,20 +605,14 @@ def _last_three(B, W, out):
     out[5] = np.arctan2(-Wr[0, 1], Wr[0, 0])
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, blocks):
-    """Joint values out (n, 6) of one recognised leg for platform poses R (n, 3, 3),
-    p (n, 3): the last joint's frame is at (R ER, p + R Ep), the leg's first joint at
-    (R0, A) in the world; ok (n,) False where the leg cannot reach. ``params`` holds
-    (h, l) for RUS and (l1, l2) for SRU; ``Ru`` the RUS crank-to-universal rotation."""
-    for blk in prange(len(blocks) - 1):
-        _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok,
-                           blocks[blk], blocks[blk + 1])
-
-
 @njit(cache=True, nogil=True)
-def _closed_form_block(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok,
-                       start, stop):
+def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, start,
+                    stop):
+    """Joint values out (n, 6) of one recognised leg for the platform poses R (n, 3, 3),
+    p (n, 3) of samples [start, stop): the last joint's frame is at (R ER, p + R Ep), the
+    leg's first joint at (R0, A) in the world; ok (n,) False where the leg cannot reach.
+    ``params`` holds (h, l) for RUS and (l1, l2) for SRU; ``Ru`` the RUS
+    crank-to-universal rotation."""
     Ra = np.empty((3, 3))
     Rb = np.empty((3, 3))
     d = np.empty(3)
@@ -859,7 +859,7 @@ def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ex
 
 def cache_missing() -> bool:
     """True when the main kernels have not been compiled and cached yet on this install
-    (their first use then compiles them: some 15 s, once)."""
+    (their first use then compiles them: some 10 s, once)."""
     try:
         return not Path(batch_kinematics._cache._cache_file._index_path).exists()
     except AttributeError:  # numba internals changed: say nothing
