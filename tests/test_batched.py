@@ -72,6 +72,33 @@ def test_exported_assembly_gets_the_closed_form_too(tmp_path: Path) -> None:
     assert np.abs(a - b).max() < 1e-10 * np.abs(a).max()
 
 
+def test_closed_form_angles_follow_a_joint_past_half_a_turn(tmp_path: Path) -> None:
+    """The flight simulator with its joint limits opened, yawing by 4.6 rad: each leg's
+    last spherical angle passes π (the closed form's atan2 range). The batched path
+    follows it along the samples like the textbook path's Newton continuation."""
+    import re
+
+    robot = loopdyn.load("flight-simulator")
+    write_assembly(robot.description, tmp_path)
+    for f in (tmp_path / "legs").glob("*.urdf"):
+        text = re.sub(r'lower="-0\.[0-9]+" upper="0\.[0-9]+"', 'lower="-10" upper="10"',
+                      f.read_text(encoding="utf-8"))
+        f.write_text(text.replace('lower="1.55" upper="2.35', 'lower="0.5" upper="5.35'),
+                     encoding="utf-8")
+    wide = loopdyn.load(tmp_path / "assembly.json")
+    assert [recognise(leg).architecture for leg in wide.legs] == ["UPS"] * 6
+    t = np.linspace(0.0, 6.0, 301)
+    s = t / t[-1]
+    yaw = 4.6 * (35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7)  # smooth start and stop
+    traj = loopdyn.Trajectory(t, np.tile(wide.home.p, (len(t), 1)),
+                              np.column_stack([np.zeros_like(t), np.zeros_like(t), yaw]))
+    fast = loopdyn.inverse_trajectory(wide, traj)
+    ref = loopdyn.inverse_trajectory(wide, traj, method="textbook")
+    assert fast.theta[:, :, 5].max() > np.pi + 0.2  # past half a turn
+    np.testing.assert_allclose(fast.theta, ref.theta, atol=1e-10)
+    assert np.abs(fast.efforts - ref.efforts).max() < REL * np.abs(ref.efforts).max()
+
+
 def test_closed_form_ik_equals_newton(shipped: loopdyn.ParallelRobot) -> None:
     robot = shipped
     rng = np.random.default_rng(8)

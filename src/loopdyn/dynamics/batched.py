@@ -122,6 +122,14 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
             raise WorkspaceError(float(t[i]), f"leg {j + 1} ({leg.name}) cannot reach "
                                  "the pose", index=first_index + i)
         theta[:, j] = q[j]
+    if closed:
+        # the closed forms give angles in a fixed range of width 2π: follow each revolute
+        # joint from the joints before the first sample instead (a continuous joint may
+        # turn any number of times; a 2π jump between samples is the same angle)
+        legs = [j for j, _ in closed]
+        rev = ~b.prismatic[legs]  # (closed legs, 6)
+        seq = np.concatenate([previous[1][legs][None], theta[:, legs]], axis=0)
+        theta[:, legs] = np.where(rev[None], np.unwrap(seq, axis=0)[1:], theta[:, legs])
     newton = [j for j, cf in enumerate(b.closed) if cf is None]
     if newton:
         prev_pose, prev_theta = previous
