@@ -46,6 +46,8 @@ def main() -> None:
 
     rtol, atol = args.rtol, args.rtol * 1e-2
     # --- loopdyn ---------------------------------------------------------------------
+    simulate(robot, Efforts(inv.t, inv.efforts), t_span=(0.0, 0.05), t_out=ref.t[:50],
+             controller=pd, rtol=rtol, atol=atol)  # warm-up: kernels loaded or compiled
     t0 = time.perf_counter()
     # the feed-forward efforts as samples, as `loopdyn simulate` takes them (interpolated
     # by the same not-a-knot cubic spline as ``ff`` below)

@@ -154,6 +154,7 @@ def _log3(R, out):
     out[0], out[1], out[2] = sgn * a * u[0], sgn * a * u[1], sgn * a * u[2]
 
 
+
 # --- leg kinematics ---------------------------------------------------------------------
 
 
@@ -179,17 +180,19 @@ def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
                 Rw[a, b] = 1.0 if a == b else 0.0
         for k in range(6):
             # joint frame before its motion: (Rw, pw) · X_k
-            o0 = pw[0] + Rw[0, 0] * Xp[leg, k, 0] + Rw[0, 1] * Xp[leg, k, 1] + Rw[0, 2] * Xp[leg, k, 2]
-            o1 = pw[1] + Rw[1, 0] * Xp[leg, k, 0] + Rw[1, 1] * Xp[leg, k, 1] + Rw[1, 2] * Xp[leg, k, 2]
-            o2 = pw[2] + Rw[2, 0] * Xp[leg, k, 0] + Rw[2, 1] * Xp[leg, k, 1] + Rw[2, 2] * Xp[leg, k, 2]
+            x0, x1, x2 = Xp[leg, k, 0], Xp[leg, k, 1], Xp[leg, k, 2]
+            o0 = pw[0] + Rw[0, 0] * x0 + Rw[0, 1] * x1 + Rw[0, 2] * x2
+            o1 = pw[1] + Rw[1, 0] * x0 + Rw[1, 1] * x1 + Rw[1, 2] * x2
+            o2 = pw[2] + Rw[2, 0] * x0 + Rw[2, 1] * x1 + Rw[2, 2] * x2
             for a in range(3):
                 for b in range(3):
                     Rj[a, b] = Rw[a, 0] * XR[leg, k, 0, b] + Rw[a, 1] * XR[leg, k, 1, b] + \
                         Rw[a, 2] * XR[leg, k, 2, b]
             # world axis
-            u0 = Rj[0, 0] * axis[leg, k, 0] + Rj[0, 1] * axis[leg, k, 1] + Rj[0, 2] * axis[leg, k, 2]
-            u1 = Rj[1, 0] * axis[leg, k, 0] + Rj[1, 1] * axis[leg, k, 1] + Rj[1, 2] * axis[leg, k, 2]
-            u2 = Rj[2, 0] * axis[leg, k, 0] + Rj[2, 1] * axis[leg, k, 1] + Rj[2, 2] * axis[leg, k, 2]
+            e0, e1, e2 = axis[leg, k, 0], axis[leg, k, 1], axis[leg, k, 2]
+            u0 = Rj[0, 0] * e0 + Rj[0, 1] * e1 + Rj[0, 2] * e2
+            u1 = Rj[1, 0] * e0 + Rj[1, 1] * e1 + Rj[1, 2] * e2
+            u2 = Rj[2, 0] * e0 + Rj[2, 1] * e1 + Rj[2, 2] * e2
             q = theta[leg, k]
             if prism[leg, k]:
                 S[leg, k, 0] = 0.0
@@ -376,6 +379,7 @@ def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
         _jacobians_at(sc.S, c[i], J[i])
 
 
+
 # --- the platform -----------------------------------------------------------------------
 
 
@@ -463,6 +467,7 @@ def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
     return True
 
 
+
 # --- leg inverse kinematics -------------------------------------------------------------
 
 
@@ -523,42 +528,6 @@ def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
             return it + 1
     return -1
 
-
-# --- the robot's arrays -----------------------------------------------------------------
-
-
-class LegArrays:
-    """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
-
-    def __init__(self, robot) -> None:
-        self.XR = np.empty((6, 6, 3, 3))
-        self.Xp = np.empty((6, 6, 3))
-        self.axis = np.empty((6, 6, 3))
-        self.prism = np.zeros((6, 6), dtype=np.bool_)
-        self.tipR = np.empty((6, 3, 3))
-        self.tipp = np.empty((6, 3))
-        for j, leg in enumerate(robot.legs):
-            for k in range(6):
-                joint = leg.model.joints[k + 1]
-                X = leg.model.jointPlacements[k + 1]
-                self.XR[j, k], self.Xp[j, k] = X.rotation, X.translation
-                self.axis[j, k] = joint.extract().axis
-                self.prism[j, k] = "Prismatic" in joint.shortname()
-            self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
-        self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
-        self.inertia = np.array(robot.inertia, dtype=float)
-        self.mass = float(robot.mass)
-        self.gravity = np.array(robot.gravity, dtype=float)
-        self.com = np.array(robot.com, dtype=float)
-        self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
-        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
-        length = robot.length
-        self.rows_T = np.array([length] * 3 + [1.0] * 3)
-        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
-        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
-        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
-                               dtype=float)
-        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
 
 
 # --- closed-form leg inverse kinematics (see kinematics.closed_form) ----------------------
@@ -676,6 +645,7 @@ def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, 
             q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
             q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
             q[3], q[4], q[5] = q4, alpha - q4, q6
+
 
 
 # --- one state at a time (simulator, control loops) ---------------------------------------
@@ -857,15 +827,6 @@ def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ex
     return True
 
 
-def cache_missing() -> bool:
-    """True when the main kernels have not been compiled and cached yet on this install
-    (their first use then compiles them: some 10 s, once)."""
-    try:
-        return not Path(batch_kinematics._cache._cache_file._index_path).exists()
-    except AttributeError:  # numba internals changed: say nothing
-        return False
-
-
 @njit(cache=True, nogil=True)
 def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
     """The Frobenius bounds of :func:`batch_kinematics` for one state: (bound for T,
@@ -877,3 +838,50 @@ def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
             T_inv[j, b] = J_inv[j, ks[j], b]
         worst = max(worst, _frobenius_condition(J[j], J_inv[j], rows_J, cols_J[j]))
     return _frobenius_condition(T, T_inv, rows_T, cols_T), worst
+
+
+
+# --- the robot's arrays, the cache ----------------------------------------------------
+
+
+class LegArrays:
+    """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
+
+    def __init__(self, robot) -> None:
+        self.XR = np.empty((6, 6, 3, 3))
+        self.Xp = np.empty((6, 6, 3))
+        self.axis = np.empty((6, 6, 3))
+        self.prism = np.zeros((6, 6), dtype=np.bool_)
+        self.tipR = np.empty((6, 3, 3))
+        self.tipp = np.empty((6, 3))
+        for j, leg in enumerate(robot.legs):
+            for k in range(6):
+                joint = leg.model.joints[k + 1]
+                X = leg.model.jointPlacements[k + 1]
+                self.XR[j, k], self.Xp[j, k] = X.rotation, X.translation
+                self.axis[j, k] = joint.extract().axis
+                self.prism[j, k] = "Prismatic" in joint.shortname()
+            self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
+        self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
+        self.inertia = np.array(robot.inertia, dtype=float)
+        self.mass = float(robot.mass)
+        self.gravity = np.array(robot.gravity, dtype=float)
+        self.com = np.array(robot.com, dtype=float)
+        self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
+        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
+        length = robot.length
+        self.rows_T = np.array([length] * 3 + [1.0] * 3)
+        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
+        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
+        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
+                               dtype=float)
+        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
+
+
+def cache_missing() -> bool:
+    """True when the main kernels have not been compiled and cached yet on this install
+    (their first use then compiles them: some 10 s, once)."""
+    try:
+        return not Path(batch_kinematics._cache._cache_file._index_path).exists()
+    except AttributeError:  # numba internals changed: say nothing
+        return False
