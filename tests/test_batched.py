@@ -97,6 +97,12 @@ def test_closed_form_angles_follow_a_joint_past_half_a_turn(tmp_path: Path) -> N
     assert fast.theta[:, :, 5].max() > np.pi + 0.2  # past half a turn
     np.testing.assert_allclose(fast.theta, ref.theta, atol=1e-10)
     assert np.abs(fast.efforts - ref.efforts).max() < REL * np.abs(ref.efforts).max()
+    # a trajectory that starts past half a turn: its first sample as reached from home
+    k = int(np.argmax(yaw > 3.5))
+    late = loopdyn.Trajectory(t[k:], traj.xyz[k:], traj.rpy[k:])
+    fast = loopdyn.inverse_trajectory(wide, late)
+    ref = loopdyn.inverse_trajectory(wide, late, method="textbook")
+    np.testing.assert_allclose(fast.theta, ref.theta, atol=1e-10)
 
 
 def test_closed_form_ik_equals_newton(shipped: loopdyn.ParallelRobot) -> None:

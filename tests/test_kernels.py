@@ -5,6 +5,7 @@ same quantity from an independent implementation."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numba
@@ -125,15 +126,13 @@ def test_results_do_not_depend_on_the_number_of_threads(rng) -> None:
     robot = loopdyn.load("servo-rus")
     traj = sample_trajectory("servo-rus", robot.home, times=np.linspace(0.0, 2.0, 700))
     two = loopdyn.inverse_trajectory(robot, traj)
-    b = batched_robot(robot)
-    threads, rnea_threads = numba.get_num_threads(), b.threads
-    numba.set_num_threads(1)
-    b.threads = 1
+    threads = numba.get_num_threads()
+    assert threads >= 2 or (os.cpu_count() or 1) < 2
+    numba.set_num_threads(1)  # the kernels' threads and rneaInParallel's
     try:
         one = loopdyn.inverse_trajectory(robot, traj)
     finally:
         numba.set_num_threads(threads)
-        b.threads = rnea_threads
     assert np.array_equal(one.efforts, two.efforts)
     assert np.array_equal(one.theta, two.theta)
 
@@ -151,13 +150,58 @@ def test_small_algebra(rng) -> None:
     assert not kernels.inv6(np.where(np.arange(6)[:, None] == 5, 0.0, A), out, W)
     assert not kernels.inv6(np.full((6, 6), np.nan), out, W)
     v = np.empty(3)
-    for angle in (0.0, 1e-9, 1e-5, 0.3, 2.0, np.pi - 1e-4, np.pi - 1e-8, np.pi):
-        for _ in range(5):
+    for angle in (0.0, 1e-9, 1e-5, 0.3, 2.0, np.pi - 1e-2, np.pi - 1e-3, np.pi - 1e-4,
+                  np.pi - 1e-5, np.pi - 1.01e-6, np.pi - 1e-8, np.pi):
+        for _ in range(20):
             u = rng.normal(size=3)
             u /= np.linalg.norm(u)
             R = pin.exp3(angle * u)
             kernels._log3(R, v)
-            if angle < np.pi - 1e-6:
-                np.testing.assert_allclose(v, angle * u, atol=1e-9 if angle > 3 else 1e-14)
+            if angle < np.pi - 1e-7:
+                np.testing.assert_allclose(v, angle * u, rtol=0, atol=1e-12)
             else:  # at π the sign of the axis is not defined: the rotation is
-                np.testing.assert_allclose(pin.exp3(v), R, atol=1e-7)
+                np.testing.assert_allclose(pin.exp3(v), R, rtol=0, atol=1e-12)
+
+
+def test_a_forked_child_runs_after_the_parent_used_its_threads(tmp_path: Path) -> None:
+    """Thread pools do not survive fork (GNU OpenMP's hangs): a child forked after the
+    parent ran the batched path computes the same efforts, on one thread."""
+    robot = loopdyn.load("servo-rus")
+    traj = sample_trajectory("servo-rus", robot.home, times=np.linspace(0.0, 1.0, 400))
+    ref = loopdyn.inverse_trajectory(robot, traj).efforts
+    out = tmp_path / "child.npy"
+    pid = os.fork()
+    if pid == 0:  # the child: exit code 0 only if it got the same answer
+        code = 1
+        try:
+            np.save(out, loopdyn.inverse_trajectory(robot, traj).efforts)
+            code = 0
+        finally:
+            os._exit(code)
+    deadline = 60.0
+    import time
+
+    start = time.monotonic()
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() - start > deadline:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+            pytest.fail("the forked child hung")
+        time.sleep(0.05)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    assert np.array_equal(np.load(out), ref)
+
+
+def test_non_finite_input_is_refused_not_crashed() -> None:
+    robot = loopdyn.load("flight-simulator")
+    comb = CombinedDynamics(robot)
+    bad = loopdyn.Pose.trusted(np.array([np.nan, 0.0, 1.0]), np.eye(3))
+    assert comb.solve_legs(bad, robot.q_home) is None
+    out = np.empty(3)
+    kernels._log3(np.full((3, 3), np.nan), out)
+    assert np.isnan(out).all()
+    theta = np.full((1, 6, 6), np.nan)
+    assert comb.closure(np.eye(3)[None], np.zeros((1, 3)), theta) == np.inf

@@ -161,6 +161,7 @@ class Simulator:
         self._last_J_inv: Array | None = None
         self._kin: tuple[Array, ...] | None = None
         self._last_c = self.robot.home.p + self.robot.home.R @ self.robot.com
+        self.start_legs: tuple[Pose, Array] | None = None  # leg joints at the start state
         self._lower = np.array([leg.lower for leg in self.robot.legs])
         self._upper = np.array([leg.upper for leg in self.robot.legs])
 
@@ -178,7 +179,9 @@ class Simulator:
         if key == self._last_key:
             return self._last.pose, self._last.theta
         last = self._last
-        y = np.ascontiguousarray(y, dtype=float)
+        y = np.array(y, dtype=float)
+        if not np.all(np.isfinite(y)):
+            raise TrajectoryError(t, "the motion diverged (the state is not finite)")
         pose, theta, kin = self._combined.follow_state(y, last.theta, last.pose.R,
                                                        self._last_c, self._last_J_inv,
                                                        MAX_JUMP)
@@ -188,6 +191,8 @@ class Simulator:
                                guess=self._last.theta, t=t, check=False)
             kin = self._combined.kinematics(pose, theta, twist)
         self._kin = kin  # J_J, J_J⁻¹, T, θ̇_J, θ̈_J at this state (None: singular)
+        if kin is not None:  # the predictor's J_J⁻¹ goes with the last θ and pose
+            self._last_J_inv = kin[1]
         self._last = _Cache(pose, theta)
         self._last_c = y[0:3].copy()
         self._last_key = key
@@ -217,7 +222,6 @@ class Simulator:
                 raise np.linalg.LinAlgError("singular")
             dy = self._combined.derivative(kin, pose, np.ascontiguousarray(y, dtype=float),
                                            theta, phi, w_cm)
-            self._last_J_inv = kin[1]
         except np.linalg.LinAlgError:
             raise SingularConfigurationError(t, "singular configuration") from None
         return dy
@@ -350,6 +354,7 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
 
     try:
         sim.margins(span[0], y0)
+        sim.start_legs = (sim._last.pose, sim._last.theta)  # outputs follow from here
         if integrator == "rk4":
             t, y = span[0], y0
             n_steps = int(np.ceil((span[1] - span[0]) / dt - 1e-9))
@@ -444,7 +449,8 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     if sim.wrench is not None:
         wrench = np.array([np.asarray(sim._wrench(float(s), Pose(pp, RR), y), dtype=float)
                            for s, pp, RR, y in zip(t, p, R, Y)])
-    out = forward_batch(robot, t, R, p, tw, phi, wrench=wrench)
+    out = forward_batch(robot, t, R, p, tw, phi, wrench=wrench,
+                        previous=sim.start_legs)
     w, dw = tw[:, :3], out["tdot"][:, :3]
     v = tw[:, 3:] - np.cross(w, r)
     a = out["tdot"][:, 3:] - np.cross(dw, r) - np.cross(w, np.cross(w, r))

@@ -68,8 +68,7 @@ class BatchedRobot:
         self.closed_args = [None if cf is None else _closed_args(leg, cf)
                             for leg, cf in zip(robot.legs, self.closed)]
         # RNEA over all samples of a chunk in one Pinocchio call (OpenMP threads)
-        self.threads = min(2, os.cpu_count() or 1)
-        self.pool = pin.ModelPool(self.legs.model, self.threads)
+        self.pool = pin.ModelPool(self.legs.model, max(1, os.cpu_count() or 1))
 
 
 _CODES = {"UPS": kernels.UPS, "RUS": kernels.RUS, "SRU": kernels.SRU}
@@ -128,7 +127,14 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
         # turn any number of times; a 2π jump between samples is the same angle)
         legs = [j for j, _ in closed]
         rev = ~b.prismatic[legs]  # (closed legs, 6)
-        seq = np.concatenate([previous[1][legs][None], theta[:, legs]], axis=0)
+        ref = previous[1]
+        if from_home:  # the first sample as reached from home by continuation
+            try:
+                ref = solve_legs(robot, Pose(p[0], R[0]), previous=previous[0],
+                                 guess=previous[1], t=float(t[0]), check=False)
+            except TrajectoryError:
+                pass  # unreachable: reported below, sample by sample
+        seq = np.concatenate([ref[legs][None], theta[:, legs]], axis=0)
         theta[:, legs] = np.where(rev[None], np.unwrap(seq, axis=0)[1:], theta[:, legs])
     newton = [j for j, cf in enumerate(b.closed) if cf is None]
     if newton:
@@ -315,7 +321,8 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     qd36 = theta_d.reshape(n, 36)
     qdd36 = theta_dd.reshape(n, 36)
     tau = np.empty((n, 36))
-    pin.rneaInParallel(b.threads, b.pool, q36.T, qd36.T, qdd36.T, tau.T)
+    pin.rneaInParallel(min(kernels.threads(), b.pool.size()), b.pool, q36.T, qd36.T,
+                       qdd36.T, tau.T)
     tau += b.legs.damping * qd36
     # platform Newton-Euler (Eq. 12.11) at C_M, world axes, the legs' reactions (Eq.
     # 12.18) and φ = Tᵀ w: compiled

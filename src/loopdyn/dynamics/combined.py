@@ -14,13 +14,23 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from ..errors import SingularConfigurationError
+from ..errors import LoopdynError, SingularConfigurationError
 from ..kinematics.ik import MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
 from . import kernels
 from .parallel import external_wrench
+
+
+def _vec(x, shape: tuple[int, ...], what: str) -> Array:
+    """``x`` as a fresh C-contiguous float array of ``shape`` (the compiled kernels take
+    one array type, so that no new specialisation is compiled for a read-only or strided
+    input)."""
+    a = np.array(x, dtype=float)
+    if a.size != int(np.prod(shape)):
+        raise LoopdynError(f"{what} must have shape {shape}, got {np.shape(x)}")
+    return a.reshape(shape)
 
 
 class CombinedDynamics:
@@ -44,12 +54,12 @@ class CombinedDynamics:
 
         Newton converges quadratically: once the residual is below ``tol`` [m, rad], the
         step then taken leaves it at round-off (about tol², checked in the tests)."""
-        R = np.ascontiguousarray(pose.R, dtype=float)
+        R = _vec(pose.R, (3, 3), "R")
         target_R = R @ self._end_R
         target_p = pose.p + self._end_p @ R.T
         out = np.empty((6, 6))
         it = kernels.newton_legs(*self.arrays.geometry, target_R, target_p,
-                                 np.ascontiguousarray(guess, dtype=float), tol, max_iter, out)
+                                 _vec(guess, (6, 6), "leg joints"), tol, max_iter, out)
         return out if it > 0 else None
 
     def follow(self, pose: Pose, twist: Array, tdot: Array, theta_last: Array,
@@ -66,17 +76,18 @@ class CombinedDynamics:
             another way, then call :meth:`kinematics`); (θ, None) if singular.
         """
         a = self.arrays
-        R = np.ascontiguousarray(pose.R, dtype=float)
+        R = _vec(pose.R, (3, 3), "R")
         c_last = pose_last.p + pose_last.R @ a.com
         Ji_last = self._nan666 if J_inv_last is None else J_inv_last
         theta = np.empty((6, 6))
         J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
         T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
-        it = kernels.state_follow(*a.geometry, a.ks, R, np.asarray(pose.p, dtype=float), a.com,
+        it = kernels.state_follow(*a.geometry, a.ks, R, _vec(pose.p, (3,), "p"), a.com,
                                   self._end_R, self._end_p,
-                                  np.ascontiguousarray(theta_last, dtype=float),
-                                  np.ascontiguousarray(pose_last.R, dtype=float), c_last,
-                                  Ji_last, 1e-9, 8, max_jump, twist, tdot, theta, J, J_inv, T,
+                                  _vec(theta_last, (6, 6), "leg joints"),
+                                  _vec(pose_last.R, (3, 3), "R"), c_last,
+                                  Ji_last, 1e-9, 8, max_jump, _vec(twist, (6,), "twist"),
+                                  _vec(tdot, (6,), "twist rate"), theta, J, J_inv, T,
                                   th_d, th_dd)
         if it == -3:
             return theta, None
@@ -92,8 +103,8 @@ class CombinedDynamics:
         qd = th_d.ravel()
         tau = pin.rnea(self.legs.model, self.legs.data, theta.ravel(), qd, th_dd.ravel())
         tau += self.legs.damping * qd
-        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
-        return kernels.state_efforts(J_inv, T, tau, np.ascontiguousarray(pose.R), a.inertia,
+        w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
+        return kernels.state_efforts(J_inv, T, tau, _vec(pose.R, (3, 3), "R"), a.inertia,
                                      a.mass, a.gravity, twist, tdot, w_ext)
 
     def follow_state(self, y: Array, theta_last: Array, R_last: Array, c_last: Array,
@@ -130,7 +141,7 @@ class CombinedDynamics:
             phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
         q, qd = theta.ravel(), th_d.ravel()
         tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
-        return np.asarray(phi, dtype=float), tau, pin.crba(model, data, q)
+        return _vec(phi, (6,), "efforts"), tau, pin.crba(model, data, q)
 
     def derivative(self, kin: tuple[Array, ...], pose: Pose, y: Array, theta: Array,
                    phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
@@ -139,7 +150,7 @@ class CombinedDynamics:
         a = self.arrays
         phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
         dy = np.empty(13)
-        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
+        w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
         if not kernels.state_derivative(kin[1], kin[2], tau, M36, pose.R, a.inertia, a.mass,
                                         a.gravity, y, w_ext, phi, dy):
             raise np.linalg.LinAlgError("singular reduced mass matrix")
@@ -162,14 +173,15 @@ class CombinedDynamics:
     def forward_from(self, kin: tuple[Array, ...], pose: Pose, twist: Array, theta: Array,
                      phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
                      ) -> Array:
-        """ṫ_M as :meth:`forward`, from the kinematics of :meth:`follow`."""
+        """ṫ_M as :meth:`forward`, from kinematics (of :meth:`follow` or :meth:`kinematics`)
+        computed at zero platform acceleration: their θ̈_J give the bias c."""
         a = self.arrays
         phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
         tdot = np.empty(6)
-        w_ext = self._zero6 if wrench_cm is None else np.asarray(wrench_cm, dtype=float)
-        if not kernels.state_forward(kin[1], kin[2], tau, M36, np.ascontiguousarray(pose.R),
+        w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
+        if not kernels.state_forward(kin[1], kin[2], tau, M36, _vec(pose.R, (3, 3), "R"),
                                      a.inertia, a.mass, a.gravity,
-                                     np.ascontiguousarray(twist, float), w_ext, phi, tdot):
+                                     _vec(twist, (6,), "twist"), w_ext, phi, tdot):
             raise np.linalg.LinAlgError("singular reduced mass matrix")
         return tdot
 
@@ -182,7 +194,7 @@ class CombinedDynamics:
         target_p = np.ascontiguousarray(p[:, None, :] + np.einsum("nab,jb->nja", R,
                                                                   self._end_p))
         return float(kernels.batch_closure(*self.arrays.geometry,
-                                           np.ascontiguousarray(theta, dtype=float),
+                                           _vec(theta, (len(theta), 6, 6), "leg joints"),
                                            target_R, target_p))
 
     def _kinematics(self, pose: Pose, theta: Array, twist: Array, tdot: Array
@@ -192,9 +204,9 @@ class CombinedDynamics:
         c = pose.p + pose.R @ a.com
         J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
         T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
-        if kernels.state_kinematics(*a.geometry, a.ks, np.ascontiguousarray(theta, float), c,
-                                    np.ascontiguousarray(twist, float),
-                                    np.ascontiguousarray(tdot, float), J, J_inv, T, th_d,
+        if kernels.state_kinematics(*a.geometry, a.ks, _vec(theta, (6, 6), "leg joints"), c,
+                                    _vec(twist, (6,), "twist"),
+                                    _vec(tdot, (6,), "twist rate"), J, J_inv, T, th_d,
                                     th_dd):
             raise np.linalg.LinAlgError("singular leg Jacobian or T")
         return J, J_inv, T, th_d, th_dd
@@ -214,8 +226,8 @@ class CombinedDynamics:
                 wrench_cm: Array | None = None) -> tuple[Array, Array, Array]:
         """(φ, J_J⁻¹, T⁻¹): the recursive inverse dynamics of one sample on the combined
         model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
-        twist = np.ascontiguousarray(twist, float)
-        tdot = np.ascontiguousarray(tdot, float)
+        twist = _vec(twist, (6,), "twist")
+        tdot = _vec(tdot, (6,), "twist rate")
         kin = self._kinematics(pose, theta, twist, tdot)
         phi = self.efforts(kin, pose, twist, tdot, theta, wrench_cm)
         J_inv = kin[1]

@@ -19,16 +19,20 @@ so a given install compiles them once.
 
 from __future__ import annotations
 
+import os
 from collections import namedtuple
 from pathlib import Path
 
 import numpy as np
 from numba import get_num_threads, njit
 
+# division by zero gives inf or NaN (caught by the callers' checks), as in NumPy
+jit = njit(cache=True, nogil=True, error_model="numpy")
+
 Scratch = namedtuple("Scratch", "S W T_inv tR tp v6a v6b v6c")
 
 
-@njit(cache=True, nogil=True)
+@jit
 def scratch():
     """Work arrays of :func:`sample_kinematics`, allocated once per call site."""
     return Scratch(np.empty((6, 6, 6)), np.empty((6, 12)), np.empty((6, 6)),
@@ -38,7 +42,7 @@ def scratch():
 # --- small dense algebra --------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@jit
 def inv6(A, out, W):
     """Inverse of the 6×6 ``A`` into ``out`` by Gauss-Jordan elimination with partial
     pivoting, W a (6, 12) scratch. Returns False (``out`` undefined) if a pivot is zero
@@ -74,10 +78,12 @@ def inv6(A, out, W):
     for i in range(n):
         for j in range(n):
             out[i, j] = W[i, 6 + j]
+            if not np.isfinite(out[i, j]):  # overflow: as good as singular
+                return False
     return True
 
 
-@njit(cache=True, nogil=True)
+@jit
 def mm(A, B):
     """A B for small matrices (loops: BLAS calls cost more than the work at this size)."""
     n, m, p = A.shape[0], A.shape[1], B.shape[1]
@@ -91,7 +97,7 @@ def mm(A, B):
     return out
 
 
-@njit(cache=True, nogil=True)
+@jit
 def mv(A, x):
     """A x for a small matrix."""
     out = np.empty(A.shape[0])
@@ -103,7 +109,7 @@ def mv(A, x):
     return out
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _rot_axis(axis, angle, out):
     """Rotation by ``angle`` about the unit ``axis`` (Rodrigues) into ``out``."""
     x, y, z = axis[0], axis[1], axis[2]
@@ -120,45 +126,52 @@ def _rot_axis(axis, angle, out):
     out[2, 2] = c + z * z * C
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _log3(R, out):
-    """Rotation vector of the rotation matrix ``R`` (angle in [0, π])."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    cos_a = min(1.0, max(-1.0, 0.5 * (tr - 1.0)))
-    a = np.arccos(cos_a)
+    """Rotation vector of the rotation matrix ``R`` (angle in [0, π]): the angle from
+    atan2(sin, cos), accurate at every angle; the axis from the skew part, or within 1e-3
+    of π (where the skew part vanishes) from the symmetric part, signed by the skew
+    part. NaN in, NaN out."""
     wx = R[2, 1] - R[1, 2]
     wy = R[0, 2] - R[2, 0]
     wz = R[1, 0] - R[0, 1]
+    s2 = np.sqrt(wx * wx + wy * wy + wz * wz)  # 2 sin a
+    c2 = R[0, 0] + R[1, 1] + R[2, 2] - 1.0  # 2 cos a
+    a = np.arctan2(s2, c2)
+    if not np.isfinite(a):
+        out[0], out[1], out[2] = np.nan, np.nan, np.nan
+        return
     if a < 1e-6:  # a / (2 sin a) = 1/2 + a²/12 + ...
         k = 0.5 + a * a / 12.0
         out[0], out[1], out[2] = k * wx, k * wy, k * wz
         return
-    if a < np.pi - 1e-6:
-        k = a / (2.0 * np.sin(a))
+    if a < np.pi - 1e-3:
+        k = a / s2
         out[0], out[1], out[2] = k * wx, k * wy, k * wz
         return
-    # near π: from the symmetric part, R + I = 2 u uᵀ (sign from the skew part)
+    # near π: (R + Rᵀ)/2 = cos a I + (1 − cos a) u uᵀ
+    cos_a = 0.5 * c2
+    d = 1.0 - cos_a
     i = 0
     if R[1, 1] > R[i, i]:
         i = 1
     if R[2, 2] > R[i, i]:
         i = 2
     u = np.empty(3)
-    u[i] = np.sqrt(max(0.0, 0.5 * (R[i, i] + 1.0)))
+    u[i] = np.sqrt(max(0.0, (R[i, i] - cos_a) / d))
     for j in range(3):
         if j != i:
-            u[j] = 0.5 * (R[i, j] + R[j, i]) / (2.0 * u[i])
+            u[j] = 0.5 * (R[i, j] + R[j, i]) / (d * u[i])
     sgn = 1.0
     if u[0] * wx + u[1] * wy + u[2] * wz < 0.0:
         sgn = -1.0
     out[0], out[1], out[2] = sgn * a * u[0], sgn * a * u[1], sgn * a * u[2]
 
 
-
 # --- leg kinematics ---------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@jit
 def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
     """Forward kinematics of the six legs at joint values ``theta`` (6, 6).
 
@@ -229,7 +242,7 @@ def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
                     Rw[a, 2] * tipR[leg, 2, b]
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _jacobians_at(S, c, J):
     """Leg Jacobians J (6, 6, 6) at the point c from the world screws S: column k of
     leg j is [ω; v_O + ω × c]."""
@@ -244,7 +257,7 @@ def _jacobians_at(S, c, J):
             J[j, 5, k] = S[j, k, 5] + w0 * c[1] - w1 * c[0]
 
 
-@njit(cache=True, nogil=True)
+@jit
 def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                       J, J_inv, T, theta_d, theta_dd, sc):
     """One sample: J_J at C_M (c), J_J⁻¹, T = (rows k_J of J_J⁻¹)⁻¹, θ̇_J = J_J⁻¹ t_M
@@ -310,7 +323,7 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     return 0
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _frobenius_condition(A, A_inv, rows, cols):
     """‖D_r A D_c‖_F ‖D_c⁻¹ A⁻¹ D_r⁻¹‖_F, an upper bound of the scaled 2-norm condition
     number (and at most 6 times it)."""
@@ -327,6 +340,23 @@ def _frobenius_condition(A, A_inv, rows, cols):
 
 
 _POOL: list = []
+_FORKED: list = []  # non-empty in a process forked from one that may have run threads
+
+
+def _after_fork_in_child() -> None:
+    # the parent's worker threads (and OpenMP's) do not exist in the child
+    _POOL.clear()
+    _FORKED.append(True)
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def threads() -> int:
+    """Threads to use: numba's thread count (``NUMBA_NUM_THREADS``, the cores by
+    default); one in a forked child, where the parent's thread pools are gone (GNU
+    OpenMP hangs there)."""
+    return 1 if _FORKED else get_num_threads()
 
 
 def in_threads(task, n: int) -> list:
@@ -334,7 +364,7 @@ def in_threads(task, n: int) -> list:
     threads as numba's thread count, ``NUMBA_NUM_THREADS``; one for short runs): the
     kernels release the GIL, so the blocks run on all cores. Returns the results in
     block order."""
-    k = max(1, min(get_num_threads(), n // 64))
+    k = max(1, min(threads(), n // 64))
     if k == 1:
         return [task(0, n)]
     if not _POOL or _POOL[0]._max_workers < k:
@@ -346,7 +376,7 @@ def in_threads(task, n: int) -> list:
     return [f.result() for f in futures]
 
 
-@njit(cache=True, nogil=True)
+@jit
 def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
                      bound_T, bound_J, start, stop):
@@ -370,7 +400,7 @@ def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     return -1
 
 
-@njit(cache=True, nogil=True)
+@jit
 def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
     """Leg Jacobians J (n, 6, 6, 6) at C_M (c (n, 3)) for leg joints theta (n, 6, 6)."""
     sc = scratch()
@@ -383,7 +413,7 @@ def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
 # --- the platform -----------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, out):
     """out = [I_c ω̇ + ω × I_c ω; m (c̈ − g)] − w^W + Σ J_J⁻ᵀ τ_J (Eqs. 12.11, 12.18)."""
     Ic = mm(mm(R, inertia), R.T)
@@ -403,7 +433,7 @@ def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, o
         out[a] = s
 
 
-@njit(cache=True, nogil=True)
+@jit
 def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, phi):
     """φ = Tᵀ w for n samples (w of :func:`_platform_wrench`); w_ext (n, 6)."""
     w = np.empty(6)
@@ -417,7 +447,7 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
             phi[i, a] = s
 
 
-@njit(cache=True, nogil=True)
+@jit
 def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
     """ṫ_M = T M⁻¹ (φ − c), M = Tᵀ M_M T + Σ L_Jᵀ I_J L_J (Eq. 12.27a), L_J = J_J⁻¹ T,
     I_J the diagonal 6×6 blocks of the combined CRBA matrix M36 (36, 36), or I_J = M36[J]
@@ -471,7 +501,7 @@ def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
 # --- leg inverse kinematics -------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@jit
 def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol, max_iter,
                 out):
     """Leg joints closing every loop: Newton's method on all legs at once from
@@ -505,7 +535,8 @@ def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
             for a in range(3):
                 e[3 + a] = target_p[j, a] - tp[j, a]
             for a in range(6):
-                worst = max(worst, abs(e[a]))
+                if not abs(e[a]) <= worst:  # NaN propagates
+                    worst = abs(e[a])
             # Jacobian of [rotation; tip position] of leg j: its screws taken at the tip
             for k in range(6):
                 w0, w1, w2 = S[j, k, 0], S[j, k, 1], S[j, k, 2]
@@ -535,7 +566,7 @@ def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
 UPS, RUS, SRU = 0, 1, 2
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _rot_xyz(kind, a, out):
     """Rotation by ``a`` about x (0), y (1) or z (2)."""
     c, s = np.cos(a), np.sin(a)
@@ -553,19 +584,19 @@ def _rot_xyz(kind, a, out):
         out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -s, s, c
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _near(angle, ref):
     """``angle`` shifted by a multiple of 2π to lie within π of ``ref``."""
     x = angle - ref
     return ref + np.arctan2(np.sin(x), np.cos(x))
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _clip1(x):
     return min(1.0, max(-1.0, x))
 
 
-@njit(cache=True, nogil=True)
+@jit
 def _last_three(B, W, out):
     """(q4, q5, q6) with Bᵀ W = Rx(q4) Ry(q5) Rz(q6), |q5| < π/2, into out[3:6]."""
     Wr = mm(B.T, W)
@@ -574,7 +605,7 @@ def _last_three(B, W, out):
     out[5] = np.arctan2(-Wr[0, 1], Wr[0, 0])
 
 
-@njit(cache=True, nogil=True)
+@jit
 def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, start,
                     stop):
     """Joint values out (n, 6) of one recognised leg for the platform poses R (n, 3, 3),
@@ -651,7 +682,7 @@ def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, 
 # --- one state at a time (simulator, control loops) ---------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J, J_inv, T, theta_d, theta_dd):
     """:func:`sample_kinematics` for one state, its work arrays allocated here."""
@@ -659,7 +690,7 @@ def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                              J, J_inv, T, theta_d, theta_dd, scratch())
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     """φ = Tᵀ w for one state (w of :func:`_platform_wrench`)."""
     w = np.empty(6)
@@ -673,7 +704,7 @@ def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     return phi
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi, tdot):
     """ṫ_M under efforts φ for one state: c = Tᵀ w at ṫ_M = 0 from the RNEA efforts
     ``tau_bias`` of the legs at zero platform acceleration, then
@@ -690,7 +721,7 @@ def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext,
     return forward_solve(J_inv, T, M36, R, inertia, mass, rhs, tdot)
 
 
-@njit(cache=True, nogil=True)
+@jit
 def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
     """:func:`forward_solve` for n states, I_J stacked in blocks (n, 6, 6, 6). Returns the
     index of the first state with a singular M, or -1."""
@@ -701,7 +732,7 @@ def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@jit
 def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
     """Largest loop-closure residual over n states: for each leg the norm of (rotation
     vector of target_R tip_Rᵀ, target_p − tip_p) [rad, m], legs' tips from theta
@@ -722,11 +753,12 @@ def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
             e = rv[0] ** 2 + rv[1] ** 2 + rv[2] ** 2
             for a in range(3):
                 e += (target_p[i, j, a] - sc.tp[j, a]) ** 2
-            worst = max(worst, np.sqrt(e))
-    return worst
+            if not np.sqrt(e) <= worst:  # NaN propagates
+                worst = np.sqrt(e)
+    return worst if np.isfinite(worst) else np.inf
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last, R_last,
                c_last, J_inv_last, tol, max_iter, max_jump, out):
     """Leg joints out (6, 6) at the platform pose (R, p), following the branch from the
@@ -764,7 +796,7 @@ def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_l
     return it
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
                  R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
                  J_inv, T, theta_d, theta_dd):
@@ -782,7 +814,7 @@ def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, t
     return it
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
                    R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
                    T, theta_d, theta_dd):
@@ -808,7 +840,7 @@ def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, th
                         y[7:13], np.zeros(6), theta, J, J_inv, T, theta_d, theta_dd)
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ext, phi, dy):
     """dy/dt of the simulator's state y = (c_M, quaternion, t_M): ċ_M, the quaternion
     rate ½ [q_w ω + ω × q_v; −ω·q_v] (ω in world axes) and ṫ_M of
@@ -827,7 +859,7 @@ def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ex
     return True
 
 
-@njit(cache=True, nogil=True)
+@jit
 def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
     """The Frobenius bounds of :func:`batch_kinematics` for one state: (bound for T,
     largest bound over the legs)."""

@@ -343,6 +343,7 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
         fd, part = tempfile.mkstemp(prefix=f".{Path(path).name}.", suffix=".part", dir=folder)
         os.close(fd)
         pid = -1
+        parent = os.getpid()
         try:
             pid = os.fork()
             if pid == 0:  # the child: second half of the rows, then leave at once
@@ -351,8 +352,13 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
                     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles it
                     with open(part, "wb") as fh:
                         for piece in _rows_text(columns, half, n):
+                            if os.getppid() != parent:  # the parent is gone: stop
+                                break
                             fh.write(piece.encode("ascii"))
-                    code = 0
+                        else:
+                            code = 0
+                    if code:
+                        os.unlink(part)
                 finally:
                     os._exit(code)
             out.write((",".join(header) + "\n").encode("ascii"))
