@@ -9,6 +9,7 @@ algebra; Pinocchio does the legs' dynamics on the combined model
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -28,9 +29,11 @@ def _vec(x, shape: tuple[int, ...], what: str) -> Array:
     one array type, so that no new specialisation is compiled for a read-only or strided
     input)."""
     a = np.array(x, dtype=float)
-    if a.size != int(np.prod(shape)):
-        raise LoopdynError(f"{what} must have shape {shape}, got {np.shape(x)}")
-    return a.reshape(shape)
+    if a.shape != shape:
+        if a.size != math.prod(shape):
+            raise LoopdynError(f"{what} must have shape {shape}, got {np.shape(x)}")
+        a = a.reshape(shape)
+    return a
 
 
 class CombinedDynamics:
