@@ -38,6 +38,17 @@ class _Progress:
             sys.stderr.flush()
 
 
+def _output_times(t: np.ndarray, rate: float | None) -> np.ndarray | None:
+    """Output times at ``--rate`` over the span of the input samples ``t`` (None: at
+    the input samples)."""
+    if rate is None:
+        return None
+    if not rate > 0:
+        raise InputError(None, "--rate", f"must be positive, got {rate}")
+    n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    return t[0] + np.arange(n) / rate
+
+
 def _check_output(out: Path, inputs: Sequence[str | Path]) -> None:
     for item in inputs:
         p = Path(item)
@@ -94,12 +105,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         solve_legs(robot, pose, t=float(efforts.t[0]))  # refuses an unreachable start
         twist = np.zeros(6) if args.start_twist is None else np.array(args.start_twist)
         start = PlatformState(pose, twist[:3], twist[3:], np.zeros(3), np.zeros(3))
-    t_out = None
-    if args.rate is not None:
-        if not args.rate > 0:
-            raise InputError(None, "--rate", f"must be positive, got {args.rate}")
-        n = int(np.floor((efforts.t[-1] - efforts.t[0]) * args.rate + 1e-9)) + 1
-        t_out = efforts.t[0] + np.arange(n) / args.rate
+    t_out = _output_times(efforts.t, args.rate)
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     result = simulate(robot, efforts, t_out=t_out, start=start, wrench=wrench,
                       integrator=args.integrator, rtol=args.rtol, atol=args.atol, dt=args.dt,

@@ -118,7 +118,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .cli import _check_output
+    from .cli import _check_output, _output_times
     from .fileutil import write_atomic
     from .rolling.description import load_rolling
     from .rolling.motion import simulate, torque_function
@@ -133,12 +133,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(None, "--start-rates", f"{robot.name} has {robot.n_wheels} driven "
                          f"wheels: give {robot.n_wheels} rates, got {len(args.start_rates)}")
     torques = read_torques(args.torques, robot.n_wheels)
-    t_out = None
-    if args.rate is not None:
-        if not args.rate > 0:
-            raise InputError(None, "--rate", f"must be positive, got {args.rate}")
-        n = int(np.floor((torques.t[-1] - torques.t[0]) * args.rate + 1e-9)) + 1
-        t_out = torques.t[0] + np.arange(n) / args.rate
+    t_out = _output_times(torques.t, args.rate)
     for name in ("rtol", "atol"):
         if not getattr(args, name) > 0:
             raise InputError(None, f"--{name}", f"must be positive, got {getattr(args, name)}")

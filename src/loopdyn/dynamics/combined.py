@@ -36,6 +36,12 @@ def _vec(x, shape: tuple[int, ...], what: str) -> Array:
     return a
 
 
+def _kinematics_buffers() -> tuple[Array, ...]:
+    """Outputs (J_J, J_J⁻¹, T, θ̇_J, θ̈_J) of the one-state kinematics kernels."""
+    return (np.empty((6, 6, 6)), np.empty((6, 6, 6)), np.empty((6, 6)), np.empty((6, 6)),
+            np.empty((6, 6)))
+
+
 class CombinedDynamics:
     """Scratch space and index maps for one robot (not thread-safe)."""
 
@@ -83,29 +89,25 @@ class CombinedDynamics:
         c_last = pose_last.p + pose_last.R @ a.com
         Ji_last = self._nan666 if J_inv_last is None else J_inv_last
         theta = np.empty((6, 6))
-        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
-        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+        kin = _kinematics_buffers()
         it = kernels.state_follow(*a.geometry, a.ks, R, _vec(pose.p, (3,), "p"), a.com,
                                   self._end_R, self._end_p,
                                   _vec(theta_last, (6, 6), "leg joints"),
                                   _vec(pose_last.R, (3, 3), "R"), c_last,
                                   Ji_last, 1e-9, 8, max_jump, _vec(twist, (6,), "twist"),
-                                  _vec(tdot, (6,), "twist rate"), theta, J, J_inv, T,
-                                  th_d, th_dd)
+                                  _vec(tdot, (6,), "twist rate"), theta, *kin)
         if it == -3:
             return theta, None
         if it < 0:
             return None, None
-        return theta, (J, J_inv, T, th_d, th_dd)
+        return theta, kin
 
     def efforts(self, kin: tuple[Array, ...], pose: Pose, twist: Array, tdot: Array,
                 theta: Array, wrench_cm: Array | None) -> Array:
         """φ from the kinematics of :meth:`follow` (RNEA of the legs, then the platform)."""
         a = self.arrays
-        _, J_inv, T, th_d, th_dd = kin
-        qd = th_d.ravel()
-        tau = pin.rnea(self.legs.model, self.legs.data, theta.ravel(), qd, th_dd.ravel())
-        tau += self.legs.damping * qd
+        _, J_inv, T, _, _ = kin
+        tau = self._legs_rnea(kin, theta)
         w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
         return kernels.state_efforts(J_inv, T, tau, _vec(pose.R, (3, 3), "R"), a.inertia,
                                      a.mass, a.gravity, twist, tdot, w_ext)
@@ -118,18 +120,17 @@ class CombinedDynamics:
         a = self.arrays
         R, p = np.empty((3, 3)), np.empty(3)
         theta = np.empty((6, 6))
-        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
-        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
+        kin = _kinematics_buffers()
         it = kernels.state_follow_y(*a.geometry, a.ks, y, a.com, self._end_R, self._end_p,
                                     theta_last, R_last, c_last,
                                     self._nan666 if J_inv_last is None else J_inv_last,
-                                    1e-9, 8, max_jump, R, p, theta, J, J_inv, T, th_d, th_dd)
+                                    1e-9, 8, max_jump, R, p, theta, *kin)
         pose = Pose.trusted(p, R)
         if it == -3:
             return pose, theta, None
         if it < 0:
             return pose, None, None
-        return pose, theta, (J, J_inv, T, th_d, th_dd)
+        return pose, theta, kin
 
     def _legs_dynamics(self, kin: tuple[Array, ...], theta: Array,
                        phi: Array | Callable[[Array, Array], Array]
@@ -137,14 +138,18 @@ class CombinedDynamics:
         """(φ, τ, M36): the efforts (``phi`` called with the actuated joints and rates if
         it is a function), the legs' RNEA efforts at zero platform acceleration plus
         damping, and their CRBA matrix."""
-        model, data = self.legs.model, self.legs.data
-        th_d, th_dd = kin[3], kin[4]
         if callable(phi):
             idx = np.arange(6)
-            phi = phi(theta[idx, self.ks], th_d[idx, self.ks])
-        q, qd = theta.ravel(), th_d.ravel()
-        tau = pin.rnea(model, data, q, qd, th_dd.ravel()) + self.legs.damping * qd
-        return _vec(phi, (6,), "efforts"), tau, pin.crba(model, data, q)
+            phi = phi(theta[idx, self.ks], kin[3][idx, self.ks])
+        tau = self._legs_rnea(kin, theta)
+        M36 = pin.crba(self.legs.model, self.legs.data, theta.ravel())
+        return _vec(phi, (6,), "efforts"), tau, M36
+
+    def _legs_rnea(self, kin: tuple[Array, ...], theta: Array) -> Array:
+        """The legs' joint efforts for the motion in ``kin`` (RNEA) plus damping."""
+        qd = kin[3].ravel()
+        return pin.rnea(self.legs.model, self.legs.data, theta.ravel(), qd,
+                        kin[4].ravel()) + self.legs.damping * qd
 
     def derivative(self, kin: tuple[Array, ...], pose: Pose, y: Array, theta: Array,
                    phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
@@ -159,19 +164,25 @@ class CombinedDynamics:
             raise np.linalg.LinAlgError("singular reduced mass matrix")
         return dy
 
-    def kinematics(self, pose: Pose, theta: Array, twist: Array) -> tuple[Array, ...] | None:
-        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at the twist and zero platform acceleration, or
-        None if the configuration is singular."""
-        return self.kinematics_at(pose, theta, twist, self._zero6)
-
-    def kinematics_at(self, pose: Pose, theta: Array, twist: Array, tdot: Array
-                      ) -> tuple[Array, ...] | None:
-        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at the twist and its rate, or None if the
-        configuration is singular."""
-        try:
-            return self._kinematics(pose, theta, twist, tdot)
-        except np.linalg.LinAlgError:
+    def kinematics(self, pose: Pose, theta: Array, twist: Array, tdot: Array | None = None
+                   ) -> tuple[Array, ...] | None:
+        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at C_M, at the twist and its rate (default: zero
+        platform acceleration), or None if the configuration is singular."""
+        a = self.arrays
+        c = pose.p + pose.R @ a.com
+        kin = _kinematics_buffers()
+        rate = self._zero6 if tdot is None else _vec(tdot, (6,), "twist rate")
+        if kernels.state_kinematics(*a.geometry, a.ks, _vec(theta, (6, 6), "leg joints"), c,
+                                    _vec(twist, (6,), "twist"), rate, *kin):
             return None
+        return kin
+
+    def _kinematics_or_raise(self, pose: Pose, theta: Array, twist: Array,
+                             tdot: Array | None = None) -> tuple[Array, ...]:
+        kin = self.kinematics(pose, theta, twist, tdot)
+        if kin is None:
+            raise np.linalg.LinAlgError("singular leg Jacobian or T")
+        return kin
 
     def forward_from(self, kin: tuple[Array, ...], pose: Pose, twist: Array, theta: Array,
                      phi: Array | Callable[[Array, Array], Array], wrench_cm: Array | None
@@ -200,27 +211,13 @@ class CombinedDynamics:
                                            _vec(theta, (len(theta), 6, 6), "leg joints"),
                                            target_R, target_p))
 
-    def _kinematics(self, pose: Pose, theta: Array, twist: Array, tdot: Array
-                    ) -> tuple[Array, Array, Array, Array, Array]:
-        """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at C_M; LinAlgError if singular."""
-        a = self.arrays
-        c = pose.p + pose.R @ a.com
-        J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
-        T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
-        if kernels.state_kinematics(*a.geometry, a.ks, _vec(theta, (6, 6), "leg joints"), c,
-                                    _vec(twist, (6,), "twist"),
-                                    _vec(tdot, (6,), "twist rate"), J, J_inv, T, th_d,
-                                    th_dd):
-            raise np.linalg.LinAlgError("singular leg Jacobian or T")
-        return J, J_inv, T, th_d, th_dd
-
     def forward(self, pose: Pose, twist: Array, theta: Array,
                 phi: Array | Callable[[Array, Array], Array], wrench_cm: Array
                 ) -> tuple[Array, Array, Array]:
         """(ṫ_M, J_J⁻¹ (6, 6, 6), T⁻¹) under efforts φ and the external wrench w^W at C_M
         ([n; f], world axes): ṫ_M = T M⁻¹ (φ − c), as in ``forward_dynamics``. ``phi``
         may be a function of the actuated joint values and rates (q, q̇)."""
-        kin = self._kinematics(pose, theta, twist, self._zero6)
+        kin = self._kinematics_or_raise(pose, theta, twist)
         tdot = self.forward_from(kin, pose, twist, theta, phi, wrench_cm)
         J_inv = kin[1]
         return tdot, J_inv, J_inv[np.arange(6), self.ks, :]
@@ -231,7 +228,7 @@ class CombinedDynamics:
         model, φ = Tᵀ [M_M ṫ + W_M M_M t − w^W − w^G + Σ J_J⁻ᵀ τ_J]."""
         twist = _vec(twist, (6,), "twist")
         tdot = _vec(tdot, (6,), "twist rate")
-        kin = self._kinematics(pose, theta, twist, tdot)
+        kin = self._kinematics_or_raise(pose, theta, twist, tdot)
         phi = self.efforts(kin, pose, twist, tdot, theta, wrench_cm)
         J_inv = kin[1]
         return phi, J_inv, J_inv[np.arange(6), self.ks, :]
@@ -272,7 +269,7 @@ class InverseStream:
         if theta is None:  # Newton from the prediction failed or jumped: careful solve
             theta = solve_legs(robot, pose, previous=self.pose, guess=self.theta, t=t,
                                check=False)
-            kin = combined.kinematics_at(pose, theta, twist, tdot)
+            kin = combined.kinematics(pose, theta, twist, tdot)
         if kin is None:
             raise SingularConfigurationError(t, "singular configuration (T or a leg "
                                              "Jacobian is not invertible)")

@@ -84,28 +84,39 @@ def inv6(A, out, W):
 
 
 @jit
-def mm(A, B):
-    """A B for small matrices (loops: BLAS calls cost more than the work at this size)."""
-    n, m, p = A.shape[0], A.shape[1], B.shape[1]
-    out = np.empty((n, p))
-    for i in range(n):
-        for j in range(p):
+def mm_into(A, B, out):
+    """out = A B for small matrices (loops: BLAS calls cost more than the work here)."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[1]):
             s = 0.0
-            for k in range(m):
+            for k in range(A.shape[1]):
                 s += A[i, k] * B[k, j]
             out[i, j] = s
-    return out
 
 
 @jit
-def mv(A, x):
-    """A x for a small matrix."""
-    out = np.empty(A.shape[0])
+def mv_into(A, x, out):
+    """out = A x for a small matrix."""
     for i in range(A.shape[0]):
         s = 0.0
         for k in range(A.shape[1]):
             s += A[i, k] * x[k]
         out[i] = s
+
+
+@jit
+def mm(A, B):
+    """A B, allocated."""
+    out = np.empty((A.shape[0], B.shape[1]))
+    mm_into(A, B, out)
+    return out
+
+
+@jit
+def mv(A, x):
+    """A x, allocated."""
+    out = np.empty(A.shape[0])
+    mv_into(A, x, out)
     return out
 
 
@@ -283,11 +294,7 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     w0, w1, w2 = tw[0], tw[1], tw[2]
     cd0, cd1, cd2 = tw[3], tw[4], tw[5]
     for j in range(6):
-        for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += J_inv[j, a, b] * tw[b]
-            theta_d[j, a] = s
+        mv_into(J_inv[j], tw, theta_d[j])
         # drift of leg j
         for a in range(6):
             V[a] = 0.0
@@ -315,11 +322,7 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
         rhs[3] = tw_dot[3] - (A[3] + A[1] * c[2] - A[2] * c[1] + w1 * cd2 - w2 * cd1)
         rhs[4] = tw_dot[4] - (A[4] + A[2] * c[0] - A[0] * c[2] + w2 * cd0 - w0 * cd2)
         rhs[5] = tw_dot[5] - (A[5] + A[0] * c[1] - A[1] * c[0] + w0 * cd1 - w1 * cd0)
-        for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += J_inv[j, a, b] * rhs[b]
-            theta_dd[j, a] = s
+        mv_into(J_inv[j], rhs, theta_dd[j])
     return 0
 
 
@@ -440,11 +443,7 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
     for i in range(tau.shape[0]):
         _platform_wrench(J_inv[i], tau[i], R[i], inertia, mass, gravity, tw[i], tw_dot[i],
                          w_ext[i], w)
-        for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += T[i, b, a] * w[b]
-            phi[i, a] = s
+        mv_into(T[i].T, w, phi[i])
 
 
 @jit
@@ -461,39 +460,20 @@ def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
     M = mm(mm(T.T, MM), T)
     L = np.empty((6, 6))
     IL = np.empty((6, 6))
+    LIL = np.empty((6, 6))
     for j in range(6):
-        for a in range(6):
-            for b in range(6):
-                s = 0.0
-                for k in range(6):
-                    s += J_inv[j, a, k] * T[k, b]
-                L[a, b] = s
-        for a in range(6):
-            for b in range(6):
-                s = 0.0
-                if M36.ndim == 3:
-                    for k in range(6):
-                        s += M36[j, a, k] * L[k, b]
-                else:
-                    for k in range(6):
-                        s += M36[6 * j + a, 6 * j + k] * L[k, b]
-                IL[a, b] = s
-        for a in range(6):
-            for b in range(6):
-                s = 0.0
-                for k in range(6):
-                    s += L[k, a] * IL[k, b]
-                M[a, b] += s
+        mm_into(J_inv[j], T, L)
+        if M36.ndim == 3:
+            mm_into(M36[j], L, IL)
+        else:
+            mm_into(M36[6 * j:6 * j + 6, 6 * j:6 * j + 6], L, IL)
+        mm_into(L.T, IL, LIL)
+        M += LIL
     Ms = 0.5 * (M + M.T)
     Mi = np.empty((6, 6))
     if not inv6(Ms, Mi, np.empty((6, 12))):
         return False
-    qdd = mv(Mi, phi_minus_bias)
-    for a in range(6):
-        s = 0.0
-        for b in range(6):
-            s += T[a, b] * qdd[b]
-        tdot[a] = s
+    mv_into(T, mv(Mi, phi_minus_bias), tdot)
     return True
 
 
@@ -695,13 +675,7 @@ def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     """φ = Tᵀ w for one state (w of :func:`_platform_wrench`)."""
     w = np.empty(6)
     _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, w)
-    phi = np.empty(6)
-    for a in range(6):
-        s = 0.0
-        for b in range(6):
-            s += T[b, a] * w[b]
-        phi[a] = s
-    return phi
+    return mv(T.T, w)
 
 
 @jit
