@@ -1,9 +1,8 @@
-"""Parse a leg URDF (lxml + yourdfpy) and extract its six-joint chain, with validation."""
+"""Parse a leg URDF (the standard library's XML parser) and extract its six-joint chain,
+with validation."""
 
 from __future__ import annotations
 
-import io
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,10 +54,97 @@ class ParsedChain:
     joint_in_parent_body: tuple[np.ndarray, ...]
 
 
-def _as_float(value: object, default: float = 0.0) -> float:
-    if value is None:
+def _numbers(element, attr: str, count: int, default: str, source, where: str
+             ) -> np.ndarray:
+    """The ``count`` numbers of an attribute (``default`` when absent)."""
+    text = default if element is None else element.get(attr, default)
+    try:
+        values = np.array([float(v) for v in text.split()], dtype=float)
+    except ValueError:
+        values = np.zeros(0)
+    if values.shape != (count,):
+        raise InputError(source, where, f"{attr}=\"{text}\": expected {count} numbers")
+    return values
+
+
+def _number(element, attr: str, default: float, source, where: str) -> float:
+    if element is None or element.get(attr) is None:
         return default
-    return float(value)  # yourdfpy keeps some attributes as strings
+    return float(_numbers(element, attr, 1, "", source, where)[0])
+
+
+def _origin(element, source, where: str) -> np.ndarray:
+    """The 4x4 pose of an ``<origin xyz rpy>`` child of ``element`` (identity if none)."""
+    from ..spatial import rotation_from_rpy
+
+    origin = element.find("origin")
+    m = np.eye(4)
+    if origin is not None:
+        xyz = _numbers(origin, "xyz", 3, "0 0 0", source, where)
+        rpy = _numbers(origin, "rpy", 3, "0 0 0", source, where)
+        if not (np.all(np.isfinite(xyz)) and np.all(np.isfinite(rpy))):
+            raise InputError(source, where, "invalid <origin> (xyz and rpy take three "
+                             "finite numbers each)")
+        m[:3, :3], m[:3, 3] = rotation_from_rpy(rpy), xyz
+    return m
+
+
+@dataclass(frozen=True)
+class _Joint:
+    """A URDF ``<joint>`` as read (values checked later, where their rules are)."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: np.ndarray
+    element: object  # the XML element, for the optional children
+
+
+def _read_urdf(text: str, source: str | Path) -> tuple[list[str], list[_Joint], object]:
+    """(link names, joints, the <robot> element) of a URDF text.
+
+    The standard library's XML parser reads the elements the chain needs; the URDF
+    rules are checked here and by :func:`parse_leg_urdf` (yourdfpy, which the preview
+    uses for visuals, costs a second of imports that a computation does not need).
+    """
+    from xml.etree import ElementTree
+
+    try:
+        root = ElementTree.fromstring(text)
+    except ElementTree.ParseError as err:
+        line = err.position[0]
+        msg = str(err).split(":")[0]
+        raise InputError(source, f"line {line}", f"malformed XML: {msg}") from None
+    if root.tag != "robot":
+        raise InputError(source, None, f"not a valid URDF: the root element is <{root.tag}>, "
+                         "expected <robot>")
+    links = []
+    for link in root.findall("link"):
+        name = link.get("name")
+        if not name:
+            raise InputError(source, None, "not a valid URDF: a <link> without a name")
+        links.append(name)
+    joints = []
+    for j in root.findall("joint"):
+        name, kind = j.get("name"), j.get("type")
+        if not name or not kind:
+            raise InputError(source, f"joint '{name or ''}'", "not a valid URDF: a <joint> "
+                             "needs a name and a type")
+        ends = []
+        for tag in ("parent", "child"):
+            e = j.find(tag)
+            if e is None or not e.get("link"):
+                raise InputError(source, f"joint '{name}'", f"not a valid URDF: no <{tag} "
+                                 "link=...>")
+            ends.append(e.get("link"))
+        where = f"joint '{name}'"
+        origin = _origin(j, source, where)
+        if np.abs(origin[:3, 3]).max() > 1e6:
+            raise InputError(source, where, "invalid <origin> (xyz and rpy take three "
+                             "finite numbers each)")
+        joints.append(_Joint(name, kind, ends[0], ends[1], origin, j))
+    return links, joints, root
 
 
 def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain:
@@ -69,32 +155,15 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
             axis, not exactly six movable joints from the root to ``end_frame`` (the file
             and the element are named).
     """
-    import yourdfpy
-    from lxml import etree
-
-    try:
-        etree.fromstring(text.encode("utf-8"))
-    except etree.XMLSyntaxError as err:
-        raise InputError(source, f"line {err.lineno}", f"malformed XML: {err.msg}") from None
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            urdf = yourdfpy.URDF.load(
-                io.BytesIO(text.encode("utf-8")), build_scene_graph=False, load_meshes=False,
-                build_collision_scene_graph=False, load_collision_meshes=False,
-            )
-    except Exception as err:  # yourdfpy raises many unrelated types on bad URDF
-        raise InputError(source, None, f"not a valid URDF: {err}") from None
-    robot = urdf.robot
-    links = [l.name for l in robot.links]
+    links, robot_joints, robot = _read_urdf(text, source)
     if len(set(links)) != len(links):
         dup = next(n for n in links if links.count(n) > 1)
         raise InputError(source, f"link '{dup}'", "link name used twice")
     if end_frame not in links:
         raise InputError(source, f"end_frame '{end_frame}'", "no such link (links: "
                          + ", ".join(links[:12]) + (", …" if len(links) > 12 else "") + ")")
-    parent_joint: dict[str, object] = {}
-    for j in robot.joints:
+    parent_joint: dict[str, _Joint] = {}
+    for j in robot_joints:
         for lk in (j.parent, j.child):
             if lk not in links:
                 raise InputError(source, f"joint '{j.name}'", f"names unknown link '{lk}'")
@@ -116,57 +185,54 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
         path.append(j)
         link = j.parent
     path.reverse()
-    for j in robot.joints:
-        if j.mimic is not None:
+    for j in robot_joints:
+        if j.element.find("mimic") is not None:
             raise InputError(source, f"joint '{j.name}'", "mimic joints are not supported")
         if j.type not in MOVABLE + ("fixed",):
             raise InputError(source, f"joint '{j.name}'", f"type '{j.type}' is not allowed in a "
                              "leg (revolute, continuous, prismatic or fixed)")
     on_path = {j.name for j in path}
     movable = [j for j in path if j.type in MOVABLE]
-    for j in robot.joints:
+    for j in robot_joints:
         if j.type in MOVABLE and j.name not in on_path:
             raise InputError(source, f"joint '{j.name}'", f"movable joint off the chain to "
                              f"'{end_frame}' (only fixed joints may branch off)")
     if len(movable) != 6:
         raise InputError(source, f"end_frame '{end_frame}'", f"the chain from '{root}' has "
                          f"{len(movable)} movable joints, expected 6")
-    for j in robot.joints:
-        if j.origin is not None:
-            origin = np.asarray(j.origin, dtype=float)
-            if origin.shape != (4, 4) or not np.all(np.isfinite(origin)) or np.abs(
-                    origin[:3, 3]).max() > 1e6:
-                raise InputError(source, f"joint '{j.name}'", "invalid <origin> (xyz and rpy "
-                                 "take three finite numbers each)")
     joints = []
     friction = False
     for j in movable:
+        where = f"joint '{j.name}'"
+        axis_element = j.element.find("axis")
         try:
-            axis = np.array([1.0, 0.0, 0.0] if j.axis is None else j.axis, dtype=float)
-        except (TypeError, ValueError):
+            axis = _numbers(axis_element, "xyz", 3, "1 0 0", source, where)
+        except InputError:
             axis = np.zeros(0)
         norm = np.linalg.norm(axis) if axis.shape == (3,) else 0.0
         if not np.isfinite(norm) or norm < 1e-9:
-            raise InputError(source, f"joint '{j.name}'", "zero or invalid axis (three "
-                             "numbers, not all zero)")
+            raise InputError(source, where, "zero or invalid axis (three numbers, not all "
+                             "zero)")
         lower, upper = -np.inf, np.inf
-        if j.type != "continuous" and j.limit is not None:
+        limit = j.element.find("limit")
+        if j.type != "continuous" and limit is not None:
             # the URDF specification's defaults for a <limit> without lower/upper are 0
-            lower, upper = _as_float(j.limit.lower, 0.0), _as_float(j.limit.upper, 0.0)
+            lower = _number(limit, "lower", 0.0, source, where)
+            upper = _number(limit, "upper", 0.0, source, where)
             if lower > upper:
-                raise InputError(source, f"joint '{j.name}'", f"limit lower {lower} > upper {upper}")
+                raise InputError(source, where, f"limit lower {lower} > upper {upper}")
         damping = 0.0
-        if j.dynamics is not None:
-            damping = _as_float(j.dynamics.damping)
-            friction = friction or _as_float(j.dynamics.friction) != 0.0
+        dynamics = j.element.find("dynamics")
+        if dynamics is not None:
+            damping = _number(dynamics, "damping", 0.0, source, where)
+            friction = friction or _number(dynamics, "friction", 0.0, source, where) != 0.0
             if damping < 0.0 or not np.isfinite(damping):
-                raise InputError(source, f"joint '{j.name}'", f"damping {damping} is negative")
-        origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
-        joints.append(ChainJoint(j.name, j.type, j.parent, j.child, origin, axis / norm,
+                raise InputError(source, where, f"damping {damping} is negative")
+        joints.append(ChainJoint(j.name, j.type, j.parent, j.child, j.origin, axis / norm,
                                  lower, upper, damping))
     # bodies: walk the tree from the root
-    children: dict[str, list] = {l: [] for l in links}
-    for j in robot.joints:
+    children: dict[str, list[_Joint]] = {l: [] for l in links}
+    for j in robot_joints:
         children[j.parent].append(j)
     index = {j.name: k + 1 for k, j in enumerate(movable)}
     body_of = {root: 0}
@@ -175,36 +241,48 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
     while stack:
         link = stack.pop()
         for j in children[link]:
-            origin = np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float)
             if j.type == "fixed":
                 body_of[j.child] = body_of[link]
-                in_body[j.child] = in_body[link] @ origin
+                in_body[j.child] = in_body[link] @ j.origin
             else:
                 body_of[j.child] = index[j.name]
                 in_body[j.child] = np.eye(4)
             stack.append(j.child)
     joint_in_parent = tuple(in_body[j.parent] @ j.origin for j in joints)
     inertials = {}
-    for l in robot.links:
-        if l.inertial is None or l.inertial.mass is None:
+    for element in robot.findall("link"):
+        name = element.get("name")
+        inertial = element.find("inertial")
+        mass_element = None if inertial is None else inertial.find("mass")
+        if mass_element is None:
             continue
-        mass = _as_float(l.inertial.mass)
-        inertia = np.zeros((3, 3)) if l.inertial.inertia is None else np.asarray(
-            l.inertial.inertia, dtype=float)
+        where = f"link '{name}'"
+        try:
+            mass = _number(mass_element, "value", 0.0, source, where)
+        except InputError:
+            mass = np.nan
         if mass < 0.0 or not np.isfinite(mass) or mass > 1e6:
-            raise InputError(source, f"link '{l.name}'", f"invalid mass {mass}")
-        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-            raise InputError(source, f"link '{l.name}'", "invalid <inertia>")
-        origin = np.eye(4) if l.inertial.origin is None else np.asarray(l.inertial.origin,
-                                                                         dtype=float)
-        if origin.shape != (4, 4) or not np.all(np.isfinite(origin)):
-            raise InputError(source, f"link '{l.name}'", "invalid <inertial><origin>")
+            raise InputError(source, where, f"invalid mass {mass_element.get('value')}")
+        inertia = np.zeros((3, 3))
+        moments = inertial.find("inertia")
+        if moments is not None:
+            try:
+                (xx, xy, xz, yy, yz, zz) = (_number(moments, k, 0.0, source, where) for k in
+                                            ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"))
+            except InputError:
+                raise InputError(source, where, "invalid <inertia>") from None
+            inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        if not np.all(np.isfinite(inertia)):
+            raise InputError(source, where, "invalid <inertia>")
+        try:
+            origin = _origin(inertial, source, where)
+        except InputError:
+            raise InputError(source, where, "invalid <inertial><origin>") from None
         if mass > 0.0:
-            ev = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+            ev = np.linalg.eigvalsh(inertia)
             if ev.min() < -1e-12 * max(1.0, ev.max()) or ev[0] + ev[1] < ev[2] * (1 - 1e-6):
-                raise InputError(source, f"link '{l.name}'", "inertia is not physical "
+                raise InputError(source, where, "inertia is not physical "
                                  f"(principal moments {np.round(ev, 12).tolist()})")
-        origin = np.eye(4) if l.inertial.origin is None else np.asarray(l.inertial.origin)
-        inertials[l.name] = LinkInertial(mass, origin, inertia)
+        inertials[name] = LinkInertial(mass, origin, inertia)
     return ParsedChain(root, end_frame, tuple(joints), body_of, in_body, inertials, friction,
                        joint_in_parent)
