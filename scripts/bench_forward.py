@@ -24,7 +24,7 @@ import loopdyn
 from loopdyn.io.csvfiles import Efforts
 from loopdyn.model.tree import build_tree
 from loopdyn.samples import sample_trajectory
-from loopdyn.simulate import simulate
+from loopdyn.simulation import simulate
 
 KP, KD = 2.0e5, 2.0e4  # [N/m], [N s/m] per actuator
 

@@ -316,3 +316,112 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+# --- what a successful command says --------------------------------------------------------
+def _closing_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def _numbers_after(line: str, key: str) -> list[float]:
+    import re
+
+    part = line.split(key, 1)[1]
+    return [float(x) for x in re.findall(r"[-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?", part)]
+
+
+def test_inverse_says_what_it_wrote_and_the_peak_efforts(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """One line: the file, its rows and time span, and the peak |effort| of each leg
+    with its unit; the peaks agree with the file's own columns."""
+    traj = _short_trajectory(tmp_path, "servo-rus", n=30)
+    out = tmp_path / "efforts-servo.csv"
+    assert main(["inverse", "servo-rus", str(traj), "-o", str(out)]) == 0
+    line = _closing_line(capsys)
+    data = _efforts(out)
+    assert line.startswith(f"loopdyn: wrote {out} ({len(data)} rows, t 0 to "
+                           f"{data[-1, 0]:g} s); peak |effort|: f1 ")
+    assert line.count(" N m") == 6  # rotary actuators
+    peaks = _numbers_after(line, "peak |effort|:")[1::2]  # f1, 1.234, f2 ... -> values
+    np.testing.assert_allclose(peaks, np.abs(data[:, 1:7]).max(axis=0), rtol=5e-4)
+
+
+def test_simulate_says_the_final_pose_and_the_closure_error(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    traj = _short_trajectory(tmp_path, "flight-simulator", n=10)
+    eff, motion = tmp_path / "e.csv", tmp_path / "motion.csv"
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(eff), "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", "flight-simulator", str(eff), "-o", str(motion)]) == 0
+    line = _closing_line(capsys)
+    result = read_trajectory(motion)
+    assert line.startswith(f"loopdyn: wrote {motion} ({len(result.t)} rows, "
+                           f"{result.t[-1] - result.t[0]:g} s simulated); final pose xyz [")
+    xyz = _numbers_after(line, "xyz")[:3]
+    rpy = _numbers_after(line, "rpy")[:3]
+    np.testing.assert_allclose(xyz, result.xyz[-1], atol=1e-5)
+    np.testing.assert_allclose(rpy, result.rpy[-1], atol=1e-5)
+    assert _numbers_after(line, "loop-closure error")[0] < 1e-9
+
+
+def test_quiet_says_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    traj = _short_trajectory(tmp_path, n=5)
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv"),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_compiling_is_said_when_stderr_is_not_a_terminal(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The first run after installing compiles the kernels: a line says so, also in a
+    log (stderr not a terminal), and not with --quiet."""
+    from loopdyn.dynamics import kernels
+
+    monkeypatch.setattr(kernels, "cache_missing", lambda command: command == "inverse")
+    traj = _short_trajectory(tmp_path, n=5)
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and err[0].startswith("loopdyn: compiling the numerical kernels")
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv"),
+                 "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    from importlib.metadata import version
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"loopdyn {version('loopdyn')}"
+
+
+def test_misspelt_robot_gets_did_you_mean(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    traj = _short_trajectory(tmp_path, n=5)
+    out = tmp_path / "e.csv"
+    _bad(capsys, ["inverse", "servo_rus", str(traj), "-o", str(out)], out, "servo_rus",
+         "did you mean 'servo-rus'?")
+    _bad(capsys, ["rolling", "inverse", "omin", str(traj), "-o", str(out)], out, "omin",
+         "did you mean 'omni'?")
+
+
+def test_export_makes_its_folder_but_not_the_folder_holding_it(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """-o DIR: DIR is made (like an output file); the folder that holds it must exist."""
+    out = tmp_path / "nope" / "robot"
+    assert main(["export", "servo-rus", "-o", str(out)]) == 2
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "nope").exists()
+    out = tmp_path / "robot"
+    assert main(["export", "servo-rus", "-o", str(out)]) == 0
+    assert _closing_line(capsys) == (f"loopdyn: wrote {out / 'assembly.json'} and 6 leg "
+                                     f"URDFs in {out / 'legs'}")
+    # the export is the same robot: its efforts equal the source's
+    traj = _short_trajectory(tmp_path, "servo-rus", n=8)
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["inverse", "servo-rus", str(traj), "-o", str(a), "--quiet"]) == 0
+    assert main(["inverse", str(out / "assembly.json"), str(traj), "-o", str(b), "--quiet"]) == 0
+    np.testing.assert_allclose(_efforts(b), _efforts(a), rtol=1e-12, atol=1e-9)

@@ -37,7 +37,7 @@ from loopdyn.model.tree import (
     tree_state,
 )
 from loopdyn.samples import sample_trajectory
-from loopdyn.simulate import Simulator, simulate
+from loopdyn.simulation import Simulator, simulate
 
 
 def _exact_efforts(robot: loopdyn.ParallelRobot, name: str):

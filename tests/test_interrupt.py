@@ -1,7 +1,18 @@
-"""Ctrl-C during a long run: exit status 130, one line, no output file left behind."""
+"""Stop signals at any moment of a run: exit status 128 + the signal (130 SIGINT, 143
+SIGTERM, 129 SIGHUP), one line on stderr, no output or temporary file left behind, no
+child process outliving the command.
+
+No test here depends on wall-clock timing. A signal is sent once the program shows it
+is ready for it (the kernel's record of the signals it catches, /proc/PID/status), or
+once its temporary output file appears (it is writing), then after spread-out pauses;
+whichever stage the run has reached by then, the outcome must be one of the two that
+are right: stopped cleanly, or (when the run ended first) finished with its whole
+output.
+"""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -10,36 +21,158 @@ from pathlib import Path
 
 import pytest
 
-import loopdyn
-from loopdyn.io.csvfiles import write_trajectory
-from loopdyn.samples import sample_trajectory
+from loopdyn.cli import main
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/status").exists(),
+                                reason="needs /proc to see when the program is ready")
+
+SAMPLES = 60_000  # long enough that a run outlasts the pauses; over 40,000 rows the
+# efforts are formatted by two processes, so the forked child is exercised too
+STOP = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _default_sigint() -> None:
     """A test run started in the background inherits SIGINT ignored; a user's terminal
-    delivers it: restore the default so that Python installs its Ctrl-C handler."""
+    delivers it: restore the default so that the program installs its handler."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+def _catches_stop_signals(pid: int) -> bool:
+    """Whether the process has handlers for SIGINT, SIGTERM and SIGHUP (SigCgt)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = int(next(l for l in status.splitlines() if l.startswith("SigCgt:")).split()[1], 16)
+    return all(mask >> (s - 1) & 1 for s in STOP)
+
+
+def _wait_for(condition, proc: subprocess.Popen, what: str) -> bool:
+    """Poll ``condition`` until it holds (True) or the run has ended (False). The
+    deadline only turns a hang into a failure; the outcome never depends on it."""
+    deadline = time.monotonic() + 300
+    while not condition():
+        if proc.poll() is not None:
+            return False
+        assert time.monotonic() < deadline, f"never {what}"
+        time.sleep(0.001)
+    return True
+
+
+@pytest.fixture(scope="module")
+def long_trajectory(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from loopdyn.io.csvfiles import write_trajectory
+    from loopdyn.loading import load
+    from loopdyn.samples import sample_trajectory
+
+    path = tmp_path_factory.mktemp("long") / "long.csv"
+    robot = load("flight-simulator")
+    write_trajectory(path, sample_trajectory("flight-simulator", robot.home,
+                                             duration=(SAMPLES - 1) / 1000, rate=1000.0))
+    return path
+
+
+def _processes_naming(text: str) -> list[int]:
+    """Live processes whose command line contains ``text`` (the forked writer keeps
+    its parent's command line)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            status = (entry / "status").read_text() if (entry / "status").exists() else ""
+            if text in cmdline and "State:\tZ" not in status:
+                found.append(int(entry.name))
+    return found
+
+
+# (signal, stage it is sent at, pause after that stage [s]): "ready" is as soon as the
+# handlers are in place (the command's imports are still under way); "writing" is once
+# the temporary output file exists
+TRIES = [
+    (signal.SIGINT, "ready", 0.0),
+    (signal.SIGINT, "ready", 0.05),
+    (signal.SIGTERM, "ready", 0.2),
+    (signal.SIGINT, "ready", 0.4),
+    (signal.SIGHUP, "ready", 0.7),
+    (signal.SIGINT, "ready", 1.0),
+    (signal.SIGTERM, "ready", 1.5),
+    (signal.SIGINT, "writing", 0.0),
+    (signal.SIGTERM, "writing", 0.0),
+    (signal.SIGHUP, "writing", 0.02),
+]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("samples", [15_000, 150_000])  # one process; two processes
-def test_sigint_leaves_no_output_and_exits_130(tmp_path: Path, samples: int) -> None:
-    robot = loopdyn.load("flight-simulator")
-    traj = tmp_path / "long.csv"
-    write_trajectory(traj, sample_trajectory("flight-simulator", robot.home,
-                                             duration=(samples - 1) / 1000, rate=1000.0))
+@pytest.mark.parametrize("signum, stage, pause", TRIES,
+                         ids=[f"{signal.Signals(s).name}-{g}-{p:g}s" for s, g, p in TRIES])
+def test_stop_signal_at_any_moment(tmp_path: Path, long_trajectory: Path, signum: int,
+                                   stage: str, pause: float) -> None:
     out = tmp_path / "efforts.csv"
     proc = subprocess.Popen([sys.executable, "-m", "loopdyn", "inverse", "flight-simulator",
-                             str(traj), "-o", str(out), "--method", "textbook", "--quiet"]
-                            if samples < 20_000 else
-                            [sys.executable, "-m", "loopdyn", "inverse", "flight-simulator",
-                             str(traj), "-o", str(out), "--quiet"],
+                             str(long_trajectory), "-o", str(out)],
                             stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
-    time.sleep(2.0)  # start-up, reading, then well inside the computation
-    assert proc.poll() is None, "the run ended before it could be interrupted"
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130
-    assert err.strip().splitlines() == ["loopdyn: interrupted"]
-    assert not out.exists()
-    assert not list(tmp_path.glob(".efforts.csv.*"))
+    try:
+        running = _wait_for(lambda: _catches_stop_signals(proc.pid), proc, "ready")
+        if running and stage == "writing":
+            running = _wait_for(lambda: any(tmp_path.glob(".efforts.csv.*")), proc,
+                                "writing")
+        if running:
+            time.sleep(pause)
+            proc.send_signal(signum)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    lines = err.strip().splitlines()
+    if proc.returncode == 0:  # it finished first: then all of it is there
+        assert out.exists() and len(out.read_text().splitlines()) == SAMPLES + 1
+        assert lines and lines[-1].startswith(f"loopdyn: wrote {out}")
+    else:
+        name = signal.Signals(signum).name
+        assert proc.returncode == 128 + signum, err
+        assert lines == [f"loopdyn: interrupted by {name}; no output written"], err
+        assert not out.exists()
+    assert not [p.name for p in tmp_path.iterdir() if p.name != "efforts.csv"]
+    assert not _processes_naming(str(out))
+
+
+def test_interrupted_run_keeps_an_existing_output(tmp_path: Path, long_trajectory: Path
+                                                  ) -> None:
+    """An output file from an earlier run stays as it was when a run is stopped."""
+    out = tmp_path / "efforts.csv"
+    out.write_text("earlier results\n")
+    proc = subprocess.Popen([sys.executable, "-m", "loopdyn", "inverse", "flight-simulator",
+                             str(long_trajectory), "-o", str(out), "--quiet"],
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+    assert _wait_for(lambda: _catches_stop_signals(proc.pid), proc, "ready")
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 143, err
+    assert out.read_text() == "earlier results\n"
+
+
+def test_main_in_process_restores_the_signal_handlers(tmp_path: Path) -> None:
+    """``main`` called from a program (not the console script) leaves that program's
+    handlers as they were."""
+    before = [signal.getsignal(s) for s in STOP]
+    assert main(["info", "servo-rus"]) == 0
+    assert [signal.getsignal(s) for s in STOP] == before
+
+
+def test_a_signal_inside_main_becomes_its_exit_status(capsys: pytest.CaptureFixture[str],
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """SIGTERM delivered while a command runs: 143 and the one line, in process too."""
+    import loopdyn.cli as cli
+
+    def stopped(args) -> int:
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler raises before this ends
+        raise AssertionError("the signal was not turned into an exception")
+
+    monkeypatch.setattr(cli, "_cmd_info", stopped)
+    assert main(["info", "servo-rus"]) == 143
+    assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"

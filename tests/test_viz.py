@@ -326,7 +326,7 @@ def test_cli_preview_html(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     page = tmp_path / "p.html"
     assert main(["preview", "flight-simulator", str(traj), "--efforts", str(eff),
                  "--html", str(page)]) == 0
-    assert "wrote" in capsys.readouterr().out
+    assert f"loopdyn: wrote {page}" in capsys.readouterr().err
     text = page.read_text(encoding="utf-8")
     assert "loopdyn preview: flight-simulator" in text and "loopdyn-legend" in text
     home = tmp_path / "home.html"

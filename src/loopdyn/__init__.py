@@ -1,70 +1,97 @@
 """loopdyn: dynamics of robots with kinematic loops, on Pinocchio (Angeles, ch. 12).
 
 The public names; everything else is reached by module path.
+
+``import loopdyn`` is light: each public name is imported from its module when it is
+first used (PEP 562), so that Pinocchio, numba and the rest are loaded only by what
+needs them (the command line's ``--help`` needs none of them).
 """
 
-from .dynamics.combined import InverseStream
-from .dynamics.parallel import (
-    PlatformState,
-    SampleDynamics,
-    forward_dynamics,
-    inverse_dynamics,
-    sample_dynamics,
-)
-from .errors import (
-    AssemblyError,
-    BranchLostError,
-    InfeasiblePathError,
-    InputError,
-    JointLimitError,
-    LoopdynError,
-    ModelError,
-    SingularConfigurationError,
-    TrajectoryError,
-    WorkspaceError,
-)
-from .inverse import InverseResult, inverse_trajectory
-from .io.csvfiles import Efforts, Trajectory, read_efforts, read_trajectory
-from .kinematics.ik import forward_kinematics, solve_legs
-from .kinematics.jacobians import Jacobians, jacobians
-from .loading import load, load_description
-from .model.robot import ParallelRobot
-from .simulate import SimulationResult, simulate
-from .spatial import Pose
+from __future__ import annotations
 
-__version__ = "0.1.0"
+from importlib import import_module
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "AssemblyError",
-    "BranchLostError",
-    "Efforts",
-    "InfeasiblePathError",
-    "InputError",
-    "InverseResult",
-    "InverseStream",
-    "Jacobians",
-    "JointLimitError",
-    "LoopdynError",
-    "ModelError",
-    "ParallelRobot",
-    "PlatformState",
-    "Pose",
-    "SampleDynamics",
-    "SimulationResult",
-    "SingularConfigurationError",
-    "Trajectory",
-    "TrajectoryError",
-    "WorkspaceError",
-    "forward_dynamics",
-    "forward_kinematics",
-    "inverse_dynamics",
-    "inverse_trajectory",
-    "jacobians",
-    "load",
-    "load_description",
-    "read_efforts",
-    "read_trajectory",
-    "sample_dynamics",
-    "simulate",
-    "solve_legs",
-]
+from ._version import __version__
+
+# public name -> the module that defines it (relative to this package)
+_WHERE = {
+    "InverseStream": ".dynamics.combined",
+    "PlatformState": ".dynamics.parallel",
+    "SampleDynamics": ".dynamics.parallel",
+    "forward_dynamics": ".dynamics.parallel",
+    "inverse_dynamics": ".dynamics.parallel",
+    "sample_dynamics": ".dynamics.parallel",
+    "AssemblyError": ".errors",
+    "BranchLostError": ".errors",
+    "InfeasiblePathError": ".errors",
+    "InputError": ".errors",
+    "JointLimitError": ".errors",
+    "LoopdynError": ".errors",
+    "ModelError": ".errors",
+    "SingularConfigurationError": ".errors",
+    "TrajectoryError": ".errors",
+    "WorkspaceError": ".errors",
+    "InverseResult": ".inverse",
+    "inverse_trajectory": ".inverse",
+    "Efforts": ".io.csvfiles",
+    "Trajectory": ".io.csvfiles",
+    "read_efforts": ".io.csvfiles",
+    "read_trajectory": ".io.csvfiles",
+    "forward_kinematics": ".kinematics.ik",
+    "solve_legs": ".kinematics.ik",
+    "Jacobians": ".kinematics.jacobians",
+    "jacobians": ".kinematics.jacobians",
+    "load": ".loading",
+    "load_description": ".loading",
+    "ParallelRobot": ".model.robot",
+    "SimulationResult": ".simulation",
+    "simulate": ".simulation",
+    "Pose": ".spatial",
+}
+
+__all__ = sorted(_WHERE) + ["__version__"]
+
+
+def __getattr__(name: str) -> object:
+    where = _WHERE.get(name)
+    if where is None:
+        raise AttributeError(f"module 'loopdyn' has no attribute '{name}'")
+    value = getattr(import_module(where, __name__), name)
+    globals()[name] = value  # the next look-up is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))
+
+
+if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
+    from .dynamics.combined import InverseStream
+    from .dynamics.parallel import (
+        PlatformState,
+        SampleDynamics,
+        forward_dynamics,
+        inverse_dynamics,
+        sample_dynamics,
+    )
+    from .errors import (
+        AssemblyError,
+        BranchLostError,
+        InfeasiblePathError,
+        InputError,
+        JointLimitError,
+        LoopdynError,
+        ModelError,
+        SingularConfigurationError,
+        TrajectoryError,
+        WorkspaceError,
+    )
+    from .inverse import InverseResult, inverse_trajectory
+    from .io.csvfiles import Efforts, Trajectory, read_efforts, read_trajectory
+    from .kinematics.ik import forward_kinematics, solve_legs
+    from .kinematics.jacobians import Jacobians, jacobians
+    from .loading import load, load_description
+    from .model.robot import ParallelRobot
+    from .simulation import SimulationResult, simulate
+    from .spatial import Pose

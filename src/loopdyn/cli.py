@@ -1,99 +1,82 @@
-"""The ``loopdyn`` command line: ``inverse``, ``simulate``, ``export``, ``info``.
+"""The ``loopdyn`` command line: ``inverse``, ``simulate``, ``export``, ``info`` (and
+``preview``, ``rolling`` from their own modules).
 
 ``main(argv)`` returns the exit status: 0 on success, 2 on bad input (one line on
-stderr naming the file and the row or time sample), 130 on Ctrl-C.
+stderr naming the file and the row or time sample), 128 + the signal after SIGINT,
+SIGTERM or SIGHUP (130, 143, 129). Parsing the arguments imports nothing heavy: each
+command imports what it needs when it runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
+from ._version import __version__
+from .cli_util import (
+    Progress,
+    catch_stop_signals,
+    check_output,
+    interrupted_status,
+    number,
+    output_times,
+    restore_signals,
+    say,
+    vector,
+)
+from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
 
-
-class _Progress:
-    """A one-line progress counter on stderr, only when stderr is a terminal."""
-
-    def __init__(self, label: str, quiet: bool, unit: str = "samples") -> None:
-        self.label, self.unit = label, unit
-        self.enabled = not quiet and sys.stderr.isatty()
-        self.last = 0.0
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        now = time.monotonic()
-        if now - self.last > 0.2 or done == total:
-            self.last = now
-            sys.stderr.write(f"\r{self.label}: {done}/{total} {self.unit} ({100 * done // total}%)")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-
-
-def _output_times(t: np.ndarray, rate: float | None) -> np.ndarray | None:
-    """Output times at ``--rate`` over the span of the input samples ``t`` (None: at
-    the input samples)."""
-    if rate is None:
-        return None
-    if not rate > 0:
-        raise InputError(None, "--rate", f"must be positive, got {rate}")
-    n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
-    return t[0] + np.arange(n) / rate
-
-
-def _check_output(out: Path, inputs: Sequence[str | Path]) -> None:
-    for item in inputs:
-        p = Path(item)
-        if p.exists() and out.exists() and out.resolve() == p.resolve():
-            raise InputError(out, None, "the output file is also an input; refusing to overwrite")
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(out, None, f"output folder {folder} does not exist")
-    if out.is_dir():
-        raise InputError(out, None, "is a folder, expected a file name")
+_Progress = Progress  # the name tests and scripts of earlier versions import
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from .cli_preview import plot_target, save_inverse_plot  # viz: --plot
     from .inverse import inverse_trajectory
     from .io.csvfiles import read_trajectory, write_efforts
     from .loading import load
 
     out = Path(args.output)
-    _check_output(out, [args.trajectory, args.robot])
+    check_output(out, [args.trajectory, args.robot])
     plot = plot_target(args)  # viz: --plot
     traj = read_trajectory(args.trajectory)
     robot = load(args.robot)
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    _say_if_compiling(args)
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
                                 max_condition=args.max_condition,
-                                progress=_Progress("inverse", args.quiet),
+                                progress=Progress("inverse", args.quiet),
                                 keep_theta=plot is not None,
                                 condition=args.report_condition or plot is not None)
     extra = {"cond": result.condition} if args.report_condition else None
     write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
     save_inverse_plot(plot, result, robot, traj)  # viz: --plot
+    peak = np.abs(result.efforts).max(axis=0)
+    units = ["N" if leg.prismatic[leg.k] else "N m" for leg in robot.legs]
+    say(args, f"wrote {out} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
+        + ("" if plot is None else f" and {plot}") + "; peak |effort|: "
+        + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units))))
     return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from .dynamics.parallel import PlatformState
     from .io.csvfiles import read_efforts, write_trajectory
     from .kinematics.ik import solve_legs
     from .loading import load
-    from .simulate import simulate
+    from .simulation import simulate
     from .spatial import Pose
 
     out = Path(args.output)
-    _check_output(out, [args.efforts, args.robot])
+    check_output(out, [args.efforts, args.robot])
     from .cli_preview import plot_target, save_simulation_plot  # viz: --plot
     plot = plot_target(args)  # viz: --plot
     efforts = read_efforts(args.efforts)
@@ -105,12 +88,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         solve_legs(robot, pose, t=float(efforts.t[0]))  # refuses an unreachable start
         twist = np.zeros(6) if args.start_twist is None else np.array(args.start_twist)
         start = PlatformState(pose, twist[:3], twist[3:], np.zeros(3), np.zeros(3))
-    t_out = _output_times(efforts.t, args.rate)
+    t_out = output_times(efforts.t, args.rate)
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    _say_if_compiling(args)
     result = simulate(robot, efforts, t_out=t_out, start=start, wrench=wrench,
                       integrator=args.integrator, rtol=args.rtol, atol=args.atol, dt=args.dt,
                       interpolation=args.interpolation, max_condition=args.max_condition,
-                      progress=_Progress("simulate", args.quiet, unit="‰"))
+                      progress=Progress("simulate", args.quiet, unit="‰"))
     if result.trajectory is not None and (result.stopped is None or args.keep_partial):
         extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
         extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
@@ -118,6 +102,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         save_simulation_plot(plot, result, robot, efforts)  # viz: --plot
     if result.stopped is not None:
         raise result.stopped.at_source(efforts.source)
+    traj = result.trajectory
+    say(args, f"wrote {out} ({len(traj.t)} rows, {traj.t[-1] - traj.t[0]:g} s simulated)"
+        + ("" if plot is None else f" and {plot}") + f"; final pose xyz {vector(traj.xyz[-1])} "
+        f"m, rpy {vector(traj.rpy[-1])} rad; loop-closure error {result.closure_error:.2g}")
     return 0
 
 
@@ -125,16 +113,18 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from .description.assembly import write_assembly
     from .loading import load
 
-    robot = load(args.robot)  # validates everything before anything is written
     out = Path(args.output)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():  # DIR itself is made, as an output file would be, not its folder
+        raise InputError(out, None, f"output folder {parent} does not exist")
     if out.exists() and not out.is_dir():
         raise InputError(out, None, "exists and is not a folder")
+    robot = load(args.robot)  # validates everything before anything is written
     if out.is_dir() and (out / "assembly.json").exists() and args.robot and Path(
             args.robot).resolve() == (out / "assembly.json").resolve():
         raise InputError(out, None, "is the folder of the input assembly; refusing to overwrite")
     path = write_assembly(robot.description, out)
-    if not args.quiet:
-        print(f"wrote {path} and {len(robot.legs)} leg URDFs in {path.parent / 'legs'}")
+    say(args, f"wrote {path} and {len(robot.legs)} leg URDFs in {path.parent / 'legs'}")
     return 0
 
 
@@ -148,6 +138,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
 
 def robot_summary(robot: object) -> str:
     """The text of ``loopdyn info``."""
+    import numpy as np
+
     from .kinematics.jacobians import jacobians, scaled_condition
     from .model.robot import ParallelRobot
 
@@ -185,12 +177,11 @@ def robot_summary(robot: object) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .inverse import DEFAULT_MAX_CONDITION
-
-    robot_help = ("a shipped robot (flight-simulator, seed-sru, servo-rus), a parametric "
-                  ".toml file or an assembly .json file")
+    robot_help = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
+                  "assembly .json file")
     p = argparse.ArgumentParser(prog="loopdyn", description="Dynamics of parallel robots "
                                 "(Angeles, ch. 12) on Pinocchio.")
+    p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     inv = sub.add_parser("inverse", help="actuator efforts along a platform trajectory "
@@ -209,7 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
                      f"(default {DEFAULT_MAX_CONDITION:g})")
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
-    inv.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    inv.add_argument("--quiet", action="store_true", help="no progress or closing line on "
+                     "stderr (errors still)")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz
     inv.set_defaults(func=_cmd_inverse)
@@ -240,15 +232,17 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop when the scaled condition number reaches this")
     sim.add_argument("--keep-partial", action="store_true", help="when an event stops the "
                      "run, write the trajectory up to it (the exit status is still 2)")
-    sim.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    sim.add_argument("--quiet", action="store_true", help="no progress or closing line on "
+                     "stderr (errors still)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz
     sim.set_defaults(func=_cmd_simulate)
 
     exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
     exp.add_argument("robot", metavar="ROBOT", help=robot_help)
-    exp.add_argument("-o", "--output", required=True, metavar="DIR")
-    exp.add_argument("--quiet", action="store_true")
+    exp.add_argument("-o", "--output", required=True, metavar="DIR", help="the folder to "
+                     "write (made if missing; the folder that holds it must exist)")
+    exp.add_argument("--quiet", action="store_true", help="no closing line on stderr")
     exp.set_defaults(func=_cmd_export)
 
     info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
@@ -258,35 +252,63 @@ def build_parser() -> argparse.ArgumentParser:
     register_preview(sub)
     from .cli_rolling import register as register_rolling  # loopdyn rolling
     register_rolling(sub)
+    _add_debug(p)
     return p
+
+
+def _add_debug(parser: argparse.ArgumentParser) -> None:
+    """``--debug`` on every command (after its name, where users type options)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    for action in subs:
+        for child in set(action.choices.values()):
+            _add_debug(child)
+    if not subs:
+        parser.add_argument("--debug", action="store_true", help="show the traceback of an "
+                            "unexpected error (also: environment LOOPDYN_DEBUG=1)")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     print(f"loopdyn: warning: {message}", file=sys.stderr)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.command in ("inverse", "simulate") and not getattr(args, "quiet", False) \
-            and sys.stderr.isatty():
-        from .dynamics.kernels import cache_missing
+def _say_if_compiling(args: argparse.Namespace) -> None:
+    """Say on stderr that the kernels are about to be compiled, the first time after
+    installing (whether or not stderr is a terminal: a silent minute looks like a hang);
+    called once the inputs are read, so that a bad file still gets its one line."""
+    if getattr(args, "quiet", False):
+        return
+    from .dynamics.kernels import cache_missing
 
-        if cache_missing():
-            print("loopdyn: compiling the numerical kernels (first run after installing, "
-                  "about 10 s)", file=sys.stderr)
-    old = warnings.showwarning
-    warnings.showwarning = _show_warning
+    if cache_missing(args.command):
+        say(args, "compiling the numerical kernels (first run after installing; the "
+            "next runs load them from the cache)")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    old_handlers = catch_stop_signals()
+    old_warning = warnings.showwarning
+    args = None
     try:
+        args = build_parser().parse_args(argv)
+        warnings.showwarning = _show_warning
         return int(args.func(args))
     except LoopdynError as err:
         text = " ".join(str(err).split())
         print(f"loopdyn: {text}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("loopdyn: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
+        return interrupted_status(err)
+    except Exception as err:  # a defect of loopdyn: one line, the traceback on request
+        if getattr(args, "debug", False) or os.environ.get("LOOPDYN_DEBUG", "") not in (
+                "", "0"):
+            raise
+        text = " ".join(f"{type(err).__name__}: {err}".split())[:500]
+        print(f"loopdyn: internal error (a defect of loopdyn, please report it): {text}; "
+              "run again with --debug for the traceback", file=sys.stderr)
+        return 1
     finally:
-        warnings.showwarning = old
+        warnings.showwarning = old_warning
+        restore_signals(old_handlers)
 
 
 def entry_point() -> None:

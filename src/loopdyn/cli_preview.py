@@ -13,17 +13,16 @@ import sys
 import time
 from pathlib import Path
 
+from .cli_util import say
+from .defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
 from .errors import InputError
 
-ROBOT_HELP = ("a shipped robot (flight-simulator, seed-sru, servo-rus), a parametric .toml "
-              "file or an assembly .json file")
+ROBOT_HELP = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
+              "assembly .json file")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``preview`` subcommand."""
-    from .viz.meshcat_view import DEFAULT_PORT
-    from .viz.scene import DEFAULT_RATE
-
     pv = sub.add_parser(
         "preview", help="the robot (and its motion) in the browser through meshcat",
         description="Show the robot at home, or moving along TRAJ.csv, in the browser: on a "
@@ -85,8 +84,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
         from .viz.meshcat_view import static_html
 
         write_atomic(html_path, static_html(scene, loop=not args.no_loop))
-        if not args.quiet:
-            print(f"wrote {html_path} (open it in a browser; no network needed)")
+        say(args, f"wrote {html_path} (open it in a browser; no network needed)")
         return 0
     return _serve(scene, args)
 

@@ -2,24 +2,26 @@
 
 ``register(sub)`` adds the ``rolling`` subcommand to the main parser; errors are
 ``LoopdynError`` and reach ``loopdyn.cli.main``, which prints one line and exits 2.
+Parsing imports nothing heavy: the commands import NumPy and the models when they run.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
+from .defaults import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE
 from .errors import InputError, TrajectoryError
+
+if TYPE_CHECKING:
+    import numpy as np
 
 ROBOT_HELP = "omni or diff-drive (shipped), or a rolling-robot .toml file"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``rolling inverse`` and ``rolling simulate`` to the subparsers ``sub``."""
-    from .rolling.motion import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE
-
     rolling = sub.add_parser("rolling", help="rolling robots (Sect. 12.5): wheel torques "
                              "for a platform path, and back")
     rsub = rolling.add_subparsers(dest="rolling_command", required=True, metavar="COMMAND")
@@ -37,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      metavar="X", help="diff-drive: sideways speed allowed, relative to "
                      f"the path's largest |v| + (l/2)|omega| (default {DEFAULT_SLIP_TOLERANCE:g})")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw the path and the torques")
+    inv.add_argument("--quiet", action="store_true", help="no closing line on stderr")
     inv.set_defaults(func=_cmd_inverse)
 
     sim = rsub.add_parser("simulate", help="platform path and wheel rates from wheel torques")
@@ -56,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("--rtol", type=float, default=1e-10, help="relative tolerance (DOP853)")
     sim.add_argument("--atol", type=float, default=1e-12, help="absolute tolerance (DOP853)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw the path and the torques")
+    sim.add_argument("--quiet", action="store_true", help="no closing line on stderr")
     sim.set_defaults(func=_cmd_simulate)
 
 
@@ -74,6 +78,8 @@ def _check_plot(args: argparse.Namespace, inputs: list[str]) -> Path | None:
 
 
 def _finite(args: argparse.Namespace, *names: str) -> None:
+    import numpy as np
+
     for name in names:
         value = getattr(args, name)
         if value is not None and not np.all(np.isfinite(np.asarray(value, dtype=float))):
@@ -91,14 +97,14 @@ def _rates_columns(rates: np.ndarray, angles: np.ndarray, psi: np.ndarray | None
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
-    from .cli import _check_output
+    from .cli_util import check_output, number, say
     from .fileutil import write_atomic
     from .rolling.description import load_rolling
     from .rolling.motion import inverse_path
     from .rolling.paths import read_path, torques_text
 
     out = Path(args.output)
-    _check_output(out, [args.path, args.robot])
+    check_output(out, [args.path, args.robot])
     plot = _check_plot(args, [args.path, args.robot])
     _finite(args, "caster_angle")
     if not args.slip_tolerance >= 0.0:
@@ -114,18 +120,24 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 
         save_png(rolling_figure(robot, path.t, path.x, path.y, path.sigma, result.t,
                                 result.tau, "inverse dynamics"), plot)
+    peak = abs(result.tau).max(axis=0)
+    say(args, f"wrote {out} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
+        + ("" if plot is None else f" and {plot}") + "; peak |torque|: "
+        + ", ".join(f"tau{i + 1} {number(v)} N m" for i, v in enumerate(peak)))
     return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .cli import _check_output, _output_times
+    import numpy as np
+
+    from .cli_util import check_output, output_times, say
     from .fileutil import write_atomic
     from .rolling.description import load_rolling
     from .rolling.motion import simulate, torque_function
     from .rolling.paths import path_text, read_torques
 
     out = Path(args.output)
-    _check_output(out, [args.torques, args.robot])
+    check_output(out, [args.torques, args.robot])
     plot = _check_plot(args, [args.torques, args.robot])
     _finite(args, "caster_angle", "start", "start_rates", "rate", "rtol", "atol")
     robot = load_rolling(args.robot)
@@ -133,7 +145,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise InputError(None, "--start-rates", f"{robot.name} has {robot.n_wheels} driven "
                          f"wheels: give {robot.n_wheels} rates, got {len(args.start_rates)}")
     torques = read_torques(args.torques, robot.n_wheels)
-    t_out = _output_times(torques.t, args.rate)
+    t_out = output_times(torques.t, args.rate)
     for name in ("rtol", "atol"):
         if not getattr(args, name) > 0:
             raise InputError(None, f"--{name}", f"must be positive, got {getattr(args, name)}")
@@ -152,6 +164,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         tau = np.array([tau_of(s) for s in p.t])
         save_png(rolling_figure(robot, p.t, p.x, p.y, p.sigma, p.t, tau, "forward dynamics"),
                  plot)
+    say(args, f"wrote {out} ({len(p.t)} rows, {p.t[-1] - p.t[0]:g} s simulated)"
+        + ("" if plot is None else f" and {plot}") + f"; final pose x {p.x[-1]:.6g} m, "
+        f"y {p.y[-1]:.6g} m, sigma {p.sigma[-1]:.6g} rad")
     return 0
 
 
@@ -159,6 +174,7 @@ def rolling_figure(robot, t_path: np.ndarray, x: np.ndarray, y: np.ndarray, sigm
                    t_tau: np.ndarray, tau: np.ndarray, what: str):
     """A figure of two panels: the path of C with the heading every so often, and the
     wheel torques against time (Agg canvas, no pyplot)."""
+    import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

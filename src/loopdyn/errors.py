@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 
 class LoopdynError(Exception):
     """Base class for every error loopdyn raises on purpose."""
@@ -85,3 +87,22 @@ class PreviewError(LoopdynError):
 
 class InfeasiblePathError(TrajectoryError):
     """A rolling robot cannot follow the path (a differential drive moving sideways)."""
+
+
+def did_you_mean(word: object, choices: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` naming the nearest of ``choices`` to a misspelt ``word``,
+    or an empty string when none is near (for the messages of the errors above)."""
+    import difflib
+
+    near = difflib.get_close_matches(str(word), sorted(choices), n=1)
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
+class Interrupted(KeyboardInterrupt):
+    """A stop signal (SIGINT, SIGTERM or SIGHUP) reached the command line: the command
+    stops, removes what it had begun to write, and exits with 128 + the signal number.
+    A ``KeyboardInterrupt``, so that code which stops cleanly on Ctrl-C does on all three."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum

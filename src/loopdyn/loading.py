@@ -8,7 +8,7 @@ from .description.assembly import load_assembly
 from .description.parametric import load_parametric
 from .description.schema import RobotDescription
 from .description.shipped import SHIPPED, load_shipped
-from .errors import InputError
+from .errors import InputError, did_you_mean
 from .model.robot import ParallelRobot
 
 
@@ -33,7 +33,9 @@ def load_description(robot: str | Path) -> RobotDescription:
     if path.is_dir() and (path / "assembly.json").is_file():
         return load_assembly(path / "assembly.json")
     raise InputError(text, None, "not a shipped robot (" + ", ".join(SHIPPED)
-                     + "), a parametric .toml file or an assembly .json file")
+                     + "), a parametric .toml file or an assembly .json file"
+                     + did_you_mean(path.name, SHIPPED))
+
 
 
 def load(robot: str | Path | RobotDescription) -> ParallelRobot:

@@ -16,7 +16,6 @@ zero at the home pose (the chain frames are aligned with the home leg):
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, did_you_mean
 from ..spatial import Pose, orthonormal_from_z, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 from .urdf_out import JointSpec, LinkSpec, Visual, urdf_text
@@ -64,9 +63,8 @@ class _Table:
         self.data = data
         for key in data:
             if key not in allowed:
-                near = difflib.get_close_matches(key, sorted(allowed), n=1)
-                hint = f" (did you mean '{near[0]}'?)" if near else ""
-                raise InputError(path, self._key(key), f"unknown key{hint}")
+                raise InputError(path, self._key(key),
+                                 f"unknown key{did_you_mean(key, allowed)}")
 
     def _key(self, key: str) -> str:
         return f"{self.prefix}.{key}" if self.prefix else key

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from importlib import resources
 
+from ..defaults import SHIPPED  # noqa: F401  (re-exported)
 from .parametric import load_parametric
 from .schema import RobotDescription
-
-SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 
 
 def shipped_text(name: str) -> str:

@@ -884,7 +884,7 @@ class LegArrays:
         self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
 
 
-def cache_missing() -> bool:
+def cache_missing(command: str = "inverse") -> bool:
     """True when the main kernels have not been compiled and cached yet on this install
     (their first use then compiles them: some 10 s, once)."""
     try:

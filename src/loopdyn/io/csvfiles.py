@@ -7,7 +7,9 @@ and the column of the first problem. Unknown columns are ignored.
 from __future__ import annotations
 
 import csv
+import io
 import os
+import re
 import shutil
 import signal
 import tempfile
@@ -19,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, TrajectoryError
-from ..fileutil import write_atomic
+from ..fileutil import read_input, write_atomic
 from ..spatial import Array
 
 POSE_COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
@@ -87,104 +89,103 @@ class Trajectory:
         return len(self.t)
 
 
-def _fast_table(path: Path) -> tuple[list[str], Array, int] | None:
+NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+"""The one grammar of numbers in CSV files: ASCII decimal, optional exponent (no
+``nan``/``inf``, no ``1_000``, no other scripts' digits, no hexadecimal)."""
+_NUMBER_BYTES = b"0123456789+-.eE,\r\n \t"  # all a table of such numbers can hold
+
+
+def _fast_table(data: bytes) -> tuple[list[str], Array, int] | None:
     """(header, data, line of the first sample) by NumPy's parser, or ``None`` when the
-    file needs the careful reader (which then names the problem). NumPy reads the file
-    in pieces, so a long file is never held whole as text."""
+    file needs the careful reader (which then names the problem). Only a body of
+    digits, signs, points, exponents and commas takes this path, and NumPy's parser
+    accepts exactly :data:`NUMBER` on those."""
     try:
-        newlines, last = 0, b"\n"
-        with open(path, "rb") as fb:
-            for piece in iter(lambda: fb.read(1 << 22), b""):
-                newlines += piece.count(b"\n")
-                last = piece[-1:]
-        with open(path, encoding="utf-8-sig") as fh:  # universal newlines: CRLF too
-            first = fh.readline()
-            header = [c.strip() for c in next(csv.reader([first]))]
-            if not header or len(set(header)) != len(header):
-                return None
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                data = np.loadtxt(fh, delimiter=",", ndmin=2, dtype=float)
-    except (OSError, UnicodeDecodeError, ValueError, StopIteration, csv.Error, UserWarning):
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
         return None
-    rows = newlines - 1 + (last != b"\n")  # lines after the header
-    if (len(data) == 0 or len(data) != rows or data.shape[1] != len(header)
-            or not np.all(np.isfinite(data))):
+    first, _, body = text.partition("\n")
+    if body.encode("ascii", "replace").translate(None, _NUMBER_BYTES):
+        return None  # letters (nan, inf, 1_7, ...), quotes, other characters: look closer
+    try:
+        header = [c.strip() for c in next(csv.reader([first]))]
+        if not header or len(set(header)) != len(header):
+            return None
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            table = np.loadtxt(io.StringIO(body, newline=None), delimiter=",", ndmin=2,
+                               dtype=float)
+    except (ValueError, StopIteration, csv.Error, UserWarning):
+        return None
+    rows = data.count(b"\n") - 1 + (data[-1:] != b"\n")  # lines after the header
+    if (len(table) == 0 or len(table) != rows or table.shape[1] != len(header)
+            or not np.all(np.isfinite(table))):
         return None  # blank lines (line numbers would shift), empty, or bad values
-    return header, data, 2
+    return header, table, 2
 
 
 def _check_block(path: Path, cells: list[list[str]], lines: list[int],
                  names: tuple[str, ...]) -> Array:
     """Convert one block of rows; on any problem, name the first bad cell."""
-    try:
-        out = np.char.strip(np.array(cells, dtype=str)).astype(float)
-        if np.all(np.isfinite(out)):
-            return out
-    except ValueError:
-        pass
     for row, line in zip(cells, lines):
         for name, raw in zip(names, row):
-            cell = raw.strip()
-            try:
-                value = float(cell)
-            except ValueError:
+            cell = raw.strip(" \t")
+            if NUMBER.fullmatch(cell) is None:
+                what = "a number" if cell.lower().lstrip("+-") not in ("nan", "inf",
+                                                                    "infinity") else \
+                    "a finite number"
                 raise InputError(path, f"line {line}, column {name}",
-                                 f"not a number: {cell!r}") from None
-            if not np.isfinite(value):
-                raise InputError(path, f"line {line}, column {name}",
-                                 f"not a finite number: {cell!r}")
-    raise AssertionError("unreachable: the block converted cell by cell")
+                                 f"not {what}: {cell!r} (numbers are ASCII decimals, "
+                                 "e.g. -1.5e-3)")
+    out = np.array(cells, dtype=str)
+    return np.char.strip(out, " \t").astype(float)
 
 
-def _scan_table(path: Path, wanted: Callable[[list[str]], tuple[str, ...]],
+def _scan_table(path: Path, data: bytes, wanted: Callable[[list[str]], tuple[str, ...]],
                 block: int = 4096) -> tuple[list[str], tuple[str, ...], Array, Array]:
     """The careful reader: row by row, stopping at the first bad row (so a large
     malformed file fails fast). Returns (header, names read, data, file line of each row)."""
     try:
-        fh = open(path, newline="", encoding="utf-8-sig")
-    except OSError as err:
-        raise InputError(path, None, f"cannot read: {err}") from None
-    with fh:
-        reader = csv.reader(fh)
-        try:
-            header: list[str] | None = None
-            for row in reader:
-                if row and any(c.strip() for c in row):
-                    header = [c.strip() for c in row]
-                    break
-            if header is None:
-                raise InputError(path, None, "empty file (expected a header row)")
-            seen: set[str] = set()
-            for name in header:
-                if name in seen and name:
-                    raise InputError(path, f"line {reader.line_num}",
-                                     f"column '{name}' appears twice")
-                seen.add(name)
-            names = wanted(header)
-            idx = [header.index(n) for n in names]
-            blocks, line_blocks = [], []
-            cells: list[list[str]] = []
-            lines: list[int] = []
-            for row in reader:
-                if not row or not any(c.strip() for c in row):
-                    continue
-                if len(row) != len(header):
-                    raise InputError(path, f"line {reader.line_num}", f"{len(row)} fields, "
-                                     f"the header has {len(header)}")
-                cells.append([row[i] for i in idx])
-                lines.append(reader.line_num)
-                if len(cells) == block:
-                    blocks.append(_check_block(path, cells, lines, names))
-                    line_blocks.append(np.array(lines))
-                    cells, lines = [], []
-            if cells:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputError(path, None, f"cannot read: not UTF-8 text (byte {err.start})") from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        header: list[str] | None = None
+        for row in reader:
+            if row and any(c.strip() for c in row):
+                header = [c.strip() for c in row]
+                break
+        if header is None:
+            raise InputError(path, None, "empty file (expected a header row)")
+        seen: set[str] = set()
+        for name in header:
+            if name in seen and name:
+                raise InputError(path, f"line {reader.line_num}",
+                                 f"column '{name}' appears twice")
+            seen.add(name)
+        names = wanted(header)
+        idx = [header.index(n) for n in names]
+        blocks, line_blocks = [], []
+        cells: list[list[str]] = []
+        lines: list[int] = []
+        for row in reader:
+            if not row or not any(c.strip() for c in row):
+                continue
+            if len(row) != len(header):
+                raise InputError(path, f"line {reader.line_num}", f"{len(row)} fields, "
+                                 f"the header has {len(header)}")
+            cells.append([row[i] for i in idx])
+            lines.append(reader.line_num)
+            if len(cells) == block:
                 blocks.append(_check_block(path, cells, lines, names))
                 line_blocks.append(np.array(lines))
-        except UnicodeDecodeError as err:
-            raise InputError(path, None, f"cannot read: {err}") from None
-        except csv.Error as err:
-            raise InputError(path, f"line {reader.line_num}", f"malformed CSV: {err}") from None
+                cells, lines = [], []
+        if cells:
+            blocks.append(_check_block(path, cells, lines, names))
+            line_blocks.append(np.array(lines))
+    except csv.Error as err:
+        raise InputError(path, f"line {reader.line_num}", f"malformed CSV: {err}") from None
     if not blocks:
         raise InputError(path, None, "no samples after the header")
     return header, names, np.concatenate(blocks), np.concatenate(line_blocks)
@@ -197,14 +198,15 @@ def _load(path: Path, wanted: Callable[[list[str]], tuple[str, ...]]
           ) -> tuple[tuple[str, ...], Array, Array]:
     """(names read, data (n, k), file line of each row), fast path first. Values beyond
     ``MAX_MAGNITUDE`` are refused (they can only overflow the computations)."""
-    fast = _fast_table(path)
+    raw = read_input(path)
+    fast = _fast_table(raw)
     if fast is not None:
         header, table, first = fast
         names = wanted(header)
         data = table[:, [header.index(n) for n in names]]
         lines = first + np.arange(len(data))
     else:
-        _, names, data, lines = _scan_table(path, wanted)
+        _, names, data, lines = _scan_table(path, raw, wanted)
     big = np.abs(data) > MAX_MAGNITUDE
     if big.any():
         i, k = (int(v) for v in np.argwhere(big)[0])

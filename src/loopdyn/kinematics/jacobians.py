@@ -10,19 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..defaults import DEFAULT_MAX_CONDITION  # noqa: F401  (re-exported)
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Mat6
-
-
-DEFAULT_MAX_CONDITION = 1e4
-"""Scaled condition number of T or of a leg Jacobian beyond which a pose is refused.
-
-The efforts grow with the condition number (φ = Tᵀ w): at 1e4 a wrench of the platform's
-weight needs efforts of order 1e4 times the home ones, far past any actuator's rating
-(the shipped robots are at 2.7-4.7 at home and below 30 over their sample motions), and
-a relative error of 1e-4 in the geometry or the data may change the efforts by order
-one. It is a sanity bound, not an actuator model: lower it with ``--max-condition`` to
-stay clear of singularities."""
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,6 @@ inertias must satisfy the triangle inequality of an axisymmetric body (I ≤ 2 J
 
 from __future__ import annotations
 
-import difflib
 import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
@@ -22,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..defaults import SHIPPED_ROLLING  # noqa: F401  (re-exported)
+from ..errors import InputError, did_you_mean
 
-SHIPPED_ROLLING = ("omni", "diff-drive")
 KINDS = ("omni", "diff-drive")
 MAX_MAGNITUDE = 1e6  # as for the parallel robots: no SI value of a robot is larger
 
@@ -184,16 +183,14 @@ def rolling_from_toml(text: str, source: str | Path) -> RollingRobot:
         raise InputError(source, "key kind", f"missing (one of {', '.join(KINDS)})")
     kind = data.pop("kind")
     if kind not in _CLASSES:
-        near = difflib.get_close_matches(str(kind), KINDS, n=1)
-        hint = f" (did you mean '{near[0]}'?)" if near else ""
-        raise InputError(source, "key kind", f"{kind!r} is not one of {', '.join(KINDS)}{hint}")
+        raise InputError(source, "key kind", f"{kind!r} is not one of {', '.join(KINDS)}"
+                         f"{did_you_mean(kind, KINDS)}")
     cls = _CLASSES[kind]
     allowed = _keys(cls)
     for key in data:
         if key not in allowed:
-            near = difflib.get_close_matches(key, allowed, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise InputError(source, f"key {key}", f"unknown key for kind '{kind}'{hint}")
+            raise InputError(source, f"key {key}", f"unknown key for kind '{kind}'"
+                             f"{did_you_mean(key, allowed)}")
     optional = {"c", "c1", "c2", "c3", "c4", "name", "source"}
     missing = [k for k in allowed if k not in data and k not in optional]
     if missing:
@@ -238,4 +235,4 @@ def load_rolling(robot: str | Path | RollingRobot) -> RollingRobot:
             raise InputError(path, None, f"cannot read: {err}") from None
         return rolling_from_toml(body, path)
     raise InputError(text, None, "not a shipped rolling robot (" + ", ".join(SHIPPED_ROLLING)
-                     + ") or a .toml file")
+                     + ") or a .toml file" + did_you_mean(path.name, SHIPPED_ROLLING))

@@ -23,14 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..defaults import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE  # noqa: F401
 from ..errors import InfeasiblePathError, InputError, TrajectoryError
 from ..spatial import Array
 from . import diffdrive, omni
 from .description import DiffDriveRobot, OmniRobot, RollingRobot
 from .paths import PlatformPath, Torques, with_path_derivatives
 
-DEFAULT_CASTER_ANGLE = np.pi / 2  # [rad] caster straight behind its swivel axis
-DEFAULT_SLIP_TOLERANCE = 1e-3     # sideways speed allowed, relative to max |ċ| + (l/2)|ω|
 INTERPOLATIONS = ("cubic", "linear")
 MAX_WHEEL_RATE = 1e3              # [rad/s] ~10,000 rpm (100 m/s on a 0.1 m wheel): a run stops there
 

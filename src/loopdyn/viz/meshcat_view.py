@@ -28,12 +28,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..defaults import DEFAULT_PORT  # noqa: F401  (re-exported)
 from ..errors import PreviewError
 from .scene import Scene, Shape, plate_mesh
 
 ROOT = "loopdyn"  # everything drawn lives under /meshcat/loopdyn
 ANIMATION_NODE = "loopdyn_animation"  # where the animation is kept, after the objects
-DEFAULT_PORT = 7000
 HOST = "127.0.0.1"
 
 

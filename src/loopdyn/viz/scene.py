@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import DEFAULT_RATE  # noqa: F401  (re-exported)
 from ..errors import InputError, TrajectoryError
 from ..io.csvfiles import Efforts, Trajectory
 from ..model.leg import LegModel
@@ -41,7 +42,6 @@ EFFORT_STOPS = ((0.0, (0.17, 0.38, 0.80)), (0.5, (0.98, 0.85, 0.25)),
                 (1.0, (0.84, 0.10, 0.11)))
 """Effort colour map: (fraction of the limit, RGB); blue at rest, yellow at half, red at
 the limit; linear in between, :data:`OVER_LIMIT_RGB` beyond."""
-DEFAULT_RATE = 50.0  # [Hz] frames kept for an animation (the motion is sampled finer)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,122 @@
+"""What every ``loopdyn`` command shares: the stop signals, progress, output checks and
+the closing line on stderr.
+
+It imports nothing heavy at module level (the parser and ``--help`` need none of it).
+The command modules (:mod:`loopdyn.cli`, :mod:`loopdyn.cli_rolling`,
+:mod:`loopdyn.cli_preview`) import from here, never from each other.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import InputError, Interrupted
+
+STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
+                     if hasattr(signal, n))
+
+
+def _on_stop_signal(signum: int, frame: object) -> None:
+    # one stop: the clean-up that follows (temporary files, child processes) is not
+    # itself interrupted by a second Ctrl-C or a repeated SIGTERM
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
+    raise Interrupted(signum)
+
+
+def catch_stop_signals() -> dict[int, object]:
+    """Make SIGINT, SIGTERM and SIGHUP raise :class:`~loopdyn.errors.Interrupted` in the
+    main thread (so ``finally`` blocks remove temporary files and stop child processes);
+    a signal that whoever started us ignores (``nohup``, a background job) stays
+    ignored. Returns the handlers replaced (none outside the main thread)."""
+    old: dict[int, object] = {}
+    if threading.current_thread() is not threading.main_thread():
+        return old
+    for s in STOP_SIGNALS:
+        handler = signal.getsignal(s)
+        if handler is signal.SIG_IGN or handler is _on_stop_signal:
+            continue
+        old[s] = handler
+        signal.signal(s, _on_stop_signal)
+    return old
+
+
+def restore_signals(old: dict[int, object]) -> None:
+    """Put back the handlers :func:`catch_stop_signals` replaced."""
+    for s, handler in old.items():
+        signal.signal(s, handler)  # type: ignore[arg-type]
+
+
+def interrupted_status(err: BaseException) -> int:
+    """Print the one line for a stop signal and return the exit status 128 + signal."""
+    signum = getattr(err, "signum", signal.SIGINT)
+    print(f"loopdyn: interrupted by {signal.Signals(signum).name}; no output written",
+          file=sys.stderr)
+    return 128 + int(signum)
+
+
+class Progress:
+    """A one-line progress counter on stderr, only when stderr is a terminal."""
+
+    def __init__(self, label: str, quiet: bool, unit: str = "samples") -> None:
+        self.label, self.unit = label, unit
+        self.enabled = not quiet and sys.stderr.isatty()
+        self.last = 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self.last > 0.2 or done == total:
+            self.last = now
+            sys.stderr.write(f"\r{self.label}: {done}/{total} {self.unit} ({100 * done // total}%)")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def say(args: object, text: str) -> None:
+    """One line on stderr (``loopdyn: text``) unless the command was given ``--quiet``."""
+    if not getattr(args, "quiet", False):
+        print(f"loopdyn: {text}", file=sys.stderr)
+
+
+def number(x: float) -> str:
+    """A measured value for the closing lines: four significant digits."""
+    return f"{x:.4g}"
+
+
+def vector(values: Sequence[float]) -> str:
+    return "[" + ", ".join(f"{v:.6g}" for v in values) + "]"
+
+
+def output_times(t: Sequence[float], rate: float | None) -> object:
+    """Output times at ``--rate`` over the span of the input samples ``t`` (None: at
+    the input samples)."""
+    if rate is None:
+        return None
+    import numpy as np
+
+    if not rate > 0:
+        raise InputError(None, "--rate", f"must be positive, got {rate}")
+    n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    return t[0] + np.arange(n) / rate
+
+
+def check_output(out: Path, inputs: Sequence[str | Path]) -> None:
+    """Refuse an output file that is an input, a folder, or in a folder that does not
+    exist (before any work is done)."""
+    for item in inputs:
+        p = Path(item)
+        if p.exists() and out.exists() and out.resolve() == p.resolve():
+            raise InputError(out, None, "the output file is also an input; refusing to overwrite")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(out, None, f"output folder {folder} does not exist")
+    if out.is_dir():
+        raise InputError(out, None, "is a folder, expected a file name")
