@@ -10,6 +10,7 @@ command imports what it needs when it runs.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
@@ -30,6 +31,7 @@ from .cli_util import (
 )
 from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
+from .fileutil import write_together
 
 _Progress = Progress  # the name tests and scripts of earlier versions import
 
@@ -47,6 +49,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     plot = plot_target(args)  # viz: --plot
     traj = read_trajectory(args.trajectory)
     robot = load(args.robot)
+    check_output(out, robot.description.files())  # not a leg URDF the robot is built from
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     _say_if_compiling(args)
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
@@ -55,8 +58,9 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
                                 keep_theta=plot is not None,
                                 condition=args.report_condition or plot is not None)
     extra = {"cond": result.condition} if args.report_condition else None
-    write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
-    save_inverse_plot(plot, result, robot, traj)  # viz: --plot
+    with write_together():  # the efforts and the figure, or neither
+        write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
+        save_inverse_plot(plot, result, robot, traj)  # viz: --plot
     peak = np.abs(result.efforts).max(axis=0)
     units = ["N" if leg.prismatic[leg.k] else "N m" for leg in robot.legs]
     say(args, f"wrote {out} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
@@ -81,6 +85,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     plot = plot_target(args)  # viz: --plot
     efforts = read_efforts(args.efforts)
     robot = load(args.robot)
+    check_output(out, robot.description.files())
     start = None
     if args.start is not None or args.start_twist is not None:
         pose = robot.home if args.start is None else Pose.from_xyz_rpy(args.start[:3],
@@ -98,8 +103,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if result.trajectory is not None and (result.stopped is None or args.keep_partial):
         extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
         extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
-        write_trajectory(out, result.trajectory, extra)
-        save_simulation_plot(plot, result, robot, efforts)  # viz: --plot
+        with write_together():  # the trajectory and the figure, or neither
+            write_trajectory(out, result.trajectory, extra)
+            save_simulation_plot(plot, result, robot, efforts)  # viz: --plot
     if result.stopped is not None:
         raise result.stopped.at_source(efforts.source)
     traj = result.trajectory
@@ -110,7 +116,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from .description.assembly import write_assembly
+    from .description.assembly import leg_file_names, write_assembly
     from .loading import load
 
     out = Path(args.output)
@@ -120,10 +126,21 @@ def _cmd_export(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise InputError(out, None, "exists and is not a folder")
     robot = load(args.robot)  # validates everything before anything is written
-    if out.is_dir() and (out / "assembly.json").exists() and args.robot and Path(
-            args.robot).resolve() == (out / "assembly.json").resolve():
-        raise InputError(out, None, "is the folder of the input assembly; refusing to overwrite")
-    path = write_assembly(robot.description, out)
+    files = [args.robot] + robot.description.files()
+    targets = [out / "assembly.json"] + [out / "legs" / n for n in leg_file_names(
+        robot.description)]
+    for target in targets:
+        if target.exists():
+            check_output(target, files)  # not the input assembly or one of its URDFs
+    made = [d for d in (out, out / "legs") if not d.exists()]
+    try:
+        with write_together():  # the assembly and its URDFs, or none of them
+            path = write_assembly(robot.description, out)
+    except BaseException:
+        for folder in reversed(made):  # and no folder of its own left behind
+            with contextlib.suppress(OSError):
+                folder.rmdir()
+        raise
     say(args, f"wrote {path} and {len(robot.legs)} leg URDFs in {path.parent / 'legs'}")
     return 0
 

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from .cli_util import say
+from .cli_util import check_output, say
 from .defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
 from .errors import InputError
 
@@ -57,20 +57,10 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     from .loading import load
     from .viz.scene import build_scene
 
-    html_path = None
-    if args.html is not None:
-        html_path = Path(args.html)
-        inputs = [p for p in (args.robot, args.trajectory, args.efforts) if p]
-        for item in inputs:
-            p = Path(item)
-            if p.exists() and html_path.exists() and p.resolve() == html_path.resolve():
-                raise InputError(html_path, None, "the page is also an input; refusing "
-                                 "to overwrite")
-        folder = html_path.parent if str(html_path.parent) else Path(".")
-        if not folder.is_dir():
-            raise InputError(html_path, None, f"output folder {folder} does not exist")
-        if html_path.is_dir():
-            raise InputError(html_path, None, "is a folder, expected a file name")
+    html_path = None if args.html is None else Path(args.html)
+    inputs = [args.robot, args.trajectory, args.efforts]
+    if html_path is not None:
+        check_output(html_path, inputs)
     if args.rate is not None and not args.rate > 0:
         raise InputError(None, "--rate", f"must be positive, got {args.rate:g}")
     if args.efforts is not None and args.trajectory is None:
@@ -79,6 +69,8 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     traj = None if args.trajectory is None else read_trajectory(args.trajectory)
     efforts = None if args.efforts is None else read_efforts(args.efforts)
     robot = load(args.robot)
+    if html_path is not None:
+        check_output(html_path, robot.description.files())
     scene = build_scene(robot, traj, efforts, rate=args.rate)  # refuses unreachable poses
     if html_path is not None:
         from .viz.meshcat_view import static_html

@@ -8,6 +8,7 @@ The command modules (:mod:`loopdyn.cli`, :mod:`loopdyn.cli_rolling`,
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -16,6 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .errors import InputError, Interrupted
+from .fileutil import output_target
 
 STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
                      if hasattr(signal, n))
@@ -108,15 +110,25 @@ def output_times(t: Sequence[float], rate: float | None) -> object:
     return t[0] + np.arange(n) / rate
 
 
-def check_output(out: Path, inputs: Sequence[str | Path]) -> None:
-    """Refuse an output file that is an input, a folder, or in a folder that does not
-    exist (before any work is done)."""
+def check_output(out: str | Path, inputs: Sequence[str | Path | None]) -> None:
+    """Refuse an output that is one of the files the run reads (``inputs``: the files
+    named on the command line, and once the robot is loaded every file its description
+    was read from), a folder, a device, FIFO or socket (or a link to one), or in a
+    folder that does not exist; ``-`` (stdout) is always fine. Called before the work,
+    and again once the robot's own files are known."""
+    if str(out) == "-":
+        return
+    target = output_target(out)
     for item in inputs:
+        if item is None or str(item) == "-":
+            continue
         p = Path(item)
-        if p.exists() and out.exists() and out.resolve() == p.resolve():
-            raise InputError(out, None, "the output file is also an input; refusing to overwrite")
-    folder = out.parent if str(out.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(out, None, f"output folder {folder} does not exist")
-    if out.is_dir():
-        raise InputError(out, None, "is a folder, expected a file name")
+        if p.is_dir() and (p / "assembly.json").is_file():  # a robot folder
+            p = p / "assembly.json"
+        try:
+            same = target.exists() and p.exists() and os.path.samefile(target, p)
+        except OSError:
+            same = False
+        if same:
+            raise InputError(out, None, f"is also an input ({item}); refusing to overwrite "
+                             "it")

@@ -4,54 +4,123 @@ then renamed), or to stdout for ``-o -``."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import stat
 import sys
 import tempfile
-from collections.abc import Callable, Iterable
-from typing import BinaryIO
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from .errors import InputError
+
+_pending: list[list[tuple[str, Path]]] = []  # open write_together blocks: (temp, target)
+
+
+@contextlib.contextmanager
+def write_together() -> Iterator[None]:
+    """Within the block, :func:`write_atomic` leaves each file under its temporary name;
+    when the block ends normally all are renamed to their targets, and when it raises
+    (a bad input, a full disk, a stop signal) all are removed: a command that writes
+    several files (``--plot``, ``export``) writes all or none."""
+    _pending.append([])
+    try:
+        yield
+    except BaseException:
+        for tmp, _ in _pending.pop():
+            _remove(tmp)
+        raise
+    done = _pending.pop()
+    try:
+        for k, (tmp, target) in enumerate(done):
+            os.replace(tmp, target)
+    except BaseException:
+        for tmp, _ in done[k:]:
+            _remove(tmp)
+        raise
+
+
+def _remove(path: str) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def output_target(path: str | os.PathLike[str]) -> Path:
+    """Where an output named ``path`` is written: the file a symbolic link points to
+    (the link is kept), else ``path``.
+
+    Raises:
+        InputError: The name is, or links to, something other than a regular file (a
+            device, FIFO, socket or folder), or a link to nothing; its folder is missing.
+    """
+    path = Path(path)
+    try:
+        if path.is_symlink():
+            target = Path(os.path.realpath(path))
+            if not target.exists():
+                raise InputError(path, None, f"is a symbolic link to {target}, which does "
+                                 "not exist")
+            path = target
+        if path.is_dir():
+            raise InputError(path, None, "is a folder, expected a file name")
+        if path.exists() and not path.is_file():
+            raise InputError(path, None, "exists and is not a regular file (a device, FIFO "
+                             "or socket): refusing to write to it")
+    except (OSError, ValueError) as err:
+        raise InputError(path, None, f"cannot write: {_reason(err)}") from None
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(path, None, f"output folder {folder} does not exist")
+    return path
 
 
 def write_atomic(path: str | os.PathLike[str],
                  text: str | Iterable[str] | Callable[[BinaryIO], None]) -> None:
     """Write ``text`` (a string, or pieces of it, or a function that writes bytes to a
-    binary file) to ``path`` so that readers see the old file or the whole new one.
+    binary file) to ``path`` so that readers see the old file or the whole new one;
+    ``-`` writes to stdout.
 
     Raises:
-        InputError: The folder does not exist or cannot be written.
+        InputError: The target is not a regular file, the folder does not exist or
+            cannot be written.
     """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(path, None, f"output folder {folder} does not exist")
+    if str(path) == "-":
+        _write_to(sys.stdout.buffer, text)
+        sys.stdout.buffer.flush()
+        return
+    path = output_target(path)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as err:
-        raise InputError(path, None, f"cannot write: {err}") from None
+        raise InputError(path, None, f"cannot write: {_reason(err)}") from None
     try:
-        if callable(text):
-            with os.fdopen(fd, "wb") as fb:
-                text(fb)
-        else:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                if isinstance(text, str):
-                    fh.write(text)
-                else:
-                    for piece in text:
-                        fh.write(piece)
+        with os.fdopen(fd, "wb") as fb:
+            _write_to(fb, text)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600: give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        if _pending:
+            _pending[-1].append((tmp, path))
+        else:
+            os.replace(tmp, path)
+    except BaseException as err:
+        _remove(tmp)
+        if isinstance(err, OSError):  # a full disk, a file too large, ...
+            raise InputError(path, None, f"cannot write: {_reason(err)}") from None
         raise
+
+
+def _write_to(fb: BinaryIO, text: str | Iterable[str] | Callable[[BinaryIO], None]) -> None:
+    if callable(text):
+        text(fb)
+    elif isinstance(text, str):
+        fb.write(text.encode("utf-8"))
+    else:
+        for piece in text:
+            fb.write(piece.encode("utf-8"))
 
 
 MAX_INPUT_BYTES = 256 * 2**20

@@ -23,12 +23,8 @@ def load_description(robot: str | Path) -> RobotDescription:
         return load_shipped(text)
     path = Path(text)
     if path.suffix.lower() == ".toml":
-        if not path.is_file():
-            raise InputError(path, None, "no such file")
-        return load_parametric(path)
+        return load_parametric(path)  # it refuses a missing or non-regular file by name
     if path.suffix.lower() == ".json":
-        if not path.is_file():
-            raise InputError(path, None, "no such file")
         return load_assembly(path)
     if path.is_dir() and (path / "assembly.json").is_file():
         return load_assembly(path / "assembly.json")

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..fileutil import read_input_text
 from ..spatial import Pose, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 
@@ -52,12 +53,14 @@ def load_assembly(path: str | Path) -> RobotDescription:
             malformed key, a missing URDF (the file and key are named).
     """
     path = Path(path)
+    text = read_input_text(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputError(path, None, f"cannot read: {err}") from None
+        data = json.loads(text)
     except json.JSONDecodeError as err:
         raise InputError(path, f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
+    except (RecursionError, ValueError) as err:  # nesting too deep, an integer too long
+        raise InputError(path, None, f"malformed JSON: {type(err).__name__}: "
+                         f"{str(err)[:200]}") from None
     if not isinstance(data, dict):
         raise InputError(path, None, "expected a JSON object")
     if data.get("format") != FORMAT:
@@ -99,9 +102,9 @@ def load_assembly(path: str | Path) -> RobotDescription:
             raise InputError(path, f"{where}.urdf", f"'{raw['urdf']}' is outside the "
                              "assembly's folder (leg URDF paths are relative to it, inside it)")
         try:
-            text = urdf_path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise InputError(path, f"{where}.urdf", f"cannot read {raw['urdf']}: {err}") from None
+            text = read_input_text(urdf_path)
+        except InputError as err:
+            raise InputError(path, f"{where}.urdf", f"{raw['urdf']}: {err.reason}") from None
         legs.append(
             LegDescription(
                 name=str(raw.get("name", f"leg{i + 1}")),
@@ -163,6 +166,11 @@ def _leg_file(desc: RobotDescription, k: int) -> str:
     return f"{stem}.urdf" if names.count(stem) == 1 else f"leg{k + 1}_{stem}.urdf"
 
 
+def leg_file_names(desc: RobotDescription) -> list[str]:
+    """The names :func:`write_assembly` gives the leg URDFs in ``legs/``."""
+    return [_leg_file(desc, k) for k in range(len(desc.legs))]
+
+
 def write_assembly(desc: RobotDescription, folder: str | Path) -> Path:
     """Write ``folder/assembly.json`` and ``folder/legs/*.urdf``; returns the assembly path.
 
@@ -176,8 +184,8 @@ def write_assembly(desc: RobotDescription, folder: str | Path) -> Path:
         raise InputError(folder, None, f"cannot create the output folder: {err}") from None
     from ..fileutil import write_atomic
 
-    for k, leg in enumerate(desc.legs):
-        write_atomic(legs_dir / _leg_file(desc, k), leg.urdf_text)
+    for name, leg in zip(leg_file_names(desc), desc.legs):
+        write_atomic(legs_dir / name, leg.urdf_text)
     text = json.dumps(assembly_json(desc), indent=2) + "\n"
     target = folder / "assembly.json"
     write_atomic(target, text)

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, did_you_mean
+from ..fileutil import read_input_text
 from ..spatial import Pose, orthonormal_from_z, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 from .urdf_out import JointSpec, LinkSpec, Visual, urdf_text
@@ -180,14 +181,13 @@ def load_parametric(path: str | Path, *, text: str | None = None) -> RobotDescri
     """
     path = Path(path)
     if text is None:
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise InputError(path, None, f"cannot read: {err}") from None
+        text = read_input_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise InputError(path, None, f"malformed TOML: {err}") from None
+    except RecursionError:
+        raise InputError(path, None, "malformed TOML: nested too deeply") from None
     top = _Table(str(path), "", data, _TOP_KEYS)
     name = top.string("name", path.stem)
     arch = top.string("architecture").upper()

@@ -49,3 +49,9 @@ class RobotDescription:
     legs: tuple[LegDescription, ...]
     source: str = ""  # file or shipped name it came from, for messages
     parametric_text: str | None = field(default=None, repr=False)
+
+    def files(self) -> list[Path]:
+        """Every file this description was read from (none for a shipped robot): an
+        output must never be one of them."""
+        found = [Path(self.source)] if self.source and Path(self.source).is_file() else []
+        return found + [leg.urdf_path for leg in self.legs if leg.urdf_path is not None]

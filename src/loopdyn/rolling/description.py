@@ -23,6 +23,7 @@ import numpy as np
 
 from ..defaults import SHIPPED_ROLLING  # noqa: F401  (re-exported)
 from ..errors import InputError, did_you_mean
+from ..fileutil import read_input_text
 
 KINDS = ("omni", "diff-drive")
 MAX_MAGNITUDE = 1e6  # as for the parallel robots: no SI value of a robot is larger
@@ -179,6 +180,8 @@ def rolling_from_toml(text: str, source: str | Path) -> RollingRobot:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise InputError(source, None, f"malformed TOML: {err}") from None
+    except RecursionError:
+        raise InputError(source, None, "malformed TOML: nested too deeply") from None
     if "kind" not in data:
         raise InputError(source, "key kind", f"missing (one of {', '.join(KINDS)})")
     kind = data.pop("kind")
@@ -227,12 +230,6 @@ def load_rolling(robot: str | Path | RollingRobot) -> RollingRobot:
         return rolling_from_toml(shipped_rolling_text(text), text)
     path = Path(text)
     if path.suffix.lower() == ".toml":
-        try:
-            body = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputError(path, None, "no such file") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise InputError(path, None, f"cannot read: {err}") from None
-        return rolling_from_toml(body, path)
+        return rolling_from_toml(read_input_text(path), path)
     raise InputError(text, None, "not a shipped rolling robot (" + ", ".join(SHIPPED_ROLLING)
                      + ") or a .toml file" + did_you_mean(path.name, SHIPPED_ROLLING))
