@@ -1,6 +1,6 @@
 """Poses, rotations and the twist conventions of loopdyn.
 
-Conventions (see the README table):
+Conventions (the README table, docs/CONTRACT.md):
 - ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)`` (URDF rpy), rotation platform -> world.
 - Twists inside loopdyn follow the seed: angular part first, ``t = [omega; c_dot]``,
   world axes, the linear part being the velocity of a named point.

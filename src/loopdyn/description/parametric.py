@@ -1,7 +1,7 @@
 """Parametric robot files (``.toml``) -> :class:`RobotDescription` with generated leg URDFs.
 
-The schema is documented in the README ("Parametric robot files"). Three leg
-architectures are built, each a six-joint serial chain whose passive joints are all
+The schema is documented in the README ("Your own robot") and docs/DESCRIPTIONS.md. Three
+leg architectures are built, each a six-joint serial chain whose passive joints are all
 zero at the home pose (the chain frames are aligned with the home leg):
 
 - ``UPS``: universal (x, y) at the base anchor, actuated prismatic along the leg

@@ -1,6 +1,6 @@
 """Rolling robots from TOML files whose keys are the seed's symbols (Sect. 12.5).
 
-Two kinds (see the README, "Rolling robots"):
+Two kinds (see docs/ROLLING.md):
 
 - ``kind = "omni"``: :class:`OmniRobot`, three omnidirectional wheels in a Δ-array;
 - ``kind = "diff-drive"``: :class:`DiffDriveRobot`, two coaxial driven wheels and a caster.

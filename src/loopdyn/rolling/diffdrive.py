@@ -4,7 +4,7 @@ Five bodies (Sect. 12.5.1): the driven wheels 1 and 2 and the caster wheel 3
 (spatial, 6×6), the caster bracket 4 and the platform 5 (planar, 3×3). Independent
 rates θ̇_a = [θ̇₁, θ̇₂]; unactuated θ_u = [θ₃, ψ] (Eq. 12.35).
 
-Conventions (README, "Rolling robots"): platform frame {i, j, k} with j forward, k up
+Conventions (docs/ROLLING.md): platform frame {i, j, k} with j forward, k up
 and i = j × k to the right, along the wheel axle; σ is the angle from the world x axis
 to j, counterclockwise. O is the midpoint of the axle; wheel 1 is at O + (l/2) i (the
 right wheel), wheel 2 at O − (l/2) i, both of radius r with angular velocities
@@ -215,7 +215,7 @@ def closed_form_inertia(robot: DiffDriveRobot, psi: float) -> Array:
 
 def closed_form_coriolis_forces(robot: DiffDriveRobot, psi: float, rates: Array, *,
                                 platform_term: bool = True) -> Array:
-    """C(θ, θ̇_a) θ̇_a from the summary of Sect. 12.5.1, with two corrections (README):
+    """C(θ, θ̇_a) θ̇_a from the summary of Sect. 12.5.1, with two corrections (docs/SEED-ERRATA.md):
 
     - the bracket's I_b term carries θ̄₂₁, θ̄₂₂ (θ₄ of Eq. 12.47b), and the caster's
       first line reads θ̄₂₁(θ̇₂₁θ̇₁ + θ̇₂₂θ̇₂) (printed θ̇₁₂θ̇₁), as the seed's own
