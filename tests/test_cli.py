@@ -393,9 +393,7 @@ def test_compiling_is_said_when_stderr_is_not_a_terminal(
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     from importlib.metadata import version
 
-    with pytest.raises(SystemExit) as info:
-        main(["--version"])
-    assert info.value.code == 0
+    assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"loopdyn {version('loopdyn')}"
 
 

@@ -19,15 +19,23 @@ from pathlib import Path
 
 from ._version import __version__
 from .cli_util import (
+    MAX_SPEED,
+    MAX_WRENCH,
+    Parser,
     Progress,
     catch_stop_signals,
     check_output,
+    condition_bound,
     interrupted_status,
     number,
     output_times,
+    positive,
+    rate,
+    relative_tolerance,
     restore_signals,
     say,
     vector,
+    within,
 )
 from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
@@ -58,6 +66,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
                                 keep_theta=plot is not None,
                                 condition=args.report_condition or plot is not None)
     extra = {"cond": result.condition} if args.report_condition else None
+    _check_limits(args, robot, result.t, result.efforts, result.qd, traj.source)
     with write_together():  # the efforts and the figure, or neither
         write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
         save_inverse_plot(plot, result, robot, traj)  # viz: --plot
@@ -100,6 +109,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                       integrator=args.integrator, rtol=args.rtol, atol=args.atol, dt=args.dt,
                       interpolation=args.interpolation, max_condition=args.max_condition,
                       progress=Progress("simulate", args.quiet, unit="‰"))
+    if result.stopped is None:
+        _check_limits(args, robot, result.trajectory.t, efforts_at(efforts, result.trajectory.t,
+                                                                   args.interpolation),
+                      result.qd, efforts.source)
     if result.trajectory is not None and (result.stopped is None or args.keep_partial):
         extra = {f"q{i + 1}": result.q[:, i] for i in range(6)}
         extra |= {f"qd{i + 1}": result.qd[:, i] for i in range(6)}
@@ -113,6 +126,28 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         + ("" if plot is None else f" and {plot}") + f"; final pose xyz {vector(traj.xyz[-1])} "
         f"m, rpy {vector(traj.rpy[-1])} rad; loop-closure error {result.closure_error:.2g}")
     return 0
+
+
+def efforts_at(efforts, t, interpolation: str):
+    """The efforts a simulation applied, at its output times."""
+    from .simulation import effort_function
+
+    return effort_function(efforts, interpolation).many(t)
+
+
+def _check_limits(args: argparse.Namespace, robot, t, efforts, rates, source) -> None:
+    """Efforts and rates against the actuators' ratings: a warning line, or with
+    ``--strict`` a refusal naming the first time (nothing is written)."""
+    from .errors import TrajectoryError
+    from .limits import limit_violations
+
+    found = limit_violations(robot, t, efforts, rates)
+    if not found:
+        return
+    if args.strict:
+        raise TrajectoryError(found[0].t, f"{found[0]} (--strict)", source=source)
+    more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+    warnings.warn(f"{found[0]}{more}; --strict refuses such a run")
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
@@ -196,7 +231,7 @@ def robot_summary(robot: object) -> str:
 def build_parser() -> argparse.ArgumentParser:
     robot_help = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
                   "assembly .json file")
-    p = argparse.ArgumentParser(prog="loopdyn", description="Dynamics of parallel robots "
+    p = Parser(prog="loopdyn", description="Dynamics of parallel robots "
                                 "(Angeles, ch. 12) on Pinocchio.")
     p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -206,15 +241,18 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("robot", metavar="ROBOT", help=robot_help)
     inv.add_argument("trajectory", metavar="TRAJ.csv", help="platform trajectory CSV")
     inv.add_argument("-o", "--output", required=True, metavar="EFFORTS.csv")
-    inv.add_argument("--wrench", nargs=6, type=float, metavar=("FX", "FY", "FZ", "MX", "MY",
+    inv.add_argument("--wrench", nargs=6, type=within(MAX_WRENCH, "N or N m"), metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center, "
                      "world axes [N, N m]")
     inv.add_argument("--method", choices=("textbook", "recursive"), default="recursive",
                      help="recursive (default): batched RNEA per leg; textbook: Eqs. "
                      "12.27-12.31 sample by sample (the reference)")
-    inv.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
+    inv.add_argument("--max-condition", type=condition_bound, default=DEFAULT_MAX_CONDITION,
                      help="refuse poses whose scaled condition number exceeds this "
                      f"(default {DEFAULT_MAX_CONDITION:g})")
+    inv.add_argument("--strict", action="store_true", help="an effort or rate beyond the "
+                     "actuators' URDF <limit effort/velocity> is an error (exit 2), not a "
+                     "warning")
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
     inv.add_argument("--quiet", action="store_true", help="no progress or closing line on "
@@ -228,25 +266,28 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("robot", metavar="ROBOT", help=robot_help)
     sim.add_argument("efforts", metavar="EFFORTS.csv", help="efforts CSV: t, f1, ..., f6")
     sim.add_argument("-o", "--output", required=True, metavar="TRAJ.csv")
-    sim.add_argument("--start", nargs=6, type=float, metavar=("X", "Y", "Z", "ROLL", "PITCH",
+    sim.add_argument("--start", nargs=6, type=within(1e3, "m or rad"), metavar=("X", "Y", "Z", "ROLL", "PITCH",
                      "YAW"), help="start pose (default: home)")
-    sim.add_argument("--start-twist", nargs=6, type=float, metavar=("WX", "WY", "WZ", "VX",
+    sim.add_argument("--start-twist", nargs=6, type=within(MAX_SPEED, "rad/s or m/s"), metavar=("WX", "WY", "WZ", "VX",
                      "VY", "VZ"), help="start angular velocity and dp/dt, world axes "
                      "(default: at rest)")
-    sim.add_argument("--wrench", nargs=6, type=float, metavar=("FX", "FY", "FZ", "MX", "MY",
+    sim.add_argument("--wrench", nargs=6, type=within(MAX_WRENCH, "N or N m"), metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center")
     sim.add_argument("--integrator", choices=("dop853", "rk45", "radau", "rk4"),
                      default="dop853", help="adaptive dop853 (default), rk45, radau, or "
                      "fixed-step rk4")
-    sim.add_argument("--rtol", type=float, default=1e-9, help="adaptive: relative tolerance")
-    sim.add_argument("--atol", type=float, default=1e-11, help="adaptive: absolute tolerance")
-    sim.add_argument("--dt", type=float, default=1e-3, help="rk4: step [s] (default 1e-3)")
-    sim.add_argument("--rate", type=float, help="output rate [Hz] (default: at the effort "
+    sim.add_argument("--rtol", type=relative_tolerance, default=1e-9, help="adaptive: relative tolerance")
+    sim.add_argument("--atol", type=positive, default=1e-11, help="adaptive: absolute tolerance")
+    sim.add_argument("--dt", type=positive, default=1e-3, help="rk4: step [s] (default 1e-3)")
+    sim.add_argument("--rate", type=rate, help="output rate [Hz] (default: at the effort "
                      "sample times)")
     sim.add_argument("--interpolation", choices=("cubic", "linear"), default="cubic",
                      help="efforts between samples: cubic spline (default) or linear")
-    sim.add_argument("--max-condition", type=float, default=DEFAULT_MAX_CONDITION,
+    sim.add_argument("--max-condition", type=condition_bound, default=DEFAULT_MAX_CONDITION,
                      help="stop when the scaled condition number reaches this")
+    sim.add_argument("--strict", action="store_true", help="an effort or rate beyond the "
+                     "actuators' URDF <limit effort/velocity> is an error (exit 2), not a "
+                     "warning")
     sim.add_argument("--keep-partial", action="store_true", help="when an event stops the "
                      "run, write the trajectory up to it (the exit status is still 2)")
     sim.add_argument("--quiet", action="store_true", help="no progress or closing line on "
@@ -306,7 +347,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     old_warning = warnings.showwarning
     args = None
     try:
-        args = build_parser().parse_args(argv)
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as done:  # --help, --version, or an argument error (one line)
+            return done.code if isinstance(done.code, int) else 2
         warnings.showwarning = _show_warning
         return int(args.func(args))
     except LoopdynError as err:

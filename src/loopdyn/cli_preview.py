@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from .cli_util import check_output, say
+from .cli_util import check_output, nonnegative, port, rate, say
 from .defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
 from .errors import InputError
 
@@ -38,14 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     pv.add_argument("--html", metavar="FILE", help="write one self-contained HTML page "
                     "(opens without network; FILE#t=1.5 opens paused at t = 1.5 s) instead "
                     "of serving")
-    pv.add_argument("--port", type=int, default=DEFAULT_PORT, help="local port of the "
+    pv.add_argument("--port", type=port, default=DEFAULT_PORT, help="local port of the "
                     f"meshcat web server (default {DEFAULT_PORT})")
     pv.add_argument("--open", action="store_true", help="open the viewer in the default "
                     "web browser")
-    pv.add_argument("--rate", type=float, default=DEFAULT_RATE, help="animation frames "
+    pv.add_argument("--rate", type=rate, default=DEFAULT_RATE, help="animation frames "
                     f"per second kept from the trajectory (default {DEFAULT_RATE:g})")
     pv.add_argument("--no-loop", action="store_true", help="play the motion once")
-    pv.add_argument("--serve-for", type=float, metavar="SECONDS",
+    pv.add_argument("--serve-for", type=nonnegative, metavar="SECONDS",
                     help="stop serving after this long (default: until Ctrl-C)")
     pv.add_argument("--quiet", action="store_true", help="no message but errors")
     pv.set_defaults(func=_cmd_preview)

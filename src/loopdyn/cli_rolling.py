@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .cli_util import MAX_SPEED, nonnegative, positive, rate, relative_tolerance, within
 from .defaults import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE
 from .errors import InputError, TrajectoryError
 
@@ -25,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     rolling = sub.add_parser("rolling", help="rolling robots (Sect. 12.5): wheel torques "
                              "for a platform path, and back")
     rsub = rolling.add_subparsers(dest="rolling_command", required=True, metavar="COMMAND")
-    caster = dict(type=float, default=DEFAULT_CASTER_ANGLE, metavar="PSI",
+    caster = dict(type=within(1e3, "rad"), default=DEFAULT_CASTER_ANGLE, metavar="PSI",
                   help="diff-drive: caster angle at the first sample [rad] (default pi/2, "
                   "straight behind its swivel)")
 
@@ -35,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "[, omega, vx, vy, domega, ax, ay]")
     inv.add_argument("-o", "--output", required=True, metavar="TORQUES.csv")
     inv.add_argument("--caster-angle", **caster)
-    inv.add_argument("--slip-tolerance", type=float, default=DEFAULT_SLIP_TOLERANCE,
+    inv.add_argument("--slip-tolerance", type=nonnegative, default=DEFAULT_SLIP_TOLERANCE,
                      metavar="X", help="diff-drive: sideways speed allowed, relative to "
                      f"the path's largest |v| + (l/2)|omega| (default {DEFAULT_SLIP_TOLERANCE:g})")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw the path and the torques")
@@ -47,17 +48,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("torques", metavar="TORQUES.csv", help="wheel torques: t, tau1, tau2"
                      "[, tau3]")
     sim.add_argument("-o", "--output", required=True, metavar="PATH.csv")
-    sim.add_argument("--start", nargs=3, type=float, metavar=("X", "Y", "SIGMA"),
+    sim.add_argument("--start", nargs=3, type=within(1e6, "m or rad"), metavar=("X", "Y", "SIGMA"),
                      default=(0.0, 0.0, 0.0), help="start pose, at rest (default 0 0 0)")
-    sim.add_argument("--start-rates", nargs="+", type=float, metavar="THD",
+    sim.add_argument("--start-rates", nargs="+", type=within(MAX_SPEED, "rad/s"), metavar="THD",
                      help="initial wheel rates [rad/s], one per driven wheel")
     sim.add_argument("--caster-angle", **caster)
-    sim.add_argument("--rate", type=float, metavar="HZ", help="output rate (default: at "
+    sim.add_argument("--rate", type=rate, metavar="HZ", help="output rate (default: at "
                      "the torque samples' times)")
     sim.add_argument("--interpolation", choices=("cubic", "linear"), default="cubic",
                      help="torques between samples: cubic spline (default) or linear")
-    sim.add_argument("--rtol", type=float, default=1e-10, help="relative tolerance (DOP853)")
-    sim.add_argument("--atol", type=float, default=1e-12, help="absolute tolerance (DOP853)")
+    sim.add_argument("--rtol", type=relative_tolerance, default=1e-10, help="relative tolerance (DOP853)")
+    sim.add_argument("--atol", type=positive, default=1e-12, help="absolute tolerance (DOP853)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw the path and the torques")
     sim.add_argument("--quiet", action="store_true", help="no closing line on stderr")
     sim.set_defaults(func=_cmd_simulate)

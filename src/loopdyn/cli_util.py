@@ -8,13 +8,17 @@ The command modules (:mod:`loopdyn.cli`, :mod:`loopdyn.cli_rolling`,
 
 from __future__ import annotations
 
+import argparse
+import math
 import os
+import re
 import signal
 import sys
 import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from .errors import InputError, Interrupted
 from .fileutil import output_target
@@ -104,9 +108,12 @@ def output_times(t: Sequence[float], rate: float | None) -> object:
         return None
     import numpy as np
 
-    if not rate > 0:
-        raise InputError(None, "--rate", f"must be positive, got {rate}")
+    if not 0 < rate <= MAX_RATE:
+        raise InputError(None, "--rate", f"must be positive and at most {MAX_RATE:g}, got {rate}")
     n = int(np.floor((t[-1] - t[0]) * rate + 1e-9)) + 1
+    if n > MAX_OUTPUT_ROWS:
+        raise InputError(None, "--rate", f"{rate:g} Hz over {t[-1] - t[0]:g} s gives {n} rows, "
+                         f"more than the {MAX_OUTPUT_ROWS} an output may have")
     return t[0] + np.arange(n) / rate
 
 
@@ -132,3 +139,98 @@ def check_output(out: str | Path, inputs: Sequence[str | Path | None]) -> None:
         if same:
             raise InputError(out, None, f"is also an input ({item}); refusing to overwrite "
                              "it")
+
+
+# --- option values: checked when parsed (argparse ``type=``) ------------------------------
+# Bounds that keep time and memory bounded; each message names the option (argparse adds
+# "argument --name:") and says what is allowed.
+MAX_RATE = 1e6  # [Hz] output rate
+MAX_OUTPUT_ROWS = 2_000_000  # rows an output may have (duration x --rate)
+MAX_SPEED = 1e3  # [m/s, rad/s] a start twist beyond this is no motion of a robot
+MAX_WRENCH = 1e9  # [N, N m], as the CSV values (MAX_MAGNITUDE)
+
+
+def _value(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text}")
+    return x
+
+
+def finite(text: str) -> float:
+    return _value(text)
+
+
+def positive(text: str) -> float:
+    x = _value(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return x
+
+
+def nonnegative(text: str) -> float:
+    x = _value(text)
+    if not x >= 0:
+        raise argparse.ArgumentTypeError(f"must not be negative, got {text}")
+    return x
+
+
+def relative_tolerance(text: str) -> float:
+    x = _value(text)
+    if not 0 < x < 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
+    return x
+
+
+def condition_bound(text: str) -> float:
+    x = _value(text)
+    if not x >= 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1 (a condition number), got {text}")
+    return x
+
+
+def rate(text: str) -> float:
+    x = positive(text)
+    if x > MAX_RATE:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_RATE:g} Hz, got {text}")
+    return x
+
+
+def within(limit: float, unit: str):
+    """A finite value of magnitude at most ``limit``."""
+    def check(text: str) -> float:
+        x = _value(text)
+        if abs(x) > limit:
+            raise argparse.ArgumentTypeError(f"|{text}| is more than {limit:g} {unit}")
+        return x
+    check.__name__ = "value"
+    return check
+
+
+def port(text: str) -> int:
+    try:
+        x = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
+    if not 1 <= x <= 65535:
+        raise argparse.ArgumentTypeError(f"must be from 1 to 65535, got {text}")
+    return x
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``loopdyn inverse: argument --dt:
+    must be positive, got 0 (see loopdyn inverse --help)``), exit status 2, and which
+    takes ``-2e5`` for a number, not an option (argparse's own test knows only ``-2``
+    and ``-.5`` forms)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(
+            r"^-(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?$")
+
+    def error(self, message: str) -> NoReturn:
+        text = " ".join(message.split())
+        self.exit(2, f"{self.prog}: {text} (see {self.prog} --help)\n")

@@ -44,6 +44,7 @@ from .dynamics.parallel import (
     platform_state_from_twist,
 )
 from .errors import (
+    InputError,
     JointLimitError,
     LoopdynError,
     SingularConfigurationError,
@@ -63,6 +64,14 @@ from .spatial import Array, Pose, cross
 
 ADAPTIVE = {"rk45": "RK45", "dop853": "DOP853", "radau": "Radau"}  # scipy.integrate classes
 INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
+STEPS_PER_SECOND = 20_000  # step budget per simulated second (the shipped robots take ~100)
+MIN_STEPS = 50_000  # and never less than this: a run takes seconds, not minutes
+MAX_SPEED = 1e4  # [rad/s, m/s] a platform beyond this has diverged: the run stops
+
+
+def step_budget(duration: float) -> int:
+    """The most integration steps a run of ``duration`` seconds may take."""
+    return max(MIN_STEPS, int(np.ceil(STEPS_PER_SECOND * max(duration, 0.0))))
 
 WrenchInput = Array | Callable[[float, PlatformState], Array] | None
 Controller = Callable[[float, Array, Array], Array]
@@ -304,11 +313,16 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
     Returns:
         The trajectory; when an event stops the run, ``stopped`` holds it and the
         trajectory ends at the event time.
+        An adaptive run that needs more than :func:`step_budget` steps, or whose
+        platform speed passes ``MAX_SPEED``, stops there with a ``TrajectoryError``.
     Raises:
-        LoopdynError: Bad arguments (too few samples, an unknown integrator).
+        LoopdynError: Bad arguments (too few samples, an unknown integrator, a ``dt``
+            whose steps exceed the budget).
     """
     if integrator not in INTEGRATORS:
         raise LoopdynError(f"integrator must be one of {', '.join(INTEGRATORS)}")
+    if not (dt > 0 and np.isfinite(dt)):
+        raise InputError(None, "dt", f"must be positive and finite, got {dt}")
     if isinstance(efforts, Efforts):
         phi = effort_function(efforts, interpolation)
         span = (float(efforts.t[0]), float(efforts.t[-1]))
@@ -324,6 +338,11 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
         t_out = default_out if default_out is not None else np.linspace(*span, 101)
     t_out = np.asarray(t_out, dtype=float)
     t_out = t_out[(t_out >= span[0] - 1e-12) & (t_out <= span[1] + 1e-12)]
+    budget = step_budget(span[1] - span[0])
+    if integrator == "rk4" and (span[1] - span[0]) / dt > budget:
+        raise InputError(None, "dt", f"{dt:g} s over {span[1] - span[0]:g} s is "
+                         f"{(span[1] - span[0]) / dt:.3g} steps, more than the {budget} a "
+                         "run may take")
     sim = Simulator(robot, phi, wrench, max_condition, controller)
     start = start or PlatformState.at_rest(robot.home)
     y0 = sim.state_from(start.pose, np.asarray(start.omega, float), np.asarray(start.v, float))
@@ -385,11 +404,21 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
             solver_class = getattr(integrate, ADAPTIVE[integrator])
             solver = solver_class(sim.derivative, span[0], y0, span[1], rtol=rtol, atol=atol)
             record_until(span[0], lambda s: y0)
+            steps = 0
             while solver.status == "running":
                 t_old = solver.t
                 message = solver.step()
+                steps += 1
                 if solver.status == "failed":
                     raise TrajectoryError(float(solver.t), f"integration failed: {message}")
+                if steps > budget:
+                    raise TrajectoryError(float(solver.t), f"stopped after {budget} steps "
+                                          "(the budget of the run): the motion is too stiff "
+                                          "or too fast to follow")
+                speed = float(np.abs(solver.y[7:13]).max())
+                if not speed <= MAX_SPEED:
+                    raise TrajectoryError(float(solver.t), f"the platform's speed reached "
+                                          f"{speed:.3g} (rad/s or m/s): the motion diverged")
                 dense = solver.dense_output()
                 hit = check_events(t_old, solver.t, dense)
                 if hit is not None:

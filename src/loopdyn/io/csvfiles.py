@@ -215,6 +215,28 @@ def _load(path: Path, wanted: Callable[[list[str]], tuple[str, ...]]
     return names, data, lines
 
 
+MAX_ANGLE_STEP = np.pi / 2  # [rad] between samples, once unwrapped
+
+
+def unwrapped(path: Path, angles: Array, lines: Array, names: tuple[str, ...]) -> Array:
+    """Angle columns (n, k) made continuous (a jump of 2π between samples removed), the
+    same way in every reader; a change of more than π/2 between two samples, even so,
+    is refused: sampled that coarsely the motion between them is not known.
+
+    Raises:
+        InputError: naming the line and the column.
+    """
+    out = np.unwrap(np.asarray(angles, dtype=float).reshape(len(angles), -1), axis=0)
+    step = np.abs(np.diff(out, axis=0)) > MAX_ANGLE_STEP
+    if step.any():
+        i, k = (int(v) for v in np.argwhere(step)[0])
+        raise InputError(path, f"line {int(lines[i + 1])}, column {names[k]}",
+                         f"changes by {out[i + 1, k] - out[i, k]:.3g} rad from the previous "
+                         f"sample (more than pi/2, after removing whole turns): sample the "
+                         "motion more finely")
+    return out.reshape(np.shape(angles))
+
+
 def _increasing(path: Path, t: Array, lines: Array) -> None:
     dt = np.diff(t)
     if np.any(dt <= 0.0):
@@ -264,7 +286,8 @@ def read_trajectory(path: str | Path) -> Trajectory:
     if grouped:
         d = data[:, 7:]
         kw = dict(omega=d[:, 0:3], v=d[:, 3:6], domega=d[:, 6:9], a=d[:, 9:12])
-    return Trajectory(data[:, 0], data[:, 1:4], data[:, 4:7], source=str(path),
+    rpy = unwrapped(path, data[:, 4:7], lines, POSE_COLUMNS[4:7])
+    return Trajectory(data[:, 0], data[:, 1:4], rpy, source=str(path),
                       first_line=int(lines[0]), **kw)
 
 
@@ -289,15 +312,20 @@ def read_efforts(path: str | Path) -> Efforts:
 
 
 def _check_finite(columns: list[Array]) -> None:
-    """Raises TrajectoryError naming the first row with a non-finite value (nothing is
-    written: a wrong number is worse than none); the first column is taken as the time."""
+    """Raises TrajectoryError naming the first row with a value that is not finite or
+    beyond ``MAX_MAGNITUDE`` (nothing is written: a wrong number is worse than none, and
+    every file loopdyn writes is one its readers accept); the first column is the time."""
     for c in columns:
-        bad = ~np.isfinite(np.asarray(c, dtype=float).reshape(len(c), -1)).all(axis=1)
+        values = np.asarray(c, dtype=float).reshape(len(c), -1)
+        bad = ~(np.abs(values) <= MAX_MAGNITUDE).all(axis=1)  # NaN fails the comparison
         if bad.any():
             i = int(np.argmax(bad))
             t = float(np.asarray(columns[0]).reshape(-1)[i])
-            raise TrajectoryError(t, "a result is not finite (inputs too large?); nothing "
-                                  "written", index=i)
+            worst = values[i][~(np.abs(values[i]) <= MAX_MAGNITUDE)][0]
+            what = "not finite" if not np.isfinite(worst) else (
+                f"implausibly large ({worst:.3g}, beyond {MAX_MAGNITUDE:g})")
+            raise TrajectoryError(t, f"a result is {what}: inputs too large or a singular "
+                                  "motion? nothing written", index=i)
 
 
 def _rows_text(columns: list[Array], start: int, stop: int, rows: int = 8192

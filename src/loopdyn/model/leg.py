@@ -84,6 +84,8 @@ class LegModel:
         self.lower = np.array([j.lower for j in chain.joints])
         self.upper = np.array([j.upper for j in chain.joints])
         self.damping = np.array([j.damping for j in chain.joints])
+        self.effort_limit = np.array([j.effort for j in chain.joints])  # 0: none given
+        self.velocity_limit = np.array([j.velocity for j in chain.joints])  # 0: none given
         if desc.actuated_joint not in self.joint_names:
             where = desc.urdf_path or desc.urdf_name
             raise InputError(where, f"actuated_joint '{desc.actuated_joint}'",

@@ -24,6 +24,8 @@ class ChainJoint:
     lower: float
     upper: float
     damping: float
+    effort: float = 0.0  # <limit effort>: the largest |effort| [N or N m]; 0 when none
+    velocity: float = 0.0  # <limit velocity>: the largest |rate| [m/s or rad/s]; 0 when none
 
 
 @dataclass(frozen=True)
@@ -213,14 +215,23 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
         if not np.isfinite(norm) or norm < 1e-9:
             raise InputError(source, where, "zero or invalid axis (three numbers, not all "
                              "zero)")
-        lower, upper = -np.inf, np.inf
+        lower, upper, effort, velocity = -np.inf, np.inf, 0.0, 0.0
         limit = j.element.find("limit")
-        if j.type != "continuous" and limit is not None:
-            # the URDF specification's defaults for a <limit> without lower/upper are 0
-            lower = _number(limit, "lower", 0.0, source, where)
-            upper = _number(limit, "upper", 0.0, source, where)
-            if lower > upper:
-                raise InputError(source, where, f"limit lower {lower} > upper {upper}")
+        if limit is not None:
+            values = {key: _number(limit, key, 0.0, source, where) for key in
+                      ("lower", "upper", "effort", "velocity")}
+            for key, value in values.items():
+                if not np.isfinite(value):
+                    raise InputError(source, where, f"limit {key} {value} is not a finite "
+                                     "number")
+                if key in ("effort", "velocity") and value < 0:
+                    raise InputError(source, where, f"limit {key} {value} is negative")
+            effort, velocity = values["effort"], values["velocity"]
+            if j.type != "continuous":
+                # the URDF specification's defaults for a <limit> without lower/upper are 0
+                lower, upper = values["lower"], values["upper"]
+                if lower > upper:
+                    raise InputError(source, where, f"limit lower {lower} > upper {upper}")
         damping = 0.0
         dynamics = j.element.find("dynamics")
         if dynamics is not None:
@@ -229,7 +240,7 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
             if damping < 0.0 or not np.isfinite(damping):
                 raise InputError(source, where, f"damping {damping} is negative")
         joints.append(ChainJoint(j.name, j.type, j.parent, j.child, j.origin, axis / norm,
-                                 lower, upper, damping))
+                                 lower, upper, damping, effort, velocity))
     # bodies: walk the tree from the root
     children: dict[str, list[_Joint]] = {l: [] for l in links}
     for j in robot_joints:

@@ -21,7 +21,15 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileutil import write_atomic
-from ..io.csvfiles import _increasing, _load, _require, _table_text, check_samples, read_columns
+from ..io.csvfiles import (
+    _increasing,
+    _load,
+    _require,
+    _table_text,
+    check_samples,
+    read_columns,
+    unwrapped,
+)
 from ..io.derivatives import spline_derivatives
 from ..spatial import Array
 
@@ -88,7 +96,8 @@ def read_path(path: str | Path) -> PlatformPath:
     if grouped:
         g = data[:, 4:]
         kw = dict(omega=g[:, 0], v=g[:, 1:3], domega=g[:, 3], a=g[:, 4:6])
-    return PlatformPath(data[:, 0], data[:, 1], data[:, 2], data[:, 3], source=str(path),
+    sigma = unwrapped(path, data[:, 3], lines, ("sigma",))
+    return PlatformPath(data[:, 0], data[:, 1], data[:, 2], sigma, source=str(path),
                         first_line=int(lines[0]), **kw)
 
 
