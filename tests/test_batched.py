@@ -75,7 +75,9 @@ def test_exported_assembly_gets_the_closed_form_too(tmp_path: Path) -> None:
 def test_closed_form_angles_follow_a_joint_past_half_a_turn(tmp_path: Path) -> None:
     """The flight simulator with its joint limits opened, yawing by 4.6 rad: each leg's
     last spherical angle passes π (the closed form's atan2 range). The batched path
-    follows it along the samples like the textbook path's Newton continuation."""
+    follows it along the samples like the textbook path's Newton continuation. (The
+    sweep passes the torsional singularity at yaw π/2, where T is singular: the
+    conditioning checks are off, max_condition=None, to compare the two paths there.)"""
     import re
 
     robot = loopdyn.load("flight-simulator")
@@ -92,16 +94,18 @@ def test_closed_form_angles_follow_a_joint_past_half_a_turn(tmp_path: Path) -> N
     yaw = 4.6 * (35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7)  # smooth start and stop
     traj = loopdyn.Trajectory(t, np.tile(wide.home.p, (len(t), 1)),
                               np.column_stack([np.zeros_like(t), np.zeros_like(t), yaw]))
-    fast = loopdyn.inverse_trajectory(wide, traj)
-    ref = loopdyn.inverse_trajectory(wide, traj, method="textbook")
+    fast = loopdyn.inverse_trajectory(wide, traj, max_condition=None)
+    ref = loopdyn.inverse_trajectory(wide, traj, method="textbook",
+                                     max_condition=None)
     assert fast.theta[:, :, 5].max() > np.pi + 0.2  # past half a turn
     np.testing.assert_allclose(fast.theta, ref.theta, atol=1e-10)
     assert np.abs(fast.efforts - ref.efforts).max() < REL * np.abs(ref.efforts).max()
     # a trajectory that starts past half a turn: its first sample as reached from home
     k = int(np.argmax(yaw > 3.5))
     late = loopdyn.Trajectory(t[k:], traj.xyz[k:], traj.rpy[k:])
-    fast = loopdyn.inverse_trajectory(wide, late)
-    ref = loopdyn.inverse_trajectory(wide, late, method="textbook")
+    fast = loopdyn.inverse_trajectory(wide, late, max_condition=None)
+    ref = loopdyn.inverse_trajectory(wide, late, method="textbook",
+                                     max_condition=None)
     np.testing.assert_allclose(fast.theta, ref.theta, atol=1e-10)
 
 

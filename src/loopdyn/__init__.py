@@ -67,6 +67,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
+    # ruff: noqa: F401  (names for type checkers; __all__ is built from _WHERE)
     from .dynamics.combined import InverseStream
     from .dynamics.parallel import (
         PlatformState,

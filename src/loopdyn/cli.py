@@ -34,6 +34,7 @@ from .cli_util import (
     relative_tolerance,
     restore_signals,
     say,
+    shown,
     vector,
     within,
 )
@@ -72,7 +73,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
         save_inverse_plot(plot, result, robot, traj)  # viz: --plot
     peak = np.abs(result.efforts).max(axis=0)
     units = ["N" if leg.prismatic[leg.k] else "N m" for leg in robot.legs]
-    say(args, f"wrote {out} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
+    say(args, f"wrote {shown(out)} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
         + ("" if plot is None else f" and {plot}") + "; peak |effort|: "
         + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units))))
     return 0
@@ -122,7 +123,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if result.stopped is not None:
         raise result.stopped.at_source(efforts.source)
     traj = result.trajectory
-    say(args, f"wrote {out} ({len(traj.t)} rows, {traj.t[-1] - traj.t[0]:g} s simulated)"
+    say(args, f"wrote {shown(out)} ({len(traj.t)} rows, {traj.t[-1] - traj.t[0]:g} s simulated)"
         + ("" if plot is None else f" and {plot}") + f"; final pose xyz {vector(traj.xyz[-1])} "
         f"m, rpy {vector(traj.rpy[-1])} rad; loop-closure error {result.closure_error:.2g}")
     return 0
@@ -241,7 +242,8 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("robot", metavar="ROBOT", help=robot_help)
     inv.add_argument("trajectory", metavar="TRAJ.csv", help="platform trajectory CSV")
     inv.add_argument("-o", "--output", required=True, metavar="EFFORTS.csv")
-    inv.add_argument("--wrench", nargs=6, type=within(MAX_WRENCH, "N or N m"), metavar=("FX", "FY", "FZ", "MX", "MY",
+    wrench = within(MAX_WRENCH, "N or N m")
+    inv.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center, "
                      "world axes [N, N m]")
     inv.add_argument("--method", choices=("textbook", "recursive"), default="recursive",
@@ -266,17 +268,20 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("robot", metavar="ROBOT", help=robot_help)
     sim.add_argument("efforts", metavar="EFFORTS.csv", help="efforts CSV: t, f1, ..., f6")
     sim.add_argument("-o", "--output", required=True, metavar="TRAJ.csv")
-    sim.add_argument("--start", nargs=6, type=within(1e3, "m or rad"), metavar=("X", "Y", "Z", "ROLL", "PITCH",
+    sim.add_argument("--start", nargs=6, type=within(1e3, "m or rad"),
+                     metavar=("X", "Y", "Z", "ROLL", "PITCH",
                      "YAW"), help="start pose (default: home)")
-    sim.add_argument("--start-twist", nargs=6, type=within(MAX_SPEED, "rad/s or m/s"), metavar=("WX", "WY", "WZ", "VX",
+    sim.add_argument("--start-twist", nargs=6, type=within(MAX_SPEED, "rad/s or m/s"),
+                     metavar=("WX", "WY", "WZ", "VX",
                      "VY", "VZ"), help="start angular velocity and dp/dt, world axes "
                      "(default: at rest)")
-    sim.add_argument("--wrench", nargs=6, type=within(MAX_WRENCH, "N or N m"), metavar=("FX", "FY", "FZ", "MX", "MY",
+    sim.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center")
     sim.add_argument("--integrator", choices=("dop853", "rk45", "radau", "rk4"),
                      default="dop853", help="adaptive dop853 (default), rk45, radau, or "
                      "fixed-step rk4")
-    sim.add_argument("--rtol", type=relative_tolerance, default=1e-9, help="adaptive: relative tolerance")
+    sim.add_argument("--rtol", type=relative_tolerance, default=1e-9,
+                     help="adaptive: relative tolerance")
     sim.add_argument("--atol", type=positive, default=1e-11, help="adaptive: absolute tolerance")
     sim.add_argument("--dt", type=positive, default=1e-3, help="rk4: step [s] (default 1e-3)")
     sim.add_argument("--rate", type=rate, help="output rate [Hz] (default: at the effort "

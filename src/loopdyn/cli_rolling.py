@@ -57,7 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "the torque samples' times)")
     sim.add_argument("--interpolation", choices=("cubic", "linear"), default="cubic",
                      help="torques between samples: cubic spline (default) or linear")
-    sim.add_argument("--rtol", type=relative_tolerance, default=1e-10, help="relative tolerance (DOP853)")
+    sim.add_argument("--rtol", type=relative_tolerance, default=1e-10,
+                     help="relative tolerance (DOP853)")
     sim.add_argument("--atol", type=positive, default=1e-12, help="absolute tolerance (DOP853)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw the path and the torques")
     sim.add_argument("--quiet", action="store_true", help="no closing line on stderr")
@@ -98,7 +99,7 @@ def _rates_columns(rates: np.ndarray, angles: np.ndarray, psi: np.ndarray | None
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
-    from .cli_util import check_output, number, say
+    from .cli_util import check_output, number, say, shown
     from .fileutil import write_atomic
     from .rolling.description import load_rolling
     from .rolling.motion import inverse_path
@@ -108,8 +109,6 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     check_output(out, [args.path, args.robot])
     plot = _check_plot(args, [args.path, args.robot])
     _finite(args, "caster_angle")
-    if not args.slip_tolerance >= 0.0:
-        raise InputError(None, "--slip-tolerance", f"must not be negative, got {args.slip_tolerance}")
     robot = load_rolling(args.robot)
     path = read_path(args.path)
     result = inverse_path(robot, path, caster_angle=args.caster_angle,
@@ -122,7 +121,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
         save_png(rolling_figure(robot, path.t, path.x, path.y, path.sigma, result.t,
                                 result.tau, "inverse dynamics"), plot)
     peak = abs(result.tau).max(axis=0)
-    say(args, f"wrote {out} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
+    say(args, f"wrote {shown(out)} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
         + ("" if plot is None else f" and {plot}") + "; peak |torque|: "
         + ", ".join(f"tau{i + 1} {number(v)} N m" for i, v in enumerate(peak)))
     return 0
@@ -131,7 +130,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .cli_util import check_output, output_times, say
+    from .cli_util import check_output, output_times, say, shown
     from .fileutil import write_atomic
     from .rolling.description import load_rolling
     from .rolling.motion import simulate, torque_function
@@ -165,7 +164,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         tau = np.array([tau_of(s) for s in p.t])
         save_png(rolling_figure(robot, p.t, p.x, p.y, p.sigma, p.t, tau, "forward dynamics"),
                  plot)
-    say(args, f"wrote {out} ({len(p.t)} rows, {p.t[-1] - p.t[0]:g} s simulated)"
+    say(args, f"wrote {shown(out)} ({len(p.t)} rows, {p.t[-1] - p.t[0]:g} s simulated)"
         + ("" if plot is None else f" and {plot}") + f"; final pose x {p.x[-1]:.6g} m, "
         f"y {p.y[-1]:.6g} m, sigma {p.sigma[-1]:.6g} rad")
     return 0

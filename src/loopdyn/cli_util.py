@@ -92,6 +92,11 @@ def say(args: object, text: str) -> None:
         print(f"loopdyn: {text}", file=sys.stderr)
 
 
+def shown(out: object) -> str:
+    """An output's name in the closing line (``-`` is stdout)."""
+    return "stdout" if str(out) == "-" else str(out)
+
+
 def number(x: float) -> str:
     """A measured value for the closing lines: four significant digits."""
     return f"{x:.4g}"

@@ -8,14 +8,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dynamics.parallel import PlatformState, inverse_dynamics
-from .errors import TrajectoryError
+from .errors import SingularConfigurationError, TrajectoryError
 from .io.csvfiles import Trajectory
 from .io.derivatives import with_derivatives
 from .kinematics.ik import solve_legs
+from .kinematics.jacobians import DEFAULT_MAX_CONDITION  # noqa: E402  (re-exported)
 from .model.robot import ParallelRobot
 from .spatial import Array, Pose
-
-from .kinematics.jacobians import DEFAULT_MAX_CONDITION  # noqa: E402  (re-exported)
 
 
 @dataclass(frozen=True)
@@ -55,7 +54,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     Raises:
         WorkspaceError, JointLimitError, SingularConfigurationError: naming the sample.
     """
-    from .kinematics.jacobians import scaled_condition
+    from .kinematics.jacobians import orientation, scaled_condition, singular_crossing
 
     traj = with_derivatives(traj)
     if method == "recursive":
@@ -76,6 +75,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     theta_all = np.empty((n, 6, 6))
     cond = np.empty(n)
     prev_pose, prev_theta = robot.home, robot.q_home
+    prev_sign = orientation(robot, prev_theta)
     for i in range(n):
         t_s = float(traj.t[i])
         try:
@@ -87,6 +87,16 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
                                                 max_condition=max_condition)
         except TrajectoryError as err:
             raise err.at(i, traj.source) from None
+        sign = float(np.sign(np.linalg.det(jac.T_inv)))
+        if max_condition is not None and sign != prev_sign:  # singular between samples
+            t0 = float(traj.t[i - 1]) if i else t_s
+            t_cross = singular_crossing(robot, t0, prev_pose, prev_theta, t_s, pose, prev_sign)
+            where = f"between samples {i} and {i + 1}" if i else "on the way to sample 1"
+            raise SingularConfigurationError(
+                t_cross, f"{where} (t={t0:.6g} to {t_s:.6g} s) the motion passes through a "
+                "singular configuration (det T changes sign): no efforts can carry it there",
+                source=traj.source)
+        prev_sign = sign
         efforts[i], q[i], qd[i], theta_all[i] = phi, motion.q, motion.qd, theta
         cond[i] = scaled_condition(robot, jac, robot.length)[0]
         prev_pose, prev_theta = pose, theta

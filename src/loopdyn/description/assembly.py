@@ -97,6 +97,8 @@ def load_assembly(path: str | Path) -> RobotDescription:
         for key in ("urdf", "end_frame", "actuated_joint"):
             if not isinstance(raw[key], str) or not raw[key]:
                 raise InputError(path, f"{where}.{key}", "expected a non-empty string")
+        if "\0" in raw["urdf"]:
+            raise InputError(path, f"{where}.urdf", "a file name cannot hold a NUL character")
         urdf_path = (folder / raw["urdf"]).resolve()
         if Path(raw["urdf"]).is_absolute() or not urdf_path.is_relative_to(folder.resolve()):
             raise InputError(path, f"{where}.urdf", f"'{raw['urdf']}' is outside the "

@@ -289,6 +289,9 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
         raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
                                          "Jacobian is not invertible)",
                                          index=first_index + bad) from None
+    if max_condition is not None:  # a singular configuration crossed between samples
+        _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.q_home),
+                     first_index)
     cond_T = scaled_condition_T(robot, T) if condition else None
     if max_condition is not None:
         bad_legs = np.zeros(n, dtype=bool)
@@ -344,6 +347,35 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
             "cond_T": cond_T}
 
 
+
+
+def _no_crossing(robot: ParallelRobot, t: Array, R: Array, p: Array, theta: Array, T: Array,
+                 previous: tuple[Pose, Array], first_index: int) -> None:
+    """Refuse a motion that passes through a singular configuration between two samples
+    (or between the previous chunk, or home, and the first): the sign of det T changes
+    there (:func:`loopdyn.kinematics.jacobians.orientation`), however coarse the samples.
+
+    Raises:
+        SingularConfigurationError: naming the two samples and the time of the crossing.
+    """
+    from ..kinematics.jacobians import orientation, singular_crossing
+
+    signs = np.concatenate(([orientation(robot, previous[1])], np.sign(np.linalg.det(T))))
+    flips = np.flatnonzero(signs[1:] != signs[:-1])
+    if not len(flips):
+        return
+    k = int(flips[0])  # between sample k - 1 (or the previous pose) and sample k
+    if k == 0:
+        pose0, theta0, t0 = previous[0], previous[1], float(t[0])
+    else:
+        pose0, theta0, t0 = Pose(p[k - 1], R[k - 1]), theta[k - 1], float(t[k - 1])
+    t_cross = singular_crossing(robot, t0, pose0, theta0, float(t[k]), Pose(p[k], R[k]),
+                                signs[k])
+    where = (f"between samples {first_index + k} and {first_index + k + 1}" if k else
+             f"on the way to sample {first_index + 1}")
+    raise SingularConfigurationError(t_cross, f"{where} (t={t0:.6g} to {float(t[k]):.6g} s) "
+                                     "the motion passes through a singular configuration "
+                                     "(det T changes sign): no efforts can carry it there")
 
 
 def iter_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,

@@ -379,7 +379,8 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
             if pid == 0:  # the child: second half of the rows, then leave at once
                 code = 1
                 try:
-                    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles it
+                    for stop in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+                        signal.signal(stop, signal.SIG_IGN)  # the parent handles them
                     with open(part, "wb") as fh:
                         for piece in _rows_text(columns, half, n):
                             if os.getppid() != parent:  # the parent is gone: stop

@@ -289,7 +289,7 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
             origin = _origin(inertial, source, where)
         except InputError:
             raise InputError(source, where, "invalid <inertial><origin>") from None
-        if mass > 0.0:
+        if mass > 0.0 or inertia.any():  # a massless link may not have a wrong inertia either
             ev = np.linalg.eigvalsh(inertia)
             if ev.min() < -1e-12 * max(1.0, ev.max()) or ev[0] + ev[1] < ev[2] * (1 - 1e-6):
                 raise InputError(source, where, "inertia is not physical "
