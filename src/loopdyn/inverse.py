@@ -91,7 +91,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
         if max_condition is not None and sign != prev_sign:  # singular between samples
             t0 = float(traj.t[i - 1]) if i else t_s
             t_cross = singular_crossing(robot, t0, prev_pose, prev_theta, t_s, pose, prev_sign)
-            where = f"between samples {i} and {i + 1}" if i else "on the way to sample 1"
+            where = f"between sample {i} and sample {i + 1}" if i else "on the way to sample 1"
             raise SingularConfigurationError(
                 t_cross, f"{where} (t={t0:.6g} to {t_s:.6g} s) the motion passes through a "
                 "singular configuration (det T changes sign): no efforts can carry it there",

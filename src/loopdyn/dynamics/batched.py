@@ -289,9 +289,6 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
         raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
                                          "Jacobian is not invertible)",
                                          index=first_index + bad) from None
-    if max_condition is not None:  # a singular configuration crossed between samples
-        _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.q_home),
-                     first_index)
     cond_T = scaled_condition_T(robot, T) if condition else None
     if max_condition is not None:
         bad_legs = np.zeros(n, dtype=bool)
@@ -319,6 +316,9 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
                 msg = (f"leg {leg + 1} near-singular: condition number of its Jacobian "
                        f"{c_legs[leg]:.3g} exceeds {max_condition:.3g}")
             raise SingularConfigurationError(float(t[i]), msg, index=first_index + i)
+        # and no singular configuration crossed between samples
+        _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.q_home),
+                     first_index)
     # RNEA of all legs at once (Pinocchio, all samples in one call), plus joint damping
     q36 = theta.reshape(n, 36)
     qd36 = theta_d.reshape(n, 36)
@@ -371,7 +371,7 @@ def _no_crossing(robot: ParallelRobot, t: Array, R: Array, p: Array, theta: Arra
         pose0, theta0, t0 = Pose(p[k - 1], R[k - 1]), theta[k - 1], float(t[k - 1])
     t_cross = singular_crossing(robot, t0, pose0, theta0, float(t[k]), Pose(p[k], R[k]),
                                 signs[k])
-    where = (f"between samples {first_index + k} and {first_index + k + 1}" if k else
+    where = (f"between sample {first_index + k} and sample {first_index + k + 1}" if k else
              f"on the way to sample {first_index + 1}")
     raise SingularConfigurationError(t_cross, f"{where} (t={t0:.6g} to {float(t[k]):.6g} s) "
                                      "the motion passes through a singular configuration "
