@@ -364,6 +364,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
         return interrupted_status(err)
+    except OSError as err:  # a file named by the user that the system would not give us
+        if getattr(args, "debug", False):
+            raise
+        name = f"{err.filename}: " if err.filename is not None else ""
+        print(f"loopdyn: {name}{err.strerror or err}", file=sys.stderr)
+        return 2
     except Exception as err:  # a defect of loopdyn: one line, the traceback on request
         if getattr(args, "debug", False) or os.environ.get("LOOPDYN_DEBUG", "") not in (
                 "", "0"):

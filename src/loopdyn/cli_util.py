@@ -135,11 +135,11 @@ def check_output(out: str | Path, inputs: Sequence[str | Path | None]) -> None:
         if item is None or str(item) == "-":
             continue
         p = Path(item)
-        if p.is_dir() and (p / "assembly.json").is_file():  # a robot folder
-            p = p / "assembly.json"
         try:
+            if p.is_dir() and (p / "assembly.json").is_file():  # a robot folder
+                p = p / "assembly.json"
             same = target.exists() and p.exists() and os.path.samefile(target, p)
-        except OSError:
+        except (OSError, ValueError):  # a name too long, a NUL: the reader will say so
             same = False
         if same:
             raise InputError(out, None, f"is also an input ({item}); refusing to overwrite "

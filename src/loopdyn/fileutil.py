@@ -56,21 +56,21 @@ def output_target(path: str | os.PathLike[str]) -> Path:
         InputError: The name is, or links to, something other than a regular file (a
             device, FIFO, socket or folder), or a link to nothing; its folder is missing.
     """
-    path = Path(path)
+    path = named = Path(path)
     try:
+        link = ""
         if path.is_symlink():
-            target = Path(os.path.realpath(path))
-            if not target.exists():
-                raise InputError(path, None, f"is a symbolic link to {target}, which does "
-                                 "not exist")
-            path = target
+            path = Path(os.path.realpath(path))
+            link = f"links to {path}, which "
+            if not path.exists():
+                raise InputError(named, None, f"{link}does not exist")
         if path.is_dir():
-            raise InputError(path, None, "is a folder, expected a file name")
+            raise InputError(named, None, f"{link or ''}is a folder, expected a file name")
         if path.exists() and not path.is_file():
-            raise InputError(path, None, "exists and is not a regular file (a device, FIFO "
-                             "or socket): refusing to write to it")
+            raise InputError(named, None, f"{link or 'exists and '}is not a regular file (a "
+                             "device, FIFO or socket): refusing to write to it")
     except (OSError, ValueError) as err:
-        raise InputError(path, None, f"cannot write: {_reason(err)}") from None
+        raise InputError(named, None, f"cannot write: {_reason(err)}") from None
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(path, None, f"output folder {folder} does not exist")

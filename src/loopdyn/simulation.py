@@ -64,13 +64,15 @@ from .spatial import Array, Pose, cross
 
 ADAPTIVE = {"rk45": "RK45", "dop853": "DOP853", "radau": "Radau"}  # scipy.integrate classes
 INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
-STEPS_PER_SECOND = 20_000  # step budget per simulated second (the shipped robots take ~100)
-MIN_STEPS = 50_000  # and never less than this: a run takes seconds, not minutes
+# Bounds on the work of one run (about 12 evaluations of some 0.1-0.3 ms a DOP853 step):
+STEPS_PER_SECOND = 2_000  # adaptive steps per simulated second (the shipped robots take ~100)
+MIN_STEPS = 5_000  # and never fewer: an adaptive run stops within about half a minute
+MAX_RK4_STEPS = 200_000  # fixed steps (duration / dt), refused beyond: about a minute's work
 MAX_SPEED = 1e4  # [rad/s, m/s] a platform beyond this has diverged: the run stops
 
 
 def step_budget(duration: float) -> int:
-    """The most integration steps a run of ``duration`` seconds may take."""
+    """The most adaptive integration steps a run of ``duration`` seconds may take."""
     return max(MIN_STEPS, int(np.ceil(STEPS_PER_SECOND * max(duration, 0.0))))
 
 WrenchInput = Array | Callable[[float, PlatformState], Array] | None
@@ -339,10 +341,10 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
     t_out = np.asarray(t_out, dtype=float)
     t_out = t_out[(t_out >= span[0] - 1e-12) & (t_out <= span[1] + 1e-12)]
     budget = step_budget(span[1] - span[0])
-    if integrator == "rk4" and (span[1] - span[0]) / dt > budget:
+    if integrator == "rk4" and (span[1] - span[0]) / dt > MAX_RK4_STEPS:
         raise InputError(None, "dt", f"{dt:g} s over {span[1] - span[0]:g} s is "
-                         f"{(span[1] - span[0]) / dt:.3g} steps, more than the {budget} a "
-                         "run may take")
+                         f"{(span[1] - span[0]) / dt:.3g} steps, more than the "
+                         f"{MAX_RK4_STEPS} a run may take")
     sim = Simulator(robot, phi, wrench, max_condition, controller)
     start = start or PlatformState.at_rest(robot.home)
     y0 = sim.state_from(start.pose, np.asarray(start.omega, float), np.asarray(start.v, float))
