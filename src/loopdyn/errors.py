@@ -29,6 +29,10 @@ class ModelError(LoopdynError):
     """A robot description is well formed but does not make a valid robot."""
 
 
+class ClosureError(ModelError):
+    """A mechanism's loops cannot be closed from the pose given (the closure is named)."""
+
+
 class AssemblyError(ModelError):
     """The legs do not close on the platform at the home pose."""
 

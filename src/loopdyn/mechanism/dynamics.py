@@ -1,0 +1,180 @@
+"""Inverse dynamics of a mechanism (Eq. 12.31 in the general form of Sect. 12.2).
+
+With v = T u̇ and v̇ = T ü + (drift terms), the tree's generalized forces that carry
+the motion are τ = RNEA(q, v, v̇) + armature·v̇ + damping·v (Pinocchio's RNEA on the
+whole tree, gravity included). Projected on the admissible motions the closure forces
+vanish (K T = 0), and the actuator efforts φ solve Tᵀ S φ = Tᵀ τ: one actuator per
+degree of freedom, a square system; more actuators (redundant actuation), the efforts
+of least norm (weighted if asked); fewer, an error naming the motion no actuator
+drives. Idle modes (motions neither the actuators nor the task fix) are held at rest:
+the generalized force they would need is reported as ``idle_force`` (zero for a
+massless mode, such as the spin of a massless rod between two ball joints).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import (
+    BranchLostError,
+    LoopdynError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
+from ..spatial import Array
+from .kinematics import (
+    RANK_TOL,
+    Scratch,
+    Shaping,
+    closure_accelerations,
+    shaping,
+    solve_positions,
+)
+from .model import Mechanism
+
+MAX_JUMP = 0.5  # [rad or m] the largest change of a tree coordinate between two samples
+
+
+@dataclass(frozen=True)
+class SampleEfforts:
+    """One sample's inverse dynamics: the tree's state, the generalized forces τ that
+    carry the motion, the actuator efforts φ, and the force left on idle modes."""
+
+    q: Array
+    v: Array
+    vdot: Array
+    tau: Array
+    phi: Array
+    idle_force: Array
+    redundant: bool
+
+
+def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
+                     weights: Array | None = None) -> tuple[Array, bool]:
+    """φ from Tᵀ S φ = Tᵀ τ: (efforts, whether the actuation is redundant).
+
+    Raises:
+        LoopdynError: The actuators do not drive every independent motion (the motion
+            is named by its largest tree coordinates).
+    """
+    A = shp.T.T @ mech.S
+    b = shp.T.T @ tau
+    n_u, n_a = A.shape
+    Uq, sv, Vt = np.linalg.svd(A)
+    rank = int(np.sum(sv > RANK_TOL * max(sv[0] if len(sv) else 0.0, 1e-300)))
+    if rank < n_u:
+        y = Uq[:, rank] if rank < Uq.shape[1] else Uq[:, -1]
+        motion = shp.T @ y
+        names = _largest_coordinates(mech, motion)
+        raise LoopdynError(f"{mech.source}: the actuators ({', '.join(mech.actuated)}) do "
+                           f"not drive every motion: no actuator moves the motion along "
+                           f"{names}")
+    if n_a == n_u:
+        return np.linalg.solve(A, b), False
+    w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
+    Winv = 1.0 / w
+    AW = A * Winv[None, :]
+    return Winv * (A.T @ np.linalg.solve(AW @ A.T, b)), True
+
+
+def _largest_coordinates(mech: Mechanism, motion: Array) -> str:
+    """The joints that move most in a motion of the tree, for messages."""
+    model = mech.model
+    share = []
+    for j in range(1, model.njoints):
+        i, n = model.idx_vs[j], model.nvs[j]
+        share.append((float(np.abs(motion[i:i + n]).max()) if n else 0.0, model.names[j]))
+    share.sort(reverse=True)
+    top = [name for size, name in share[:3] if size > 1e-6 * max(share[0][0], 1e-300)]
+    return ", ".join(f"'{n}'" for n in top)
+
+
+def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
+                   weights: Array | None = None) -> SampleEfforts:
+    """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
+    accelerations ü.
+
+    Raises:
+        LoopdynError: The coordinates or the actuators do not determine the motion here.
+    """
+    shp = shaping(mech, s, q)
+    if shp.rank_UN < shp.UN.shape[0]:
+        raise LoopdynError("singular configuration: the independent coordinates fix only "
+                           f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here")
+    v = shp.T @ np.asarray(udot, dtype=float)
+    vdot = closure_accelerations(mech, s, q, v, uddot, shp)
+    tau = pin.rnea(mech.model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+    phi, redundant = actuator_efforts(mech, shp, tau, weights)
+    idle_force = shp.idle.T @ (tau - mech.S @ phi)
+    return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant)
+
+
+@dataclass(frozen=True)
+class MechanismInverse:
+    """Inverse dynamics along a trajectory: per sample the efforts ``phi`` (n, n_a),
+    the tree's ``q`` (n, nq), ``v`` (n, nv), and the idle modes' unmet force."""
+
+    t: Array
+    phi: Array
+    q: Array
+    v: Array
+    idle_force: Array
+    redundant: bool
+
+
+def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array, *,
+                       q_start: Array, weights: Array | None = None,
+                       source: object | None = None) -> MechanismInverse:
+    """Efforts along samples of the independent coordinates (n, n_u) and their first two
+    derivatives, the assembly branch followed from ``q_start`` (an assembled
+    configuration, e.g. home): each sample's closure solve starts from the previous
+    one, moved on by its rates (first-order prediction).
+
+    Raises:
+        WorkspaceError: The loops do not close at a sample (none reachable).
+        BranchLostError: A tree coordinate jumps by more than ``MAX_JUMP``.
+        SingularConfigurationError: The coordinates or the actuators do not determine
+            the motion at a sample.
+    """
+    n = len(t)
+    s = Scratch.of(mech)
+    model = mech.model
+    phi = np.empty((n, mech.S.shape[1]))
+    Q = np.empty((n, model.nq))
+    V = np.empty((n, model.nv))
+    idle = []
+    redundant = False
+    q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
+    for i in range(n):
+        guess = q_prev if t_prev is None else pin.integrate(model, q_prev,
+                                                             v_prev * (t[i] - t_prev))
+        q, err, _ = solve_positions(mech, s, guess, u[i])
+        if not err < 1e-9:
+            raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
+                                 f"{err:.3g} after the closure solve)", index=i, source=source)
+        step = pin.difference(model, q_prev, q)
+        if t_prev is not None and np.abs(step).max() > MAX_JUMP:
+            raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
+                                  f"{np.abs(step).max():.3g} from the previous sample: the "
+                                  "assembly branch is lost (sample more finely)", index=i,
+                                  source=source)
+        try:
+            res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights)
+        except LoopdynError as err:
+            raise SingularConfigurationError(float(t[i]), str(err), index=i,
+                                             source=source) from None
+        if not np.all(np.isfinite(res.phi)):
+            raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
+                                  source=source)
+        phi[i], Q[i], V[i] = res.phi, q, res.v
+        idle.append(res.idle_force)
+        redundant = res.redundant
+        q_prev, v_prev, t_prev = q, res.v, t[i]
+    width = max((len(f) for f in idle), default=0)
+    idle_arr = np.array([np.pad(f, (0, width - len(f))) for f in idle]) if width else \
+        np.zeros((n, 0))
+    return MechanismInverse(np.asarray(t, dtype=float), phi, Q, V, idle_arr, redundant)

@@ -1,0 +1,315 @@
+"""Kinematics of a mechanism (Angeles Sect. 12.2, Eqs. 12.1-12.8, any tree and closures).
+
+Velocities are the tree's generalized velocities v (Pinocchio's). The closures give
+K v = 0 (K: the closure rows, frames' velocities in world axes) and, differentiated,
+K v̇ + k̇ = 0 with the drift k̇ = K̇ v. The independent coordinates u are the actuated
+joints' values, or the task frame's masked pose; their rates are u̇ = U v, and
+ü = U v̇ + U̇ v. The twist-shaping map T (nv, n_u) is the basis of ker K on which
+U T = 1: v = T u̇ (+ the idle modes, motions neither K nor U fixes). It is built from an
+orthonormal basis N of ker K by the SVD (rank-revealing: redundant closures, such as a
+planar loop welded in 6-D, work), then T = N (U N)⁺.
+
+Frame velocities are Pinocchio's LOCAL_WORLD_ALIGNED ones: [velocity of the frame
+origin; angular velocity], world axes (linear first, as Pinocchio).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import ClosureError, LoopdynError
+from ..spatial import Array, orthonormal_from_z, rotation_from_rpy, rpy_from_rotation
+from .model import Mechanism
+
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+RANK_TOL = 1e-9  # singular values below this × the largest count as zero
+CLOSE_TOL = 1e-12  # [m, rad] closure residual of an assembled configuration
+
+
+@dataclass
+class Scratch:
+    """Pinocchio ``Data`` of one mechanism (one per thread)."""
+
+    data: pin.Data
+
+    @classmethod
+    def of(cls, mech: Mechanism) -> "Scratch":
+        return cls(mech.model.createData())
+
+
+def _hinge_normals(mech: Mechanism, k: int, R_a: Array) -> Array:
+    """(2, 3): two unit vectors normal to hinge k's axis, fixed in frame a (so that they
+    turn with it), in world axes."""
+    local = orthonormal_from_z(np.asarray(mech.closures[k].axis, dtype=float))[:, :2]
+    return (R_a @ local).T
+
+
+def residual(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """The closure residual at q [m, rad]: zero when every loop is closed. Point: the
+    origins' offset; weld: that and the rotation vector from b to a (world axes);
+    hinge: the offset and the axes' misalignment across the two normals."""
+    model, data = mech.model, s.data
+    pin.framesForwardKinematics(model, data, q)
+    out = []
+    for k, (c, (fa, fb)) in enumerate(zip(mech.closures, mech.frame_ids)):
+        A, B = data.oMf[fa], data.oMf[fb]
+        out.append(A.translation - B.translation)
+        if c.kind == "weld":
+            out.append(B.rotation @ pin.log3(B.rotation.T @ A.rotation))
+        elif c.kind == "hinge":
+            axis = np.asarray(c.axis, dtype=float) / np.linalg.norm(c.axis)
+            n = _hinge_normals(mech, k, A.rotation)
+            out.append(n @ np.cross(B.rotation @ axis, A.rotation @ axis))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def constraint_jacobian(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """K (rows, nv) at q: K v is the closures' velocity residual (frames placed)."""
+    model, data = mech.model, s.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    rows = []
+    for k, (c, (fa, fb)) in enumerate(zip(mech.closures, mech.frame_ids)):
+        D = pin.getFrameJacobian(model, data, fa, LWA) - pin.getFrameJacobian(model, data,
+                                                                               fb, LWA)
+        if c.kind == "point":
+            rows.append(D[:3])
+        elif c.kind == "weld":
+            rows.append(D)
+        else:
+            n = _hinge_normals(mech, k, data.oMf[fa].rotation)
+            rows += [D[:3], n @ D[3:]]
+    return np.vstack(rows) if rows else np.zeros((0, model.nv))
+
+
+def drift(mech: Mechanism, s: Scratch, q: Array, v: Array) -> Array:
+    """k̇ = K̇ v: the closures' acceleration residual at zero v̇ (so K v̇ + k̇ = 0)."""
+    model, data = mech.model, s.data
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    pin.updateFramePlacements(model, data)
+    out = []
+    for k, (c, (fa, fb)) in enumerate(zip(mech.closures, mech.frame_ids)):
+        acc = (pin.getFrameClassicalAcceleration(model, data, fa, LWA).vector
+               - pin.getFrameClassicalAcceleration(model, data, fb, LWA).vector)
+        if c.kind == "point":
+            out.append(acc[:3])
+        elif c.kind == "weld":
+            out.append(acc)
+        else:
+            n = _hinge_normals(mech, k, data.oMf[fa].rotation)
+            w_a = pin.getFrameVelocity(model, data, fa, LWA).angular
+            w_b = pin.getFrameVelocity(model, data, fb, LWA).angular
+            # d/dt [n_i · (ω_a - ω_b)] with n_i turning with frame a
+            out += [acc[:3], n @ acc[3:] + np.cross(w_a, n) @ (w_a - w_b)]
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+# --- independent coordinates ---------------------------------------------------------------
+def coordinates(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """u at q: the actuated joints' values (a continuous joint's angle from its cos,
+    sin), or the task frame's masked [x y z roll pitch yaw] (frames placed)."""
+    model = mech.model
+    if mech.task is None:
+        out = []
+        for j in mech.act_j:
+            j = int(j)
+            i = model.idx_qs[j]
+            out.append(q[i] if model.nqs[j] == 1 else np.arctan2(q[i + 1], q[i]))
+        return np.array(out)
+    pin.framesForwardKinematics(model, s.data, q)
+    M = s.data.oMf[mech.task_id]
+    return np.concatenate([M.translation, rpy_from_rotation(M.rotation)])[mech.task_rows]
+
+
+def coordinate_error(mech: Mechanism, s: Scratch, q: Array, u: Array) -> Array:
+    """u(q) - u in the coordinates' velocity space (for Newton): joint differences, or
+    the task frame's position error and rotation vector (world axes) to the target."""
+    if mech.task is None:
+        return coordinates(mech, s, q) - u
+    pin.framesForwardKinematics(mech.model, s.data, q)
+    M = s.data.oMf[mech.task_id]
+    full = np.zeros(6)
+    lin = [i for i in mech.task_rows if i < 3]
+    target = dict(zip(mech.task_rows, u))
+    for i in lin:
+        full[i] = M.translation[i] - target[i]
+    if len(mech.task_rows) > len(lin):
+        R_t = rotation_from_rpy([target[3], target[4], target[5]])
+        full[3:] = pin.log3(M.rotation @ R_t.T)
+    return full[mech.task_rows]
+
+
+def coordinate_map(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """U (n_u, nv): u̇ = U v (joint Jacobians computed at q)."""
+    model = mech.model
+    if mech.task is None:
+        U = np.zeros((len(mech.act_v), model.nv))
+        U[np.arange(len(mech.act_v)), mech.act_v] = 1.0
+        return U
+    pin.computeJointJacobians(model, s.data, q)
+    pin.updateFramePlacements(model, s.data)
+    return pin.getFrameJacobian(model, s.data, mech.task_id, LWA)[mech.task_rows]
+
+
+def coordinate_drift(mech: Mechanism, s: Scratch, q: Array, v: Array) -> Array:
+    """U̇ v: the coordinates' acceleration at zero v̇ (0 for joint coordinates)."""
+    if mech.task is None:
+        return np.zeros(len(mech.act_v))
+    model = mech.model
+    pin.forwardKinematics(model, s.data, q, v, np.zeros(model.nv))
+    pin.updateFramePlacements(model, s.data)
+    acc = pin.getFrameClassicalAcceleration(model, s.data, mech.task_id, LWA).vector
+    return acc[mech.task_rows]
+
+
+# --- the twist-shaping map ----------------------------------------------------------------------
+def null_basis(K: Array, nv: int) -> tuple[Array, int]:
+    """(N, rank): an orthonormal basis (nv, nv - rank) of ker K by the SVD."""
+    if K.shape[0] == 0:
+        return np.eye(nv), 0
+    _, sv, Vt = np.linalg.svd(K)
+    rank = int(np.sum(sv > RANK_TOL * max(sv[0], 1e-300)))
+    return Vt[rank:].T.copy(), rank
+
+
+@dataclass(frozen=True)
+class Shaping:
+    """The velocity maps of one configuration.
+
+    ``T`` (nv, n_u): v = T u̇; ``N`` (nv, d): an orthonormal basis of ker K, d the
+    mobility by rank; ``idle`` (nv, d_i): the idle modes (motions in ker K that U does
+    not see), orthonormal; ``rank_K``; ``UN`` the (n_u, d) map whose rank says whether
+    the coordinates determine the motion.
+    """
+
+    T: Array
+    N: Array
+    idle: Array
+    rank_K: int
+    UN: Array
+    rank_UN: int
+
+
+def shaping(mech: Mechanism, s: Scratch, q: Array) -> Shaping:
+    """T, ker K and the idle modes at q (Eqs. 12.5-12.8, rank-revealing).
+
+    Raises:
+        LoopdynError: The coordinates are not independent here (more coordinates than
+            the mechanism's mobility, or a singular configuration): U N has a rank below
+            the number of coordinates.
+    """
+    K = constraint_jacobian(mech, s, q)
+    N, rank = null_basis(K, mech.nv)
+    U = coordinate_map(mech, s, q)
+    UN = U @ N
+    if UN.shape[1] == 0:
+        return Shaping(np.zeros((mech.nv, U.shape[0])), N, N, rank, UN, 0)
+    W, sv, Zt = np.linalg.svd(UN)
+    r = int(np.sum(sv > RANK_TOL * max(sv[0], 1e-300)))
+    idle = N @ Zt[r:].T
+    # T = N (U N)^+ : the motion of each coordinate with no idle-mode component
+    T = N @ (Zt[:r].T / sv[:r]) @ W[:, :r].T
+    return Shaping(T, N, idle, rank, UN, r)
+
+
+def closure_rates(mech: Mechanism, s: Scratch, q: Array, v: Array, udot: Array,
+                  shp: Shaping | None = None) -> Array:
+    """v = T u̇ (the idle modes at rest) at q."""
+    shp = shp if shp is not None else shaping(mech, s, q)
+    return shp.T @ np.asarray(udot, dtype=float)
+
+
+def closure_accelerations(mech: Mechanism, s: Scratch, q: Array, v: Array, uddot: Array,
+                          shp: Shaping | None = None) -> Array:
+    """v̇ with K v̇ = -k̇ and U v̇ = ü - U̇ v (the idle modes unaccelerated): v̇ = T ü +
+    a particular solution of the drift terms (Eq. 12.8 generalized)."""
+    shp = shp if shp is not None else shaping(mech, s, q)
+    K = constraint_jacobian(mech, s, q)
+    U = coordinate_map(mech, s, q)
+    rhs = np.concatenate([-drift(mech, s, q, v), np.asarray(uddot, dtype=float)
+                          - coordinate_drift(mech, s, q, v)])
+    A = np.vstack([K, U])
+    vdot = np.linalg.lstsq(A, rhs, rcond=RANK_TOL)[0]
+    if shp.idle.shape[1]:  # no idle-mode acceleration
+        vdot -= shp.idle @ (shp.idle.T @ vdot)
+    return vdot
+
+
+# --- positions -----------------------------------------------------------------------------------
+def solve_positions(mech: Mechanism, s: Scratch, q0: Array, u: Array | None, *,
+                    tol: float = CLOSE_TOL, max_iter: int = 50) -> tuple[Array, float, int]:
+    """Damped Newton from q0 on the closures and (unless ``u`` is None) the
+    coordinates: each step the least-norm solution of [K; U] dq = -[r; e] (the SVD:
+    redundant rows and idle modes take no step). Returns (q, residual, iterations);
+    the caller decides what a failure is."""
+    model = mech.model
+    q = np.array(q0, dtype=float)
+    err_norm = np.inf
+    for it in range(max_iter):
+        r = residual(mech, s, q)
+        parts, rows = [r], [constraint_jacobian(mech, s, q)]
+        if u is not None:
+            parts.append(coordinate_error(mech, s, q, u))
+            rows.append(coordinate_map(mech, s, q))
+        e = np.concatenate(parts)
+        err_norm = float(np.abs(e).max()) if e.size else 0.0
+        if not np.isfinite(err_norm):
+            break
+        if err_norm < tol:
+            return q, err_norm, it
+        dq = -np.linalg.lstsq(np.vstack(rows), e, rcond=RANK_TOL)[0]
+        step = 1.0
+        scale = float(np.abs(dq).max())
+        if scale > 0.5:  # damped: no joint moves more than 0.5 rad or m in one step
+            step = 0.5 / scale
+        q = pin.integrate(model, q, step * dq)
+    return q, err_norm, max_iter
+
+
+def assemble(mech: Mechanism, s: Scratch | None = None, q0: Array | None = None,
+             u: Array | None = None) -> tuple[Array, Array]:
+    """Close every loop from ``q0`` (default: the spec's start pose), holding the
+    coordinates at ``u`` if given (else they move as little as the least-norm steps
+    make them). Returns (q, the correction per velocity coordinate, pin.difference).
+
+    Raises:
+        ClosureError: The loops do not close (the closure furthest off is named, with
+            its residual).
+    """
+    s = s or Scratch.of(mech)
+    start = mech.q_guess if q0 is None else np.asarray(q0, dtype=float)
+    q, err, _ = solve_positions(mech, s, start, u, max_iter=200)
+    if not err < CLOSE_TOL:
+        r = residual(mech, s, q)
+        worst, k0 = 0.0, 0
+        for k, c in enumerate(mech.closures):
+            part = float(np.abs(r[k0:k0 + c.rows]).max())
+            if part > worst or k == 0:
+                worst, name = part, f"{c.kind} closure {k + 1} ({c.frame_a}, {c.frame_b})"
+            k0 += c.rows
+        if not np.isfinite(err):
+            worst = np.inf
+        raise ClosureError(f"{mech.source}: the loops do not close: {name} is still "
+                           f"{worst:.3g} (m or rad) apart after the closure solve from "
+                           "the start pose (give a start pose nearer an assembly)")
+    return q, pin.difference(mech.model, start, q)
+
+
+def check_mobility(mech: Mechanism, s: Scratch, q: Array) -> Shaping:
+    """The shaping at q, refusing coordinates that do not determine the motion.
+
+    Raises:
+        LoopdynError: naming the motion no coordinate fixes when there are fewer
+            coordinates than the mobility and no idle mode explains it... (raised by
+            the inverse when the actuators cannot produce the motion).
+    """
+    shp = shaping(mech, s, q)
+    if shp.rank_UN < shp.UN.shape[0]:
+        raise LoopdynError(f"{mech.source}: the {len(shp.UN)} independent coordinates are "
+                           f"not independent here: they fix only {shp.rank_UN} of the "
+                           f"{shp.N.shape[1]} degrees of freedom (a singular configuration, "
+                           "or more coordinates than the mechanism can move)")
+    return shp

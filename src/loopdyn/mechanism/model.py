@@ -1,0 +1,216 @@
+"""A mechanism: a Pinocchio spanning tree, loop closures, actuated joints and an optional
+task frame (Angeles Sect. 12.2 in its general form).
+
+:class:`MechanismSpec` is what a loader produces (any file format); :func:`build`
+checks it and gives the constant :class:`Mechanism` (the Pinocchio ``Model``, the
+closure frames, the actuation map); scratch data lives in the engines' own objects,
+as with Pinocchio's ``Model``/``Data`` split.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, ModelError, did_you_mean
+from ..spatial import Array
+
+CLOSURE_ROWS = {"point": 3, "weld": 6, "hinge": 5}
+TASK_AXES = "xyzrpy"
+
+
+def task_indices(mask: str) -> list[int] | None:
+    """The coordinates a task mask names, as indices into x y z roll pitch yaw (the
+    letters in that order; a ``y`` after ``z``, ``r`` or ``p`` is the yaw), or None when
+    the mask is not such a subset."""
+    out, start = [], 0
+    for c in mask:
+        k = TASK_AXES.find(c, start)
+        if k < 0:
+            return None
+        out.append(k)
+        start = k + 1
+    return out or None
+
+
+@dataclass(frozen=True)
+class Closure:
+    """Frames ``frame_a`` and ``frame_b`` held together: their origins (``point``, 3
+    rows), their whole poses (``weld``, 6 rows), or their origins and ``axis`` (unit,
+    in ``frame_a``, the same coordinates in ``frame_b``) (``hinge``, 5 rows)."""
+
+    kind: str
+    frame_a: str
+    frame_b: str
+    axis: tuple[float, float, float] | None = None
+
+    @property
+    def rows(self) -> int:
+        return CLOSURE_ROWS[self.kind]
+
+
+@dataclass(frozen=True)
+class Task:
+    """A frame whose masked pose coordinates are the independent coordinates:
+    ``mask`` a subset of ``xyzrpy`` in that order (``xyz``: its origin's position)."""
+
+    frame: str
+    mask: str = "xyzrpy"
+
+
+@dataclass
+class MechanismSpec:
+    """What a loader hands over: the tree (``model``: Pinocchio, its frames named as in
+    the file), closures, actuated joints, each with a ``gear`` (MuJoCo's: the joint's
+    generalized force is gear × the actuator's effort), an optional task, and a start
+    pose for assembling (``q_guess``; Pinocchio's neutral configuration when None)."""
+
+    name: str
+    model: pin.Model
+    closures: list[Closure]
+    actuated: list[str]
+    task: Task | None = None
+    gear: list[float] | None = None
+    q_guess: Array | None = None
+    home: dict[str, float] | None = None  # actuated joint values at home, if given
+    armature: Array | None = None  # (nv,) reflected inertia added to the mass matrix
+    damping: Array | None = None  # (nv,) viscous damping: a generalized force -c v
+    source: str = ""
+    notes: list[str] = field(default_factory=list)  # what the loader could not keep
+
+
+@dataclass
+class Mechanism:
+    """The constant model of a mechanism (no scratch data).
+
+    ``S`` (nv, n_a) maps actuator efforts to generalized forces; ``act_v`` and ``act_j``
+    are the velocity indices and joint ids of the actuated joints; ``frame_ids`` the
+    Pinocchio frames of each closure (a, b); ``task_id`` the task frame (or -1).
+    """
+
+    name: str
+    model: pin.Model
+    closures: tuple[Closure, ...]
+    actuated: tuple[str, ...]
+    task: Task | None
+    S: Array
+    act_v: Array
+    act_j: Array
+    gear: Array
+    frame_ids: tuple[tuple[int, int], ...]
+    task_id: int
+    armature: Array
+    damping: Array
+    q_guess: Array
+    home: dict[str, float] | None
+    source: str = ""
+    notes: tuple[str, ...] = ()
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def n_rows(self) -> int:
+        return sum(c.rows for c in self.closures)
+
+    @property
+    def task_rows(self) -> Array:
+        """Indices, in [v_x v_y v_z w_x w_y w_z] (a frame's linear then angular
+        velocity, world axes), of the task's masked coordinates."""
+        if self.task is None:
+            return np.zeros(0, dtype=int)
+        return np.array(task_indices(self.task.mask))
+
+
+def _frame(model: pin.Model, name: str, source: str, where: str) -> int:
+    """The first frame of that name, of any type (a link, a joint or an added frame)."""
+    if not model.existFrame(name):
+        names = [f.name for f in model.frames]
+        raise InputError(source, where, f"no frame or link named '{name}'"
+                         + did_you_mean(name, names))
+    return int(model.getFrameId(name))
+
+
+def build(spec: MechanismSpec) -> Mechanism:
+    """Check a loader's spec and make the constant mechanism model (not yet assembled:
+    :func:`loopdyn.mechanism.kinematics.assemble` closes the loops).
+
+    Raises:
+        InputError: An unknown frame or joint (the nearest names given), an actuated
+            joint that is not a one-dof joint, a bad closure kind, axis or task mask.
+    """
+    model, source = spec.model, spec.source or spec.name
+    frame_ids = []
+    for k, c in enumerate(spec.closures):
+        where = f"closure {k + 1} ({c.frame_a}, {c.frame_b})"
+        if c.kind not in CLOSURE_ROWS:
+            raise InputError(source, where, f"type '{c.kind}' is not one of "
+                             f"{', '.join(CLOSURE_ROWS)}" + did_you_mean(c.kind, CLOSURE_ROWS))
+        if c.kind == "hinge":
+            axis = np.asarray(c.axis if c.axis is not None else (), dtype=float)
+            if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
+                raise InputError(source, where, "a hinge closure needs an axis of three "
+                                 "finite numbers, not all zero")
+        fa = _frame(model, c.frame_a, source, where)
+        fb = _frame(model, c.frame_b, source, where)
+        if fa == fb:
+            raise InputError(source, where, "closes a frame on itself")
+        frame_ids.append((fa, fb))
+    if not spec.actuated:
+        raise InputError(source, "actuated", "no actuated joint")
+    if len(set(spec.actuated)) != len(spec.actuated):
+        raise InputError(source, "actuated", "a joint is named twice")
+    joint_names = [model.names[j] for j in range(1, model.njoints)]
+    act_v, act_j = [], []
+    for name in spec.actuated:
+        if not model.existJointName(name):
+            raise InputError(source, f"actuated joint '{name}'", "no such joint"
+                             + did_you_mean(name, joint_names))
+        j = model.getJointId(name)
+        if model.nvs[j] != 1:
+            raise InputError(source, f"actuated joint '{name}'", "is not a one-dof joint "
+                             f"(it has {model.nvs[j]} velocities)")
+        act_v.append(model.idx_vs[j])
+        act_j.append(j)
+    n_a = len(spec.actuated)
+    gear = np.ones(n_a) if spec.gear is None else np.asarray(spec.gear, dtype=float)
+    if gear.shape != (n_a,) or not np.all(np.isfinite(gear)) or np.any(gear == 0):
+        raise InputError(source, "gear", "one finite, non-zero gear per actuated joint")
+    S = np.zeros((model.nv, n_a))
+    S[act_v, np.arange(n_a)] = gear
+    task_id = -1
+    if spec.task is not None:
+        mask = spec.task.mask
+        rows = task_indices(mask)
+        if rows is None:
+            raise InputError(source, "task", f"mask '{mask}' is not a subset of "
+                             "'xyzrpy' written in that order")
+        rot = [k for k in rows if k >= 3]
+        if rot and len(rot) != 3:
+            raise InputError(source, "task", f"mask '{mask}': the orientation is a task "
+                             "coordinate whole (r, p and y) or not at all")
+        task_id = _frame(model, spec.task.frame, source, "task")
+    armature = np.zeros(model.nv) if spec.armature is None else np.asarray(spec.armature,
+                                                                          dtype=float)
+    damping = np.zeros(model.nv) if spec.damping is None else np.asarray(spec.damping,
+                                                                        dtype=float)
+    for label, arr in (("armature", armature), ("damping", damping)):
+        if arr.shape != (model.nv,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ModelError(f"{source}: {label}: one finite, non-negative value per "
+                             "velocity of the tree")
+    q_guess = pin.neutral(model) if spec.q_guess is None else np.asarray(spec.q_guess,
+                                                                        dtype=float)
+    if q_guess.shape != (model.nq,):
+        raise ModelError(f"{source}: the start pose has {q_guess.size} values, the tree "
+                         f"{model.nq}")
+    if spec.home is not None:
+        unknown = [k for k in spec.home if k not in spec.actuated]
+        if unknown:
+            raise InputError(source, f"home '{unknown[0]}'", "is not an actuated joint"
+                             + did_you_mean(unknown[0], spec.actuated))
+    return Mechanism(spec.name, model, tuple(spec.closures), tuple(spec.actuated), spec.task,
+                     S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
+                     armature, damping, q_guess, spec.home, source, tuple(spec.notes))
