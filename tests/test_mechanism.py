@@ -203,3 +203,99 @@ def test_stewart_platforms_as_mechanisms_give_todays_efforts(name: str,
                              np.column_stack([traj.v, traj.omega]),
                              np.column_stack([traj.a, traj.domega]), q_start=mech.q_guess)
     assert np.abs(res.phi - ref.efforts).max() < 1e-10 * np.abs(ref.efforts).max()
+
+
+# --- the command line on a mechanism file ------------------------------------------------------
+def _mechanism_file(tmp_path: Path, **override) -> Path:
+    import json
+
+    (tmp_path / "fourbar.urdf").write_text(FOURBAR)
+    doc = {"format": "loopdyn-mechanism/1", "name": "four-bar", "urdf": "fourbar.urdf",
+           "gravity": [0, -9.81, 0],
+           "closures": [{"type": "point", "frame_a": "coupler_tip", "frame_b": "rocker_tip"}],
+           "actuated": ["crank_joint"], "task": {"frame": "effector", "mask": "x"},
+           "home": {"crank_joint": 0.3}} | override
+    path = tmp_path / "fourbar.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def _crank_csv(tmp_path: Path, n: int = 101) -> tuple[Path, np.ndarray, np.ndarray]:
+    t = np.linspace(0.0, 2.0, n)
+    theta = 0.3 + 0.8 * np.sin(np.pi * t)
+    path = tmp_path / "crank.csv"
+    path.write_text("t,crank_joint,crank_joint_d,crank_joint_dd\n" + "".join(
+        f"{a!r},{b!r},{c!r},{d!r}\n" for a, b, c, d in zip(
+            t.tolist(), theta.tolist(), (0.8 * np.pi * np.cos(np.pi * t)).tolist(),
+            (-0.8 * np.pi**2 * np.sin(np.pi * t)).tolist())))
+    return path, t, theta
+
+
+def test_cli_inverse_info_and_assemble_on_a_mechanism_file(tmp_path: Path, capsys) -> None:
+    from loopdyn.cli import main
+
+    model = _mechanism_file(tmp_path)
+    traj, t, theta = _crank_csv(tmp_path)
+    out = tmp_path / "efforts.csv"
+    assert main(["inverse", str(model), str(traj), "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "peak |effort|: crank_joint" in err and "N m" in err
+    header = out.read_text().splitlines()[0]
+    assert header == "t,crank_joint,crank_joint.q,crank_joint.qd"
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(data[:, 2], theta, atol=1e-12)
+    # the same efforts sample by sample from the core (Freudenstein's branch)
+    mech = build(fourbar())
+    s = kin.Scratch.of(mech)
+    for i in (0, 37, 100):
+        q, _ = kin.assemble(mech, s, u=np.array([theta[i]]))
+        assert q[0] + q[1] == pytest.approx(_freudenstein(theta[i])[0], abs=1e-9)
+        spec = fourbar()
+        spec.damping = np.zeros(3)  # the mechanism file's URDF has no damping
+        res = inverse_sample(build(spec), s, q, np.array([0.8 * np.pi * np.cos(np.pi * t[i])]),
+                             np.array([-0.8 * np.pi**2 * np.sin(np.pi * t[i])]))
+        assert data[i, 1] == pytest.approx(res.phi[0], rel=1e-9)
+    assert main(["info", str(model)]) == 0
+    text = capsys.readouterr().out
+    assert "closures: 1, 3 rows, rank 2" in text and "by rank 3 - 2 = 1" in text
+    assert "idle modes: 0" in text
+    assembled = tmp_path / "assembled.json"
+    assert main(["assemble", str(model), "-o", str(assembled)]) == 0
+    capsys.readouterr()
+    again = tmp_path / "again.csv"
+    assert main(["inverse", str(assembled), str(traj), "-o", str(again), "--quiet"]) == 0
+    assert again.read_text() == out.read_text()
+
+
+@pytest.mark.parametrize("override, needles", [
+    ({"closures": [{"type": "point", "frame_a": "coupler_tp", "frame_b": "rocker_tip"}]},
+     ["coupler_tp", "did you mean 'coupler_tip'"]),
+    ({"actuated": ["crank"]}, ["actuated joint 'crank'", "crank_joint"]),
+    ({"closures": [{"type": "point", "frame_a": "coupler_tip", "frame_b": "ground"}]},
+     ["loops do not close", "point closure 1 (coupler_tip, ground)"]),
+    ({"closures": [{"type": "hinge", "frame_a": "coupler_tip", "frame_b": "rocker_tip"}]},
+     ["closures[0].axis"]),
+])
+def test_cli_bad_mechanism_files_are_one_line(tmp_path: Path, capsys, override,
+                                               needles) -> None:
+    from helpers import assert_refused
+
+    model = _mechanism_file(tmp_path, **override)
+    traj, _, _ = _crank_csv(tmp_path, 8)
+    out = tmp_path / "e.csv"
+    assert_refused(capsys, ["inverse", str(model), str(traj), "-o", str(out)], out, *needles)
+
+
+def test_cli_trajectory_columns_must_match_the_mechanism(tmp_path: Path, capsys) -> None:
+    from helpers import assert_refused
+
+    model = _mechanism_file(tmp_path)
+    out = tmp_path / "e.csv"
+    both = tmp_path / "both.csv"
+    both.write_text("t,crank_joint,x\n0,0.3,0.1\n0.1,0.31,0.1\n")
+    assert_refused(capsys, ["inverse", str(model), str(both), "-o", str(out)], out,
+                   "both.csv", "both actuated-joint columns and task columns")
+    none = tmp_path / "none.csv"
+    none.write_text("t,y\n0,0.3\n0.1,0.31\n")
+    assert_refused(capsys, ["inverse", str(model), str(none), "-o", str(out)], out,
+                   "none.csv", "missing required column(s) x")

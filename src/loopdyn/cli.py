@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ._version import __version__
+from .cli_mechanism import MODEL_HELP, add_model_options
+from .cli_mechanism import register as register_mechanism
 from .cli_util import (
     MAX_SPEED,
     MAX_WRENCH,
@@ -46,6 +48,10 @@ _Progress = Progress  # the name tests and scripts of earlier versions import
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
+    from . import cli_mechanism
+
+    if cli_mechanism.is_mechanism(args):
+        return cli_mechanism.inverse(args)
     import numpy as np
 
     from .cli_preview import plot_target, save_inverse_plot  # viz: --plot
@@ -182,6 +188,10 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_info(args: argparse.Namespace) -> int:
+    from . import cli_mechanism
+
+    if cli_mechanism.is_mechanism(args):
+        return cli_mechanism.info(args)
     from .loading import load
 
     robot = load(args.robot)
@@ -237,10 +247,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    inv = sub.add_parser("inverse", help="actuator efforts along a platform trajectory "
-                         "(Eq. 12.31)")
-    inv.add_argument("robot", metavar="ROBOT", help=robot_help)
-    inv.add_argument("trajectory", metavar="TRAJ.csv", help="platform trajectory CSV")
+    inv = sub.add_parser("inverse", help="actuator efforts along a trajectory (Eq. 12.31)")
+    inv.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
+    inv.add_argument("trajectory", metavar="TRAJ.csv", help="trajectory CSV: the platform pose, or a mechanism's actuated joints or task frame")
     inv.add_argument("-o", "--output", required=True, metavar="EFFORTS.csv")
     wrench = within(MAX_WRENCH, "N or N m")
     inv.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
@@ -261,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                      "stderr (errors still)")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz
+    add_model_options(inv)
+    inv.add_argument("--weights", metavar="NAME=W,...", help="redundant actuation: weights "
+                     "of the least-norm efforts (default 1 each)")
     inv.set_defaults(func=_cmd_inverse)
 
     sim = sub.add_parser("simulate", help="platform motion produced by actuator efforts "
@@ -309,8 +321,10 @@ def build_parser() -> argparse.ArgumentParser:
     exp.set_defaults(func=_cmd_export)
 
     info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
-    info.add_argument("robot", metavar="ROBOT", help=robot_help)
+    info.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
+    add_model_options(info)
     info.set_defaults(func=_cmd_info)
+    register_mechanism(sub)  # loopdyn assemble
     from .cli_preview import register as register_preview  # viz: loopdyn preview
     register_preview(sub)
     from .cli_rolling import register as register_rolling  # loopdyn rolling

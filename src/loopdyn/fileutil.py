@@ -185,3 +185,22 @@ def read_input_text(path: str | os.PathLike[str]) -> str:
 def _reason(err: BaseException) -> str:
     """The operating system's words for an error, without the file name repeated."""
     return getattr(err, "strerror", None) or str(err)
+
+
+def read_json(path: str | os.PathLike[str]) -> object:
+    """A JSON input file, parsed (one line naming the file and line when malformed).
+
+    Raises:
+        InputError: as :func:`read_input_text`, or malformed JSON (nested too deeply,
+            an integer too long).
+    """
+    import json
+
+    text = read_input_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise InputError(path, f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
+    except (RecursionError, ValueError) as err:  # nesting too deep, an integer too long
+        raise InputError(path, None, f"malformed JSON: {type(err).__name__}: "
+                         f"{str(err)[:200]}") from None

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..fileutil import read_input_text
+from ..fileutil import read_input_text, read_json
 from ..spatial import Pose, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 
@@ -53,14 +53,7 @@ def load_assembly(path: str | Path) -> RobotDescription:
             malformed key, a missing URDF (the file and key are named).
     """
     path = Path(path)
-    text = read_input_text(path)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(path, f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
-    except (RecursionError, ValueError) as err:  # nesting too deep, an integer too long
-        raise InputError(path, None, f"malformed JSON: {type(err).__name__}: "
-                         f"{str(err)[:200]}") from None
+    data = read_json(path)
     if not isinstance(data, dict):
         raise InputError(path, None, "expected a JSON object")
     if data.get("format") != FORMAT:

@@ -108,17 +108,22 @@ def drift(mech: Mechanism, s: Scratch, q: Array, v: Array) -> Array:
 
 
 # --- independent coordinates ---------------------------------------------------------------
+def joint_values(mech: Mechanism, q: Array) -> Array:
+    """The actuated joints' values at q (a continuous joint's angle from its cos, sin)."""
+    model = mech.model
+    out = []
+    for j in mech.act_j:
+        i, n = model.idx_qs[int(j)], model.nqs[int(j)]
+        out.append(q[i] if n == 1 else np.arctan2(q[i + 1], q[i]))
+    return np.array(out)
+
+
 def coordinates(mech: Mechanism, s: Scratch, q: Array) -> Array:
     """u at q: the actuated joints' values (a continuous joint's angle from its cos,
     sin), or the task frame's masked [x y z roll pitch yaw] (frames placed)."""
     model = mech.model
     if mech.task is None:
-        out = []
-        for j in mech.act_j:
-            j = int(j)
-            i = model.idx_qs[j]
-            out.append(q[i] if model.nqs[j] == 1 else np.arctan2(q[i + 1], q[i]))
-        return np.array(out)
+        return joint_values(mech, q)
     pin.framesForwardKinematics(model, s.data, q)
     M = s.data.oMf[mech.task_id]
     return np.concatenate([M.translation, rpy_from_rotation(M.rotation)])[mech.task_rows]

@@ -75,6 +75,7 @@ class MechanismSpec:
     gear: list[float] | None = None
     q_guess: Array | None = None
     home: dict[str, float] | None = None  # actuated joint values at home, if given
+    home_pose: Array | None = None  # or the task frame's x y z roll pitch yaw at home
     armature: Array | None = None  # (nv,) reflected inertia added to the mass matrix
     damping: Array | None = None  # (nv,) viscous damping: a generalized force -c v
     source: str = ""

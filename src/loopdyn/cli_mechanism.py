@@ -1,0 +1,264 @@
+"""The command line for general mechanisms: ``inverse`` and ``info`` on any MODEL
+(MJCF, URDF with loop closures, a mechanism file), and ``assemble``.
+
+:mod:`loopdyn.cli` hands a MODEL that is not a version-1 robot description (or that
+comes with ``--task`` / ``--loops``) to the functions here. Nothing heavy is imported
+until a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .cli_util import check_output, number, say, shown
+from .errors import InputError
+
+MODEL_HELP = ("an MJCF file (.xml), a URDF with loop closures (robot.yaml beside it, or "
+              "--loops), a mechanism file (.json), or a shipped robot, .toml or assembly")
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """``--task`` and ``--loops``, for every command that takes a MODEL."""
+    p.add_argument("--task", metavar="FRAME[:MASK]", help="the task frame (a link, frame, "
+                   "MJCF body or site) and its mask (xyz, xy, xyzrpy, ...): the trajectory "
+                   "gives its pose")
+    p.add_argument("--loops", metavar="FILE.yaml", help="the loop closures of a URDF, in "
+                   "the convention of example-parallel-robots (default: robot.yaml beside "
+                   "the URDF)")
+
+
+def is_mechanism(args: argparse.Namespace) -> bool:
+    """Whether MODEL goes to the general mechanism core."""
+    from .mechanism.loading import model_kind
+
+    return bool(getattr(args, "task", None) or getattr(args, "loops", None)) or model_kind(
+        args.robot, getattr(args, "loops", None)) != "robot"
+
+
+def _load(args: argparse.Namespace):
+    from .mechanism.loading import load_mechanism, parse_task
+
+    task = parse_task(args.task) if getattr(args, "task", None) else None
+    return load_mechanism(args.robot, loops=getattr(args, "loops", None), task=task)
+
+
+def _weights(text: str | None, actuated: tuple[str, ...]):
+    if text is None:
+        return None
+    import numpy as np
+
+    from .errors import did_you_mean
+
+    w = np.ones(len(actuated))
+    for part in text.split(","):
+        name, _, value = part.partition("=")
+        name = name.strip()
+        if name not in actuated:
+            raise InputError(None, "--weights", f"'{name}' is not an actuated joint"
+                             + did_you_mean(name, actuated))
+        try:
+            w[actuated.index(name)] = float(value)
+        except ValueError:
+            raise InputError(None, "--weights", f"{part!r}: expected name=weight") from None
+        if not (np.isfinite(w[actuated.index(name)]) and w[actuated.index(name)] > 0):
+            raise InputError(None, "--weights", f"{part!r}: a weight is positive and finite")
+    return w
+
+
+def _samples(path: str, mech):
+    """The trajectory's independent coordinates for ``mech``: the actuated joints'
+    columns, or the task frame's; (mechanism to use, samples with derivatives)."""
+    import dataclasses
+
+    import numpy as np
+
+    from .fileutil import read_input
+    from .io.csvfiles import (
+        TASK_COLUMNS,
+        CoordinateSamples,
+        read_joint_trajectory,
+        read_task_trajectory,
+        read_trajectory,
+    )
+    from .io.derivatives import spline_derivatives, with_derivatives
+
+    first = read_input(path).split(b"\n", 1)[0].decode("utf-8-sig", "replace")
+    header = [c.strip() for c in first.split(",")]
+    joints = [n for n in mech.actuated if n in header]
+    task_cols = [c for c in TASK_COLUMNS if c in header]
+    if joints and task_cols and len(joints) == len(mech.actuated):
+        raise InputError(path, "line 1", "has both actuated-joint columns and task columns "
+                         f"({', '.join(task_cols)}): give one or the other")
+    if len(joints) == len(mech.actuated):
+        use = dataclasses.replace(mech, task=None, task_id=-1)
+        s = read_joint_trajectory(path, mech.actuated)
+    elif mech.task is not None:
+        use = mech
+        rows = list(mech.task_rows)
+        if len(rows) == 6:
+            traj = with_derivatives(read_trajectory(path))
+            s = CoordinateSamples(traj.t, np.column_stack([traj.xyz, traj.rpy]),
+                                  np.column_stack([traj.v, traj.omega]),
+                                  np.column_stack([traj.a, traj.domega]), str(path),
+                                  traj.first_line)
+        else:
+            s = read_task_trajectory(path, rows)
+    else:
+        missing = [n for n in mech.actuated if n not in header]
+        raise InputError(path, "line 1", f"missing the actuated joints' column(s) "
+                         f"{', '.join(missing)} (a task trajectory needs --task FRAME[:MASK])")
+    if s.ud is None:
+        ud, udd = spline_derivatives(s.t, s.u, source=path, first_line=s.first_line)
+        s = dataclasses.replace(s, ud=ud, udd=udd)
+    return use, s
+
+
+def inverse(args: argparse.Namespace) -> int:
+    """``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv`` for a mechanism."""
+    import numpy as np
+
+    from .io.csvfiles import write_joint_efforts
+    from .mechanism.dynamics import inverse_trajectory
+    from .mechanism.kinematics import joint_values
+
+    out = Path(args.output)
+    check_output(out, [args.trajectory, args.robot, getattr(args, "loops", None)])
+    asm = _load(args)
+    mech = asm.mech
+    check_output(out, [mech.source])
+    weights = _weights(getattr(args, "weights", None), mech.actuated)
+    use, s = _samples(args.trajectory, mech)
+    res = inverse_trajectory(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
+                             source=s.source)
+    q = np.array([joint_values(mech, qq) for qq in res.q])
+    qd = res.v[:, mech.act_v]
+    write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
+    units = [_unit(mech, j) for j in mech.act_j]
+    peak = np.abs(res.phi).max(axis=0)
+    say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
+        + ("; redundant actuation: the least-norm efforts" if res.redundant else "")
+        + "; peak |effort|: " + ", ".join(f"{n} {number(f)} {u}" for n, f, u in
+                                         zip(mech.actuated, peak, units)))
+    return 0
+
+
+def _unit(mech, j: int) -> str:
+    return "N" if "P" in mech.model.joints[int(j)].shortname().replace("Spherical", "") \
+        else "N m"
+
+
+def info(args: argparse.Namespace) -> int:
+    """``loopdyn info MODEL`` for a mechanism: its tree, closures and their ranks,
+    mobility (Grübler-Kutzbach and by rank), idle modes, actuators, conditioning."""
+    print(mechanism_summary(_load(args)))
+    return 0
+
+
+def mechanism_summary(asm) -> str:
+    import numpy as np
+
+    from .mechanism import kinematics as kin
+
+    mech, q = asm.mech, asm.q_home
+    model = mech.model
+    s = kin.Scratch.of(mech)
+    shp = kin.shaping(mech, s, q)
+    bodies = model.njoints  # the world and one body per joint
+    joints = model.njoints - 1
+    dof_joints = sum(model.nvs[j] for j in range(1, model.njoints))
+    rows = mech.n_rows
+    gk = dof_joints - rows  # Grübler-Kutzbach with the closures' rows as constraints
+    lines = [f"mechanism: {mech.name}  ({mech.source})",
+             f"gravity: {np.round(model.gravity.linear, 6).tolist()} m/s^2",
+             f"tree: {bodies - 1} bodies, {joints} joints, {dof_joints} joint velocities"]
+    for j in range(1, model.njoints):
+        role = ", actuated" if j in set(int(a) for a in mech.act_j) else ""
+        lines.append(f"  {model.names[j]} ({model.joints[j].shortname()}, parent "
+                     f"{model.names[model.parents[j]]}{role})")
+    K = kin.constraint_jacobian(mech, s, q)
+    k0 = 0
+    lines.append(f"closures: {len(mech.closures)}, {rows} rows, rank {shp.rank_K}")
+    for c in mech.closures:
+        part = K[k0:k0 + c.rows]
+        r = int(np.linalg.matrix_rank(part, tol=1e-9 * max(1.0, np.abs(part).max()))) \
+            if part.size else 0
+        lines.append(f"  {c.kind} {c.frame_a} - {c.frame_b}: {c.rows} rows, rank {r}")
+        k0 += c.rows
+    lines += [
+        f"mobility: Gruebler-Kutzbach {dof_joints} - {rows} = {gk}; by rank "
+        f"{dof_joints} - {shp.rank_K} = {shp.N.shape[1]}",
+        f"independent coordinates: {', '.join(mech.actuated) if mech.task is None else ''}"
+        + (f"task {mech.task.frame} ({mech.task.mask})" if mech.task else ""),
+        f"actuators: {len(mech.actuated)} ({', '.join(mech.actuated)})",
+        f"idle modes: {shp.idle.shape[1]}",
+    ]
+    for k in range(shp.idle.shape[1]):
+        from .mechanism.dynamics import _largest_coordinates
+
+        lines.append(f"  {k + 1}: along {_largest_coordinates(mech, shp.idle[:, k])}")
+    if shp.rank_UN:
+        sv = np.linalg.svd(shp.UN, compute_uv=False)
+        lines.append(f"conditioning at home: U N {sv[0] / sv[shp.rank_UN - 1]:.4g} "
+                     f"(2-norm, {shp.rank_UN} of {len(shp.UN)} coordinates independent)")
+    lines.append(f"home: closed to {np.abs(kin.residual(mech, s, q)).max(initial=0):.2g}; "
+                 f"correction from the file's start pose {np.abs(asm.correction).max():.3g}")
+    for note in mech.notes:
+        lines.append(f"note: {note}")
+    return "\n".join(lines)
+
+
+def assemble(args: argparse.Namespace) -> int:
+    """``loopdyn assemble MODEL -o FILE``: close the loops from the file's home or start
+    pose, print the correction per joint, write a mechanism file assembled exactly."""
+    import numpy as np
+
+    from .fileutil import write_together
+    from .mechanism.files import mechanism_json, write_mechanism_file
+    from .mechanism.loading import mechanism_spec, model_kind
+
+    out = Path(args.output)
+    check_output(out, [args.robot, getattr(args, "loops", None)])
+    kind = model_kind(args.robot, getattr(args, "loops", None))
+    if kind not in ("mechanism", "urdf-loops"):
+        raise InputError(args.robot, None, "assemble writes a mechanism file, whose tree is "
+                         "a URDF: give a mechanism file or a URDF with loop closures")
+    asm = _load(args)
+    mech = asm.mech
+    spec = mechanism_spec(args.robot, loops=getattr(args, "loops", None))
+    urdf = _urdf_of(spec, args.robot)
+    model = mech.model
+    for j in range(1, model.njoints):
+        i, n = model.idx_vs[j], model.nvs[j]
+        c = asm.correction[i:i + n]
+        if n and np.abs(c).max() > 0:
+            say(args, f"  {model.names[j]}: {np.round(c, 9).tolist()}")
+    doc = mechanism_json(mech, str(Path(urdf).resolve()), asm.q_home)
+    with write_together():
+        write_mechanism_file(out, doc)
+    say(args, f"wrote {out} (every loop closed to 1e-12; largest correction "
+        f"{np.abs(asm.correction).max():.3g} rad or m)")
+    return 0
+
+
+def _urdf_of(spec, model: str) -> str:
+    """The URDF file a mechanism file or a URDF with loops is built on."""
+    p = Path(str(model))
+    if p.suffix.lower() == ".urdf":
+        return str(p)
+    from .fileutil import read_json
+
+    data = read_json(p)
+    return str((p.parent / data["urdf"]))
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``assemble``."""
+    asm = sub.add_parser("assemble", help="close a mechanism's loops at its home and "
+                         "write a mechanism file assembled exactly")
+    asm.add_argument("robot", metavar="MODEL", help="a mechanism file or a URDF with loop "
+                     "closures")
+    asm.add_argument("-o", "--output", required=True, metavar="FILE.json")
+    add_model_options(asm)
+    asm.add_argument("--quiet", action="store_true", help="no lines on stderr but errors")
+    asm.set_defaults(func=assemble)
