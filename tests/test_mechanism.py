@@ -299,3 +299,30 @@ def test_cli_trajectory_columns_must_match_the_mechanism(tmp_path: Path, capsys)
     none.write_text("t,y\n0,0.3\n0.1,0.31\n")
     assert_refused(capsys, ["inverse", str(model), str(none), "-o", str(out)], out,
                    "none.csv", "missing required column(s) x")
+
+
+def test_power_balance_along_a_trajectory() -> None:
+    """The actuator's work equals the change of kinetic (armature included) and potential
+    energy plus what the dampers took, along a crank motion (trapezoid rule on a fine
+    grid: the agreement is the rule's error, second order)."""
+    spec = fourbar()
+    spec.armature = np.array([0.02, 0.0, 0.01])
+    mech = build(spec)
+    s = kin.Scratch.of(mech)
+    t = np.linspace(0.0, 1.0, 2001)
+    theta = 0.4 + 0.9 * np.sin(2.0 * t) ** 2
+    thd = 0.9 * 2.0 * np.sin(4.0 * t)
+    thdd = 0.9 * 8.0 * np.cos(4.0 * t)
+    q0, _ = kin.assemble(mech, s, u=theta[:1])
+    res = inverse_trajectory(mech, t, theta[:, None], thd[:, None], thdd[:, None], q_start=q0)
+    model, data = mech.model, s.data
+    energy = np.array([pin.computeKineticEnergy(model, data, q, v)
+                       + 0.5 * v @ (mech.armature * v)
+                       + pin.computePotentialEnergy(model, data, q)
+                       for q, v in zip(res.q, res.v)])
+    power_in = res.phi[:, 0] * thd  # the crank's power
+    dissipated = np.sum(mech.damping * res.v**2, axis=1)
+    work = np.trapezoid(power_in - dissipated, t)
+    assert work == pytest.approx(energy[-1] - energy[0], rel=1e-6,
+                                 abs=1e-6 * np.abs(power_in).max())
+    assert np.trapezoid(dissipated, t) > 0.01 * abs(work)  # the dampers mattered
