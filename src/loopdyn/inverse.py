@@ -54,7 +54,8 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     Raises:
         WorkspaceError, JointLimitError, SingularConfigurationError: naming the sample.
     """
-    from .kinematics.jacobians import orientation, scaled_condition, singular_crossing
+    from .kinematics.crossing import orientation, singular_crossing
+    from .kinematics.jacobians import scaled_condition
 
     traj = with_derivatives(traj)
     if method == "recursive":

@@ -40,6 +40,11 @@ def load(robot: str | Path | RobotDescription) -> ParallelRobot:
     Raises:
         InputError: A malformed description or leg URDF (file and element named).
         AssemblyError: ``q_home`` does not close a loop at ``home``.
+        ModelError: The home pose is singular.
     """
+    from .kinematics.jacobians import check_home
+
     desc = robot if isinstance(robot, RobotDescription) else load_description(robot)
-    return ParallelRobot(desc)
+    model = ParallelRobot(desc)
+    check_home(model)
+    return model

@@ -10,10 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..defaults import DEFAULT_MAX_CONDITION  # noqa: F401  (re-exported)
-from ..errors import LoopdynError
+from ..defaults import DEFAULT_MAX_CONDITION
+from ..errors import ModelError
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Mat6, Pose
+from ..spatial import Array, Mat6
 
 
 @dataclass(frozen=True)
@@ -37,9 +37,25 @@ class Jacobians:
 
 def characteristic_length(robot: ParallelRobot) -> float:
     """Mean distance from C_M to the legs' end frames at home [m] (scales conditioning)."""
-    tips = [robot.tip_target(leg, robot.home).translation for leg in robot.legs]
-    c = robot.com_world(robot.home)
-    return float(np.mean([np.linalg.norm(p - c) for p in tips]))
+    return robot.length
+
+
+def check_home(robot: ParallelRobot) -> None:
+    """Refuse a robot whose home pose is singular or near-singular.
+
+    Raises:
+        ModelError: naming T or the leg whose Jacobian is ill conditioned.
+    """
+    try:
+        cond_T, cond_legs = scaled_condition(robot, jacobians(robot, robot.q_home), robot.length)
+    except np.linalg.LinAlgError:
+        cond_T, cond_legs = np.inf, np.zeros(6)
+    worst = max(cond_T, float(cond_legs.max()))
+    if not worst < DEFAULT_MAX_CONDITION:
+        where = "T" if cond_T >= cond_legs.max() else \
+            f"leg {int(np.argmax(cond_legs)) + 1}'s Jacobian"
+        raise ModelError(f"{robot.description.source}: the home pose is singular (condition "
+                         f"number of {where} {worst:.3g}, limit {DEFAULT_MAX_CONDITION:g})")
 
 
 def leg_jacobians(robot: ParallelRobot, theta: Array) -> Array:
@@ -123,37 +139,3 @@ def scaled_condition_T(robot: ParallelRobot, T: Array) -> Array:
     return np.linalg.cond((rows[None, :, None] * T) * cols[None, None, :])
 
 
-
-def orientation(robot: ParallelRobot, theta: Array) -> float:
-    """The sign of det T at leg joints ``theta`` (+1 or -1; 0 when singular). It changes
-    only where T or a leg Jacobian is singular (det T passes through 0, or through
-    infinity where a row of T⁻¹ = rows of J_J⁻¹ does): two samples of opposite signs
-    have a singular configuration between them, however fine or coarse the sampling."""
-    J_inv = np.linalg.inv(leg_jacobians(robot, theta))
-    T_inv = np.array([J_inv[j, leg.k, :] for j, leg in enumerate(robot.legs)])
-    return float(np.sign(np.linalg.det(T_inv)))
-
-
-def singular_crossing(robot: ParallelRobot, t0: float, pose0: Pose, theta0: Array,
-                      t1: float, pose1: Pose, sign0: float, iterations: int = 40) -> float:
-    """The time, between two samples whose :func:`orientation` differ (``sign0`` at the
-    first), where the straight path between their poses (the path the assembly branch
-    is followed along) passes through a singular configuration: found by bisection on
-    the sign, to ``(t1 - t0) / 2**iterations``."""
-    from .ik import interpolate, solve_legs
-
-    lo, hi = 0.0, 1.0
-    pose_lo, theta_lo = pose0, theta0
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        pose = interpolate(pose0, pose1, mid)
-        try:
-            theta = solve_legs(robot, pose, previous=pose_lo, guess=theta_lo, check=False)
-            sign = orientation(robot, theta)
-        except (np.linalg.LinAlgError, LoopdynError):
-            sign = 0.0  # unreachable or exactly singular: the crossing is here or before
-        if sign == sign0:
-            lo, pose_lo, theta_lo = mid, pose, theta
-        else:
-            hi = mid
-    return t0 + 0.5 * (lo + hi) * (t1 - t0)

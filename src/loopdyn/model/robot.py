@@ -53,24 +53,10 @@ class ParallelRobot:
         self.home = desc.home
         self.q_home = np.array([leg.q_home for leg in desc.legs])
         self._check_home()
-        from ..kinematics.jacobians import (
-            DEFAULT_MAX_CONDITION,
-            characteristic_length,
-            jacobians,
-            scaled_condition,
-        )
-
-        self.length = characteristic_length(self)  # [m] scales condition numbers
-        try:
-            cond_T, cond_legs = scaled_condition(self, jacobians(self, self.q_home), self.length)
-        except np.linalg.LinAlgError:
-            cond_T, cond_legs = np.inf, np.zeros(6)
-        worst = max(cond_T, float(cond_legs.max()))
-        if not worst < DEFAULT_MAX_CONDITION:
-            where = "T" if cond_T >= cond_legs.max() else \
-                f"leg {int(np.argmax(cond_legs)) + 1}'s Jacobian"
-            raise ModelError(f"{desc.source}: the home pose is singular (condition number of "
-                             f"{where} {worst:.3g}, limit {DEFAULT_MAX_CONDITION:g})")
+        tips = [self.tip_target(leg, self.home).translation for leg in self.legs]
+        c = self.com_world(self.home)
+        # [m] mean distance from C_M to the legs' end frames at home: scales conditioning
+        self.length = float(np.mean([np.linalg.norm(p - c) for p in tips]))
 
     def _check_home(self) -> None:
         for leg, q in zip(self.legs, self.q_home):

@@ -1,0 +1,69 @@
+"""The package's layers import downward only: no module of loopdyn imports, directly or
+through others, a module that imports it back (imports inside functions count too;
+those under ``if TYPE_CHECKING:`` do not)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parent.parent / "src" / "loopdyn"
+
+
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(SRC.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: Path, name: str) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    skip: set[int] = set()
+    for node in ast.walk(tree):  # what TYPE_CHECKING blocks import is for type checkers
+        if isinstance(node, ast.If) and getattr(node.test, "id", "") == "TYPE_CHECKING":
+            skip |= {id(n) for n in ast.walk(node)}
+    found = set()
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            if mod.startswith("loopdyn"):
+                found.add(mod)
+                found |= {f"{mod}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("loopdyn")}
+    return found
+
+
+def test_no_import_cycle() -> None:
+    modules = {_module_name(p): p for p in SRC.rglob("*.py")}
+    graph = {m: {i for i in _imports(p, m) if i in modules and i != m}
+             for m, p in modules.items()}
+    # a package's __init__ importing its own submodules is the package's interface, not
+    # a layer below importing a layer above
+    for m in graph:
+        graph[m] = {i for i in graph[m] if not i.startswith(m + ".")}
+    cycles = []
+    for start in sorted(graph):
+        stack = [(start, [start])]
+        seen = set()
+        while stack:
+            node, path = stack.pop()
+            for nxt in graph[node]:
+                if nxt == start:
+                    cycles.append(path + [start])
+                elif nxt not in seen:
+                    seen.add(nxt)
+                    stack.append((nxt, path + [nxt]))
+        if cycles:
+            break
+    assert not cycles, "import cycle: " + " -> ".join(cycles[0])
