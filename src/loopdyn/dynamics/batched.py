@@ -358,7 +358,7 @@ def _no_crossing(robot: ParallelRobot, t: Array, R: Array, p: Array, theta: Arra
     Raises:
         SingularConfigurationError: naming the two samples and the time of the crossing.
     """
-    from ..kinematics.jacobians import orientation, singular_crossing
+    from ..kinematics.crossing import orientation, singular_crossing
 
     signs = np.concatenate(([orientation(robot, previous[1])], np.sign(np.linalg.det(T))))
     flips = np.flatnonzero(signs[1:] != signs[:-1])
