@@ -165,36 +165,21 @@ def _value(text: str) -> float:
     return x
 
 
-def finite(text: str) -> float:
-    return _value(text)
+def _checked(test, requirement: str):
+    """An option type: a finite number for which ``test`` holds, else ``requirement``."""
+    def check(text: str) -> float:
+        x = _value(text)
+        if not test(x):
+            raise argparse.ArgumentTypeError(f"{requirement}, got {text}")
+        return x
+    return check
 
 
-def positive(text: str) -> float:
-    x = _value(text)
-    if not x > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
-    return x
-
-
-def nonnegative(text: str) -> float:
-    x = _value(text)
-    if not x >= 0:
-        raise argparse.ArgumentTypeError(f"must not be negative, got {text}")
-    return x
-
-
-def relative_tolerance(text: str) -> float:
-    x = _value(text)
-    if not 0 < x < 1:
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text}")
-    return x
-
-
-def condition_bound(text: str) -> float:
-    x = _value(text)
-    if not x >= 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1 (a condition number), got {text}")
-    return x
+finite = _checked(lambda x: True, "must be finite")
+positive = _checked(lambda x: x > 0, "must be positive")
+nonnegative = _checked(lambda x: x >= 0, "must not be negative")
+relative_tolerance = _checked(lambda x: 0 < x < 1, "must be between 0 and 1")
+condition_bound = _checked(lambda x: x >= 1, "must be at least 1 (a condition number)")
 
 
 def rate(text: str) -> float:

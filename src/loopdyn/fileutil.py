@@ -204,3 +204,17 @@ def read_json(path: str | os.PathLike[str]) -> object:
     except (RecursionError, ValueError) as err:  # nesting too deep, an integer too long
         raise InputError(path, None, f"malformed JSON: {type(err).__name__}: "
                          f"{str(err)[:200]}") from None
+
+
+def read_json_document(path: str | os.PathLike[str], fmt: str) -> dict:
+    """A JSON file that must be an object whose ``format`` is ``fmt``.
+
+    Raises:
+        InputError: as :func:`read_json`; not an object; another format.
+    """
+    data = read_json(path)
+    if not isinstance(data, dict):
+        raise InputError(path, None, "expected a JSON object")
+    if data.get("format") != fmt:
+        raise InputError(path, "format", f"expected '{fmt}', got {data.get('format')!r}")
+    return data

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..fileutil import read_input_text, read_json
+from ..fileutil import read_input_text, read_json_document
 from ..spatial import Pose, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 
@@ -53,11 +53,7 @@ def load_assembly(path: str | Path) -> RobotDescription:
             malformed key, a missing URDF (the file and key are named).
     """
     path = Path(path)
-    data = read_json(path)
-    if not isinstance(data, dict):
-        raise InputError(path, None, "expected a JSON object")
-    if data.get("format") != FORMAT:
-        raise InputError(path, "format", f"expected '{FORMAT}', got {data.get('format')!r}")
+    data = read_json_document(path, FORMAT)
     _require(path, "(top level)", data, {"platform", "home", "legs"})
     plat = data["platform"]
     if not isinstance(plat, dict):

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
-from ..fileutil import read_input_text, read_json, write_atomic
+from ..fileutil import read_input_text, read_json, read_json_document, write_atomic
 from ..spatial import Array
 from .model import CLOSURE_ROWS, Closure, Mechanism, MechanismSpec, Task
 
@@ -60,11 +60,7 @@ def read_mechanism_file(path: str | Path) -> MechanismSpec:
         InputError: The file or a key is malformed (file and key named).
     """
     path = Path(path)
-    data = read_json(path)
-    if not isinstance(data, dict):
-        raise InputError(path, None, "expected a JSON object")
-    if data.get("format") != FORMAT:
-        raise InputError(path, "format", f"expected '{FORMAT}', got {data.get('format')!r}")
+    data = read_json_document(path, FORMAT)
     unknown = sorted(set(data) - KEYS)
     if unknown:
         raise InputError(path, unknown[0], f"unknown key (keys: {', '.join(sorted(KEYS))})")
