@@ -38,9 +38,6 @@ from ..spatial import Array, Pose
 from . import kernels
 
 CHUNK = 4096
-# flat indices of the six diagonal 6×6 blocks of a 36×36 matrix, as (6, 6, 6)
-_DIAGONAL_BLOCKS = (36 * (6 * np.arange(6)[:, None, None] + np.arange(6)[None, :, None])
-                    + 6 * np.arange(6)[:, None, None] + np.arange(6)[None, None, :])
 
 
 def rotations_from_rpy(rpy: Array) -> Array:
@@ -232,7 +229,7 @@ def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
     model, data = b.legs.model, b.legs.data
     q36 = core["theta"].reshape(n, 36)
     blocks = np.empty((n, 6, 6, 6))
-    diagonal = _DIAGONAL_BLOCKS
+    diagonal = kernels.DIAGONAL_BLOCKS
     crba = pin.crba
     for i in range(n):  # the legs' inertia matrices I_J: diagonal blocks of one CRBA
         blocks[i] = crba(model, data, q36[i]).ravel()[diagonal]

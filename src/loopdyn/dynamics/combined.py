@@ -122,7 +122,8 @@ class CombinedDynamics:
         theta = np.empty((6, 6))
         kin = _kinematics_buffers()
         it = kernels.state_follow_y(*a.geometry, a.ks, y, a.com, self._end_R, self._end_p,
-                                    theta_last, R_last, c_last,
+                                    _vec(theta_last, (6, 6), "leg joints"),
+                                    _vec(R_last, (3, 3), "R"), _vec(c_last, (3,), "c"),
                                     self._nan666 if J_inv_last is None else J_inv_last,
                                     1e-9, 8, max_jump, R, p, theta, *kin)
         pose = Pose.trusted(p, R)
@@ -135,15 +136,15 @@ class CombinedDynamics:
     def _legs_dynamics(self, kin: tuple[Array, ...], theta: Array,
                        phi: Array | Callable[[Array, Array], Array]
                        ) -> tuple[Array, Array, Array]:
-        """(φ, τ, M36): the efforts (``phi`` called with the actuated joints and rates if
+        """(φ, τ, I_J): the efforts (``phi`` called with the actuated joints and rates if
         it is a function), the legs' RNEA efforts at zero platform acceleration plus
-        damping, and their CRBA matrix."""
+        damping, and the diagonal blocks (6, 6, 6) of their CRBA matrix."""
         if callable(phi):
             idx = np.arange(6)
             phi = phi(theta[idx, self.ks], kin[3][idx, self.ks])
         tau = self._legs_rnea(kin, theta)
         M36 = pin.crba(self.legs.model, self.legs.data, theta.ravel())
-        return _vec(phi, (6,), "efforts"), tau, M36
+        return _vec(phi, (6,), "efforts"), tau, M36.ravel()[kernels.DIAGONAL_BLOCKS]
 
     def _legs_rnea(self, kin: tuple[Array, ...], theta: Array) -> Array:
         """The legs' joint efforts for the motion in ``kin`` (RNEA) plus damping."""
@@ -156,10 +157,11 @@ class CombinedDynamics:
                    ) -> Array:
         """dy/dt of the simulator's state (see :func:`kernels.state_derivative`)."""
         a = self.arrays
-        phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
+        phi, tau, blocks = self._legs_dynamics(kin, theta, phi)
         dy = np.empty(13)
         w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
-        if not kernels.state_derivative(kin[1], kin[2], tau, M36, pose.R, a.inertia, a.mass,
+        if not kernels.state_derivative(kin[1], kin[2], tau, blocks,
+                                        _vec(pose.R, (3, 3), "R"), a.inertia, a.mass,
                                         a.gravity, y, w_ext, phi, dy):
             raise np.linalg.LinAlgError("singular reduced mass matrix")
         return dy
@@ -190,10 +192,10 @@ class CombinedDynamics:
         """ṫ_M as :meth:`forward`, from kinematics (of :meth:`follow` or :meth:`kinematics`)
         computed at zero platform acceleration: their θ̈_J give the bias c."""
         a = self.arrays
-        phi, tau, M36 = self._legs_dynamics(kin, theta, phi)
+        phi, tau, blocks = self._legs_dynamics(kin, theta, phi)
         tdot = np.empty(6)
         w_ext = self._zero6 if wrench_cm is None else _vec(wrench_cm, (6,), "wrench")
-        if not kernels.state_forward(kin[1], kin[2], tau, M36, _vec(pose.R, (3, 3), "R"),
+        if not kernels.state_forward(kin[1], kin[2], tau, blocks, _vec(pose.R, (3, 3), "R"),
                                      a.inertia, a.mass, a.gravity,
                                      _vec(twist, (6,), "twist"), w_ext, phi, tdot):
             raise np.linalg.LinAlgError("singular reduced mass matrix")

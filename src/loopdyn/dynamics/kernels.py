@@ -14,27 +14,49 @@ at the world origin (Pinocchio's world-frame joint Jacobian, rows swapped). A le
 Jacobian column at C_M (at c) is [ω; v_O + ω × c].
 
 The kernels are compiled on first use and cached next to this file (``cache=True``),
-so a given install compiles them once.
+so a given install compiles them once. That compilation is most of a first run (numba's
+typing and lowering more than LLVM; about 3 ms per statement), so the layout keeps it
+small:
+
+- a command compiles only the entry points it calls (``_COMMAND_KERNELS``), and a robot
+  only the closed-form leg inverse kinematics of its own leg architecture;
+- each kernel is compiled for one set of argument types: C-contiguous, writable float64
+  arrays (the Python callers copy other inputs), int64 indices. Transposed products have
+  their own helpers (``A.T`` is an F-ordered array, another specialisation), and no
+  integer constant selects the branch of a helper (numba specialises on literals);
+- helpers called only from compiled code (``_inner``, names with a leading underscore)
+  get no Python or C wrappers;
+- calls stay shallow: every compiled level optimises and generates again the machine
+  code of all the levels below it;
+- no array expressions, array-to-array assignments, ``min``/``max`` or ``.copy()``: each
+  brings an overload to compile (the broadcast checks of an array assignment alone cost
+  seconds). The explicit loops keep NumPy's order of operations, results are unchanged
+  to the bit.
 """
 
 from __future__ import annotations
 
 import os
 from collections import namedtuple
-from pathlib import Path
 
 import numpy as np
 from numba import get_num_threads, njit
 
-# division by zero gives inf or NaN (caught by the callers' checks), as in NumPy
+# Entry points, called from Python. Division by zero gives inf or NaN (caught by the
+# callers' checks), as in NumPy.
 jit = njit(cache=True, nogil=True, error_model="numpy")
+# Helpers called only from compiled code: without the Python and C wrappers numba
+# otherwise generates for every function (unboxing code for each argument), a first run
+# compiles about a sixth less. Called from Python, such a helper crashes the process.
+_inner = njit(cache=True, nogil=True, error_model="numpy", no_cpython_wrapper=True,
+              no_cfunc_wrapper=True)
 
 Scratch = namedtuple("Scratch", "S W T_inv tR tp v6a v6b v6c")
 
 
-@jit
-def scratch():
-    """Work arrays of :func:`sample_kinematics`, allocated once per call site."""
+@_inner
+def _scratch():
+    """Work arrays of :func:`_sample_kinematics`, allocated once per call site."""
     return Scratch(np.empty((6, 6, 6)), np.empty((6, 12)), np.empty((6, 6)),
                    np.empty((6, 3, 3)), np.empty((6, 3)), np.empty(6), np.empty(6),
                    np.empty(6))
@@ -83,9 +105,12 @@ def inv6(A, out, W):
     return True
 
 
-@jit
-def mm_into(A, B, out):
-    """out = A B for small matrices (loops: BLAS calls cost more than the work here)."""
+# Small products by loops (BLAS calls cost more than the work here), summed over k in
+# increasing order whatever the transposition.
+
+@_inner
+def _mm_into(A, B, out):
+    """out = A B."""
     for i in range(A.shape[0]):
         for j in range(B.shape[1]):
             s = 0.0
@@ -94,9 +119,31 @@ def mm_into(A, B, out):
             out[i, j] = s
 
 
-@jit
-def mv_into(A, x, out):
-    """out = A x for a small matrix."""
+@_inner
+def _mtm_into(A, B, out):
+    """out = Aᵀ B."""
+    for i in range(A.shape[1]):
+        for j in range(B.shape[1]):
+            s = 0.0
+            for k in range(A.shape[0]):
+                s += A[k, i] * B[k, j]
+            out[i, j] = s
+
+
+@_inner
+def _mmt_into(A, B, out):
+    """out = A Bᵀ."""
+    for i in range(A.shape[0]):
+        for j in range(B.shape[0]):
+            s = 0.0
+            for k in range(A.shape[1]):
+                s += A[i, k] * B[j, k]
+            out[i, j] = s
+
+
+@_inner
+def _mv_into(A, x, out):
+    """out = A x."""
     for i in range(A.shape[0]):
         s = 0.0
         for k in range(A.shape[1]):
@@ -104,23 +151,17 @@ def mv_into(A, x, out):
         out[i] = s
 
 
-@jit
-def mm(A, B):
-    """A B, allocated."""
-    out = np.empty((A.shape[0], B.shape[1]))
-    mm_into(A, B, out)
-    return out
+@_inner
+def _mtv_into(A, x, out):
+    """out = Aᵀ x."""
+    for i in range(A.shape[1]):
+        s = 0.0
+        for k in range(A.shape[0]):
+            s += A[k, i] * x[k]
+        out[i] = s
 
 
-@jit
-def mv(A, x):
-    """A x, allocated."""
-    out = np.empty(A.shape[0])
-    mv_into(A, x, out)
-    return out
-
-
-@jit
+@_inner
 def _rot_axis(axis, angle, out):
     """Rotation by ``angle`` about the unit ``axis`` (Rodrigues) into ``out``."""
     x, y, z = axis[0], axis[1], axis[2]
@@ -169,7 +210,8 @@ def _log3(R, out):
     if R[2, 2] > R[i, i]:
         i = 2
     u = np.empty(3)
-    u[i] = np.sqrt(max(0.0, (R[i, i] - cos_a) / d))
+    u2 = (R[i, i] - cos_a) / d
+    u[i] = np.sqrt(u2 if u2 > 0.0 else 0.0)  # noqa: FURB136 (max(0, u2), NaN to 0)
     for j in range(3):
         if j != i:
             u[j] = 0.5 * (R[i, j] + R[j, i]) / (d * u[i])
@@ -253,7 +295,7 @@ def leg_screws(XR, Xp, axis, prism, theta, S, tipR, tipp, tip_R_out, tip_p_out):
                     Rw[a, 2] * tipR[leg, 2, b]
 
 
-@jit
+@_inner
 def _jacobians_at(S, c, J):
     """Leg Jacobians J (6, 6, 6) at the point c from the world screws S: column k of
     leg j is [ω; v_O + ω × c]."""
@@ -268,9 +310,9 @@ def _jacobians_at(S, c, J):
             J[j, 5, k] = S[j, k, 5] + w0 * c[1] - w1 * c[0]
 
 
-@jit
-def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                      J, J_inv, T, theta_d, theta_dd, sc):
+@_inner
+def _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                       J, J_inv, T, theta_d, theta_dd, sc):
     """One sample: J_J at C_M (c), J_J⁻¹, T = (rows k_J of J_J⁻¹)⁻¹, θ̇_J = J_J⁻¹ t_M
     (Eq. 12.17) and θ̈_J = J_J⁻¹ (ṫ_M − J̇_J θ̇_J) (Eq. 12.23).
 
@@ -294,7 +336,7 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
     w0, w1, w2 = tw[0], tw[1], tw[2]
     cd0, cd1, cd2 = tw[3], tw[4], tw[5]
     for j in range(6):
-        mv_into(J_inv[j], tw, theta_d[j])
+        _mv_into(J_inv[j], tw, theta_d[j])
         # drift of leg j
         for a in range(6):
             V[a] = 0.0
@@ -322,11 +364,11 @@ def sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
         rhs[3] = tw_dot[3] - (A[3] + A[1] * c[2] - A[2] * c[1] + w1 * cd2 - w2 * cd1)
         rhs[4] = tw_dot[4] - (A[4] + A[2] * c[0] - A[0] * c[2] + w2 * cd0 - w0 * cd2)
         rhs[5] = tw_dot[5] - (A[5] + A[0] * c[1] - A[1] * c[0] + w0 * cd1 - w1 * cd0)
-        mv_into(J_inv[j], rhs, theta_dd[j])
+        _mv_into(J_inv[j], rhs, theta_dd[j])
     return 0
 
 
-@jit
+@_inner
 def _frobenius_condition(A, A_inv, rows, cols):
     """‖D_r A D_c‖_F ‖D_c⁻¹ A⁻¹ D_r⁻¹‖_F, an upper bound of the scaled 2-norm condition
     number (and at most 6 times it)."""
@@ -379,21 +421,22 @@ def in_threads(task, n: int) -> list:
     return [f.result() for f in futures]
 
 
+
 @jit
 def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
                      bound_T, bound_J, start, stop):
-    """:func:`sample_kinematics` for samples [start, stop) (leading axis), with the
+    """:func:`_sample_kinematics` for samples [start, stop) (leading axis), with the
     Frobenius bounds of the scaled condition numbers of T (n,) and of the legs (n, 6): T
     scaled by rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is
     not kept (:func:`batch_jacobians` gives it). Returns the index of the first singular
     sample, or -1."""
-    sc = scratch()
+    sc = _scratch()
     T_inv = np.empty((6, 6))
     J = np.empty((6, 6, 6))
     for i in range(start, stop):
-        if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
-                             tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
+        if _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
+                              tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
             return i
         for j in range(6):
             for b in range(6):
@@ -406,7 +449,7 @@ def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
 @jit
 def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
     """Leg Jacobians J (n, 6, 6, 6) at C_M (c (n, 3)) for leg joints theta (n, 6, 6)."""
-    sc = scratch()
+    sc = _scratch()
     for i in range(theta.shape[0]):
         leg_screws(XR, Xp, axis, prism, theta[i], sc.S, tipR, tipp, sc.tR, sc.tp)
         _jacobians_at(sc.S, c[i], J[i])
@@ -416,13 +459,24 @@ def batch_jacobians(XR, Xp, axis, prism, tipR, tipp, theta, c, J):
 # --- the platform -----------------------------------------------------------------------
 
 
-@jit
+@_inner
+def _world_inertia(R, inertia, out):
+    """out = R I_c Rᵀ, the platform's inertia at C_M in world axes."""
+    RI = np.empty((3, 3))
+    _mm_into(R, inertia, RI)
+    _mmt_into(RI, R, out)
+
+
+@_inner
 def _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, out):
     """out = [I_c ω̇ + ω × I_c ω; m (c̈ − g)] − w^W + Σ J_J⁻ᵀ τ_J (Eqs. 12.11, 12.18)."""
-    Ic = mm(mm(R, inertia), R.T)
+    Ic = np.empty((3, 3))
+    _world_inertia(R, inertia, Ic)
     w = tw[:3]
-    Iw = mv(Ic, w)
-    Id = mv(Ic, tw_dot[:3])
+    Iw = np.empty(3)
+    Id = np.empty(3)
+    _mv_into(Ic, w, Iw)
+    _mv_into(Ic, tw_dot[:3], Id)
     out[0] = Id[0] + w[1] * Iw[2] - w[2] * Iw[1]
     out[1] = Id[1] + w[2] * Iw[0] - w[0] * Iw[2]
     out[2] = Id[2] + w[0] * Iw[1] - w[1] * Iw[0]
@@ -443,38 +497,63 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
     for i in range(tau.shape[0]):
         _platform_wrench(J_inv[i], tau[i], R[i], inertia, mass, gravity, tw[i], tw_dot[i],
                          w_ext[i], w)
-        mv_into(T[i].T, w, phi[i])
+        _mtv_into(T[i], w, phi[i])
 
 
-@jit
-def forward_solve(J_inv, T, M36, R, inertia, mass, phi_minus_bias, tdot):
+# flat indices of the six diagonal 6×6 blocks I_J of the legs' 36×36 CRBA matrix, as
+# (6, 6, 6): ``M36.ravel()[DIAGONAL_BLOCKS]`` is what the forward kernels take
+DIAGONAL_BLOCKS = (36 * (6 * np.arange(6)[:, None, None] + np.arange(6)[None, :, None])
+                   + 6 * np.arange(6)[:, None, None] + np.arange(6)[None, None, :])
+
+
+@_inner
+def _forward_solve(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
     """ṫ_M = T M⁻¹ (φ − c), M = Tᵀ M_M T + Σ L_Jᵀ I_J L_J (Eq. 12.27a), L_J = J_J⁻¹ T,
-    I_J the diagonal 6×6 blocks of the combined CRBA matrix M36 (36, 36), or I_J = M36[J]
-    for a stack of blocks (6, 6, 6). Returns False if M is singular."""
-    Ic = mm(mm(R, inertia), R.T)
+    I_J = blocks[J] (6, 6, 6) the diagonal blocks of the legs' CRBA matrix. Returns
+    False if M is singular."""
+    Ic = np.empty((3, 3))
+    _world_inertia(R, inertia, Ic)
     MM = np.zeros((6, 6))
     for a in range(3):
         for b in range(3):
             MM[a, b] = Ic[a, b]
         MM[3 + a, 3 + a] = mass
-    M = mm(mm(T.T, MM), T)
+    TMM = np.empty((6, 6))
+    M = np.empty((6, 6))
+    _mtm_into(T, MM, TMM)
+    _mm_into(TMM, T, M)
     L = np.empty((6, 6))
     IL = np.empty((6, 6))
     LIL = np.empty((6, 6))
     for j in range(6):
-        mm_into(J_inv[j], T, L)
-        if M36.ndim == 3:
-            mm_into(M36[j], L, IL)
-        else:
-            mm_into(M36[6 * j:6 * j + 6, 6 * j:6 * j + 6], L, IL)
-        mm_into(L.T, IL, LIL)
-        M += LIL
-    Ms = 0.5 * (M + M.T)
+        _mm_into(J_inv[j], T, L)
+        _mm_into(blocks[j], L, IL)
+        _mtm_into(L, IL, LIL)
+        for a in range(6):
+            for b in range(6):
+                M[a, b] += LIL[a, b]
+    Ms = np.empty((6, 6))
+    for a in range(6):
+        for b in range(6):
+            Ms[a, b] = 0.5 * (M[a, b] + M[b, a])
     Mi = np.empty((6, 6))
     if not inv6(Ms, Mi, np.empty((6, 12))):
         return False
-    mv_into(T, mv(Mi, phi_minus_bias), tdot)
+    x = np.empty(6)
+    _mv_into(Mi, phi_minus_bias, x)
+    _mv_into(T, x, tdot)
     return True
+
+
+@jit
+def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
+    """:func:`_forward_solve` for n states, I_J stacked in blocks (n, 6, 6, 6). Returns the
+    index of the first state with a singular M, or -1."""
+    for i in range(T.shape[0]):
+        if not _forward_solve(J_inv[i], T[i], blocks[i], R[i], inertia, mass,
+                              phi_minus_bias[i], tdot[i]):
+            return i
+    return -1
 
 
 
@@ -546,116 +625,192 @@ def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
 UPS, RUS, SRU = 0, 1, 2
 
 
-@jit
-def _rot_xyz(kind, a, out):
-    """Rotation by ``a`` about x (0), y (1) or z (2)."""
+# one helper per axis: an axis passed as a constant would be compiled once per value
+@_inner
+def _rot_x(a, out):
+    """Rotation by ``a`` about x."""
     c, s = np.cos(a), np.sin(a)
     for i in range(3):
         for j in range(3):
             out[i, j] = 0.0
-    if kind == 0:
-        out[0, 0] = 1.0
-        out[1, 1], out[1, 2], out[2, 1], out[2, 2] = c, -s, s, c
-    elif kind == 1:
-        out[1, 1] = 1.0
-        out[0, 0], out[0, 2], out[2, 0], out[2, 2] = c, s, -s, c
-    else:
-        out[2, 2] = 1.0
-        out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -s, s, c
+    out[0, 0] = 1.0
+    out[1, 1], out[1, 2], out[2, 1], out[2, 2] = c, -s, s, c
 
 
-@jit
+@_inner
+def _rot_y(a, out):
+    """Rotation by ``a`` about y."""
+    c, s = np.cos(a), np.sin(a)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = 0.0
+    out[1, 1] = 1.0
+    out[0, 0], out[0, 2], out[2, 0], out[2, 2] = c, s, -s, c
+
+
+@_inner
+def _rot_z(a, out):
+    """Rotation by ``a`` about z."""
+    c, s = np.cos(a), np.sin(a)
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = 0.0
+    out[2, 2] = 1.0
+    out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -s, s, c
+
+
+@_inner
 def _near(angle, ref):
     """``angle`` shifted by a multiple of 2π to lie within π of ``ref``."""
     x = angle - ref
     return ref + np.arctan2(np.sin(x), np.cos(x))
 
 
-@jit
+@_inner
 def _clip1(x):
-    return min(1.0, max(-1.0, x))
+    """``x`` clipped to [-1, 1] as min(1, max(-1, x)) does (NaN gives -1)."""
+    y = x if x > -1.0 else -1.0  # noqa: FURB136
+    return y if y < 1.0 else 1.0  # noqa: FURB136
 
 
-@jit
-def _last_three(B, W, out):
-    """(q4, q5, q6) with Bᵀ W = Rx(q4) Ry(q5) Rz(q6), |q5| < π/2, into out[3:6]."""
-    Wr = mm(B.T, W)
+@_inner
+def _last_three(B, W, Wr, out):
+    """(q4, q5, q6) with Bᵀ W = Rx(q4) Ry(q5) Rz(q6), |q5| < π/2, into out[3:6]; Wr a
+    (3, 3) scratch."""
+    _mtm_into(B, W, Wr)
     out[4] = np.arcsin(_clip1(Wr[0, 2]))
     out[3] = np.arctan2(-Wr[1, 2], Wr[2, 2])
     out[5] = np.arctan2(-Wr[0, 1], Wr[0, 0])
 
 
+@_inner
+def _leg_target(R, p, R0T, A, ER, Ep, R6, W, d):
+    """The leg's last joint frame in its first joint's frame, rotation W and position d,
+    for the platform pose (R, p): that frame is at (R ER, p + R Ep) in the world, the
+    first joint at (R0, A). R6 (3, 3) a scratch."""
+    _mm_into(R, ER, R6)
+    _mm_into(R0T, R6, W)
+    e = np.empty(3)
+    _mv_into(R, Ep, e)
+    for a in range(3):
+        e[a] = p[a] + e[a] - A[a]
+    for a in range(3):
+        d[a] = R0T[a, 0] * e[0] + R0T[a, 1] * e[1] + R0T[a, 2] * e[2]
+
+
+# The closed forms of one leg for the platform poses R (n, 3, 3), p (n, 3) of samples
+# [start, stop): joint values into out (n, 6), ok (n,) False where the leg cannot reach.
+# One kernel per architecture (a robot compiles only its own), all with the arguments of
+# :func:`closed_form_leg` after the code.
+
 @jit
-def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, start,
+def closed_form_ups(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
                     stop):
-    """Joint values out (n, 6) of one recognised leg for the platform poses R (n, 3, 3),
-    p (n, 3) of samples [start, stop): the last joint's frame is at (R ER, p + R Ep), the
-    leg's first joint at (R0, A) in the world; ok (n,) False where the leg cannot reach.
-    ``params`` holds (h, l) for RUS and (l1, l2) for SRU; ``Ru`` the RUS
-    crank-to-universal rotation."""
-    Ra = np.empty((3, 3))
-    Rb = np.empty((3, 3))
+    """UPS leg: universal (x, y), prismatic, spherical (x, y, z)."""
+    m = np.empty((6, 3, 3))
+    R6, W, Ra, Rb, B, Wr = m[0], m[1], m[2], m[3], m[4], m[5]
     d = np.empty(3)
     for i in range(start, stop):
-        R6 = mm(R[i], ER)
-        p6 = p[i] + mv(R[i], Ep)
-        W = mm(R0.T, R6)
-        for a in range(3):
-            d[a] = R0[0, a] * (p6[0] - A[0]) + R0[1, a] * (p6[1] - A[1]) + \
-                R0[2, a] * (p6[2] - A[2])
+        _leg_target(R[i], p[i], R0T, A, ER, Ep, R6, W, d)
         q = out[i]
-        if code == UPS:
-            q3 = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
-            ok[i] = q3 > 0.0
-            s = q3 if q3 > 0.0 else 1.0
-            q[1] = np.arcsin(_clip1(d[0] / s))
-            q[0] = np.arctan2(-d[1] / s, d[2] / s)
-            q[2] = q3
-            _rot_xyz(0, q[0], Ra)
-            _rot_xyz(1, q[1], Rb)
-            _last_three(mm(Ra, Rb), W, q)
-        elif code == RUS:
-            h, rod = params[0], params[1]
-            rho = np.hypot(d[0], d[1])
-            cc = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + h * h - rod * rod) / (2.0 * h)
-            ratio = cc / (rho if rho > 0.0 else 1.0)
-            ok[i] = abs(ratio) <= 1.0
-            q1 = np.arctan2(d[1], d[0]) + branch * np.arccos(_clip1(ratio))
-            q1 = _near(q1, q_home[0])
-            _rot_xyz(2, q1, Ra)
-            Rc = mm(Ra, Ru)
-            e0, e1, e2 = d[0] - h * np.cos(q1), d[1] - h * np.sin(q1), d[2]
-            w0 = (Rc[0, 0] * e0 + Rc[1, 0] * e1 + Rc[2, 0] * e2) / rod
-            w1 = (Rc[0, 1] * e0 + Rc[1, 1] * e1 + Rc[2, 1] * e2) / rod
-            w2 = (Rc[0, 2] * e0 + Rc[1, 2] * e1 + Rc[2, 2] * e2) / rod
-            q[0] = q1
-            q[2] = np.arcsin(_clip1(w0))
-            q[1] = np.arctan2(-w1, w2)
-            _rot_xyz(0, q[1], Ra)
-            _rot_xyz(1, q[2], Rb)
-            _last_three(mm(mm(Rc, Ra), Rb), W, q)
-        else:
-            l1, l2 = params[0], params[1]
-            cos4 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-            good = abs(cos4) <= 1.0
-            q4 = np.sign(q_home[3]) * np.arccos(_clip1(cos4))
-            vy, vz = -l2 * np.sin(q4), l1 + l2 * np.cos(q4)
-            w0 = W[0, 0] * d[0] + W[1, 0] * d[1] + W[2, 0] * d[2]
-            w1 = W[0, 1] * d[0] + W[1, 1] * d[1] + W[2, 1] * d[2]
-            w2 = W[0, 2] * d[0] + W[1, 2] * d[1] + W[2, 2] * d[2]
-            ratio = w1 / np.hypot(vy, vz)
-            ok[i] = good and abs(ratio) <= 1.0
-            alpha = np.arctan2(vz, vy) + branch * np.arccos(_clip1(ratio))
-            alpha = _near(alpha, q_home[3] + q_home[4])
-            zp = -np.sin(alpha) * vy + np.cos(alpha) * vz
-            q6 = np.arctan2(-w0 / zp, w2 / zp)
-            _rot_xyz(1, -q6, Ra)
-            _rot_xyz(0, -alpha, Rb)
-            Rs = mm(mm(W, Ra), Rb)
-            q[1] = np.arcsin(_clip1(Rs[0, 2]))
-            q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
-            q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
-            q[3], q[4], q[5] = q4, alpha - q4, q6
+        q3 = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        ok[i] = q3 > 0.0
+        s = q3 if q3 > 0.0 else 1.0
+        q[1] = np.arcsin(_clip1(d[0] / s))
+        q[0] = np.arctan2(-d[1] / s, d[2] / s)
+        q[2] = q3
+        _rot_x(q[0], Ra)
+        _rot_y(q[1], Rb)
+        _mm_into(Ra, Rb, B)
+        _last_three(B, W, Wr, q)
+
+
+@jit
+def closed_form_rus(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
+                    stop):
+    """RUS leg: revolute crank (z) of length h = params[0], rod of length l = params[1]
+    from the crank's universal joint (rotated by ``Ru`` from the crank) to a spherical
+    joint."""
+    m = np.empty((8, 3, 3))
+    R6, W, Ra, Rb, Rc, Rt, B, Wr = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]
+    d = np.empty(3)
+    h, rod = params[0], params[1]
+    for i in range(start, stop):
+        _leg_target(R[i], p[i], R0T, A, ER, Ep, R6, W, d)
+        q = out[i]
+        rho = np.hypot(d[0], d[1])
+        cc = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + h * h - rod * rod) / (2.0 * h)
+        ratio = cc / (rho if rho > 0.0 else 1.0)
+        ok[i] = abs(ratio) <= 1.0
+        q1 = np.arctan2(d[1], d[0]) + branch * np.arccos(_clip1(ratio))
+        q1 = _near(q1, q_home[0])
+        _rot_z(q1, Ra)
+        _mm_into(Ra, Ru, Rc)
+        e0, e1, e2 = d[0] - h * np.cos(q1), d[1] - h * np.sin(q1), d[2]
+        w0 = (Rc[0, 0] * e0 + Rc[1, 0] * e1 + Rc[2, 0] * e2) / rod
+        w1 = (Rc[0, 1] * e0 + Rc[1, 1] * e1 + Rc[2, 1] * e2) / rod
+        w2 = (Rc[0, 2] * e0 + Rc[1, 2] * e1 + Rc[2, 2] * e2) / rod
+        q[0] = q1
+        q[2] = np.arcsin(_clip1(w0))
+        q[1] = np.arctan2(-w1, w2)
+        _rot_x(q[1], Ra)
+        _rot_y(q[2], Rb)
+        _mm_into(Rc, Ra, Rt)
+        _mm_into(Rt, Rb, B)
+        _last_three(B, W, Wr, q)
+
+
+@jit
+def closed_form_sru(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
+                    stop):
+    """SRU leg: spherical (x, y, z), upper link l1 = params[0], revolute knee, lower link
+    l2 = params[1], universal joint."""
+    m = np.empty((6, 3, 3))
+    R6, W, Ra, Rb, Rt, Rs = m[0], m[1], m[2], m[3], m[4], m[5]
+    d = np.empty(3)
+    l1, l2 = params[0], params[1]
+    for i in range(start, stop):
+        _leg_target(R[i], p[i], R0T, A, ER, Ep, R6, W, d)
+        q = out[i]
+        cos4 = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        good = abs(cos4) <= 1.0
+        q4 = np.sign(q_home[3]) * np.arccos(_clip1(cos4))
+        vy, vz = -l2 * np.sin(q4), l1 + l2 * np.cos(q4)
+        w0 = W[0, 0] * d[0] + W[1, 0] * d[1] + W[2, 0] * d[2]
+        w1 = W[0, 1] * d[0] + W[1, 1] * d[1] + W[2, 1] * d[2]
+        w2 = W[0, 2] * d[0] + W[1, 2] * d[1] + W[2, 2] * d[2]
+        ratio = w1 / np.hypot(vy, vz)
+        ok[i] = good and abs(ratio) <= 1.0
+        alpha = np.arctan2(vz, vy) + branch * np.arccos(_clip1(ratio))
+        alpha = _near(alpha, q_home[3] + q_home[4])
+        zp = -np.sin(alpha) * vy + np.cos(alpha) * vz
+        q6 = np.arctan2(-w0 / zp, w2 / zp)
+        _rot_y(-q6, Ra)
+        _rot_x(-alpha, Rb)
+        _mm_into(W, Ra, Rt)
+        _mm_into(Rt, Rb, Rs)
+        q[1] = np.arcsin(_clip1(Rs[0, 2]))
+        q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
+        q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
+        q[3], q[4], q[5] = q4, alpha - q4, q6
+
+
+_CLOSED_FORMS = {UPS: closed_form_ups, RUS: closed_form_rus, SRU: closed_form_sru}
+
+
+def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, start,
+                    stop) -> None:
+    """Joint values out (n, 6) of one recognised leg (``code`` UPS, RUS or SRU) for the
+    platform poses R (n, 3, 3), p (n, 3) of samples [start, stop): the last joint's frame
+    is at (R ER, p + R Ep), the leg's first joint at (R0, A) in the world; ok (n,) False
+    where the leg cannot reach. ``params`` holds (h, l) for RUS and (l1, l2) for SRU;
+    ``Ru`` the RUS crank-to-universal rotation. R, p, out and ok must be C-contiguous;
+    the leg's own arrays are copied to the kernels' one array type here."""
+    c = np.ascontiguousarray
+    _CLOSED_FORMS[code](c(params, dtype=float), c(Ru, dtype=float), float(branch),
+                        c(q_home, dtype=float), c(np.transpose(R0), dtype=float),
+                        c(A, dtype=float), c(ER, dtype=float), c(Ep, dtype=float), R, p,
+                        out, ok, start, stop)
 
 
 
@@ -665,9 +820,9 @@ def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, 
 @jit
 def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J, J_inv, T, theta_d, theta_dd):
-    """:func:`sample_kinematics` for one state, its work arrays allocated here."""
-    return sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                             J, J_inv, T, theta_d, theta_dd, scratch())
+    """:func:`_sample_kinematics` for one state, its work arrays allocated here."""
+    return _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                              J, J_inv, T, theta_d, theta_dd, _scratch())
 
 
 @jit
@@ -675,35 +830,34 @@ def state_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext):
     """φ = Tᵀ w for one state (w of :func:`_platform_wrench`)."""
     w = np.empty(6)
     _platform_wrench(J_inv, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, w)
-    return mv(T.T, w)
+    phi = np.empty(6)
+    _mtv_into(T, w, phi)
+    return phi
 
 
-@jit
-def state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi, tdot):
-    """ṫ_M under efforts φ for one state: c = Tᵀ w at ṫ_M = 0 from the RNEA efforts
-    ``tau_bias`` of the legs at zero platform acceleration, then
-    :func:`forward_solve`. Returns False if M is singular."""
+@_inner
+def _minus_bias(J_inv, T, tau_bias, R, inertia, mass, gravity, tw, w_ext, phi, out):
+    """out = φ − c, c = Tᵀ w at ṫ_M = 0 from the RNEA efforts ``tau_bias`` of the legs at
+    zero platform acceleration (w of :func:`_platform_wrench`)."""
     zero = np.zeros(6)
     w = np.empty(6)
     _platform_wrench(J_inv, tau_bias, R, inertia, mass, gravity, tw, zero, w_ext, w)
-    rhs = np.empty(6)
     for a in range(6):
         s = phi[a]
         for b in range(6):
             s -= T[b, a] * w[b]
-        rhs[a] = s
-    return forward_solve(J_inv, T, M36, R, inertia, mass, rhs, tdot)
+        out[a] = s
 
 
 @jit
-def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
-    """:func:`forward_solve` for n states, I_J stacked in blocks (n, 6, 6, 6). Returns the
-    index of the first state with a singular M, or -1."""
-    for i in range(T.shape[0]):
-        if not forward_solve(J_inv[i], T[i], blocks[i], R[i], inertia, mass,
-                             phi_minus_bias[i], tdot[i]):
-            return i
-    return -1
+def state_forward(J_inv, T, tau_bias, blocks, R, inertia, mass, gravity, tw, w_ext, phi,
+                  tdot):
+    """ṫ_M under efforts φ for one state into tdot: :func:`_forward_solve` for
+    :func:`_minus_bias`; I_J the diagonal blocks (6, 6, 6) of the legs' CRBA matrix.
+    Returns False if M is singular."""
+    rhs = np.empty(6)
+    _minus_bias(J_inv, T, tau_bias, R, inertia, mass, gravity, tw, w_ext, phi, rhs)
+    return _forward_solve(J_inv, T, blocks, R, inertia, mass, rhs, tdot)
 
 
 @jit
@@ -711,7 +865,7 @@ def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
     """Largest loop-closure residual over n states: for each leg the norm of (rotation
     vector of target_R tip_Rᵀ, target_p − tip_p) [rad, m], legs' tips from theta
     (n, 6, 6), targets (n, 6, 3, 3), (n, 6, 3)."""
-    sc = scratch()
+    sc = _scratch()
     dR = np.empty((3, 3))
     rv = np.empty(3)
     worst = 0.0
@@ -732,25 +886,39 @@ def batch_closure(XR, Xp, axis, prism, tipR, tipp, theta, target_R, target_p):
     return worst if np.isfinite(worst) else np.inf
 
 
-@jit
-def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last, R_last,
-               c_last, J_inv_last, tol, max_iter, max_jump, out):
-    """Leg joints out (6, 6) at the platform pose (R, p), following the branch from the
+# The simulator and the control loops follow the legs from state to state; each compiled
+# level re-optimises all the code below it, so this is one function, not two.
+@_inner
+def _follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
+            R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
+            J_inv, T, theta_d, theta_dd):
+    """Leg joints theta (6, 6) at the platform pose (R, p), following the branch from the
     last solution: first-order prediction θ + J_J⁻¹ [log(R R_lastᵀ); c − c_last] (no
-    prediction when ``J_inv_last`` holds NaN), then :func:`newton_legs`. Returns the
-    iterations; -1 if Newton fails, -2 if a joint moved by more than ``max_jump`` from
-    the last solution (the caller then falls back to a careful solve)."""
+    prediction when ``J_inv_last`` holds NaN), then :func:`newton_legs`; then
+    :func:`_sample_kinematics` at the twist ``tw`` and twist rate ``tw_dot``. Returns
+    the Newton iterations; -1 if Newton fails, -2 if a joint moved by more than
+    ``max_jump`` from the last solution (the caller then falls back to a careful solve;
+    nothing else computed), -3 if the configuration is singular."""
     target_R = np.empty((6, 3, 3))
     target_p = np.empty((6, 3))
     for j in range(6):
-        target_R[j] = mm(R, end_R[j])
-        target_p[j] = p + mv(R, end_p[j])
-    guess = theta_last.copy()
+        _mm_into(R, end_R[j], target_R[j])
+        _mv_into(R, end_p[j], target_p[j])
+        for a in range(3):
+            target_p[j, a] = p[a] + target_p[j, a]
+    guess = np.empty((6, 6))
+    for j in range(6):
+        for a in range(6):
+            guess[j, a] = theta_last[j, a]
+    c = np.empty(3)
+    _mv_into(R, com, c)
+    for a in range(3):
+        c[a] = p[a] + c[a]  # C_M
     if np.isfinite(J_inv_last[0, 0, 0]):
-        dR = mm(R, R_last.T)
+        dR = np.empty((3, 3))
+        _mmt_into(R, R_last, dR)
         dxi = np.empty(6)
         _log3(dR, dxi[:3])
-        c = p + mv(R, com)
         for a in range(3):
             dxi[3 + a] = c[a] - c_last[a]
         for j in range(6):
@@ -760,13 +928,16 @@ def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_l
                     s += J_inv_last[j, a, b] * dxi[b]
                 guess[j, a] += s
     it = newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
-                     max_iter, out)
+                     max_iter, theta)
     if it < 0:
         return -1
     for j in range(6):
         for a in range(6):
-            if not abs(out[j, a] - theta_last[j, a]) <= max_jump:
+            if not abs(theta[j, a] - theta_last[j, a]) <= max_jump:
                 return -2
+    if _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot, J,
+                          J_inv, T, theta_d, theta_dd, _scratch()):
+        return -3
     return it
 
 
@@ -774,25 +945,17 @@ def state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_l
 def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
                  R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
                  J_inv, T, theta_d, theta_dd):
-    """:func:`state_legs` then :func:`sample_kinematics` at the twist ``tw`` and twist
-    rate ``tw_dot``, in one call. Returns the Newton iterations, or -1 / -2 as
-    :func:`state_legs` (nothing else computed), or -3 if the configuration is singular."""
-    it = state_legs(XR, Xp, axis, prism, tipR, tipp, R, p, com, end_R, end_p, theta_last,
-                    R_last, c_last, J_inv_last, tol, max_iter, max_jump, theta)
-    if it < 0:
-        return it
-    c = p + mv(R, com)
-    if sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot, J,
-                         J_inv, T, theta_d, theta_dd, scratch()):
-        return -3
-    return it
+    """:func:`_follow` (for control loops)."""
+    return _follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
+                   R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
+                   J_inv, T, theta_d, theta_dd)
 
 
 @jit
 def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
                    R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
                    T, theta_d, theta_dd):
-    """:func:`state_follow` from the simulator's state y = (c_M, quaternion (x, y, z, w),
+    """:func:`_follow` from the simulator's state y = (c_M, quaternion (x, y, z, w),
     t_M): the platform pose is written to R, p first (whatever the outcome)."""
     x, yq, z, w = y[3], y[4], y[5], y[6]
     s = 1.0 / np.sqrt(x * x + yq * yq + z * z + w * w)
@@ -806,22 +969,24 @@ def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, th
     R[2, 0] = 2 * (x * z - yq * w)
     R[2, 1] = 2 * (yq * z + x * w)
     R[2, 2] = 1 - 2 * (x * x + yq * yq)
-    r = mv(R, com)
+    r = np.empty(3)
+    _mv_into(R, com, r)
     for a in range(3):
         p[a] = y[a] - r[a]
-    return state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p,
-                        theta_last, R_last, c_last, J_inv_last, tol, max_iter, max_jump,
-                        y[7:13], np.zeros(6), theta, J, J_inv, T, theta_d, theta_dd)
+    return _follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p,
+                   theta_last, R_last, c_last, J_inv_last, tol, max_iter, max_jump,
+                   y[7:13], np.zeros(6), theta, J, J_inv, T, theta_d, theta_dd)
 
 
 @jit
-def state_derivative(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, y, w_ext, phi, dy):
+def state_derivative(J_inv, T, tau_bias, blocks, R, inertia, mass, gravity, y, w_ext, phi,
+                     dy):
     """dy/dt of the simulator's state y = (c_M, quaternion, t_M): ċ_M, the quaternion
-    rate ½ [q_w ω + ω × q_v; −ω·q_v] (ω in world axes) and ṫ_M of
-    :func:`state_forward`. Returns False if M is singular."""
-    tw = y[7:13]
-    if not state_forward(J_inv, T, tau_bias, M36, R, inertia, mass, gravity, tw, w_ext, phi,
-                         dy[7:13]):
+    rate ½ [q_w ω + ω × q_v; −ω·q_v] (ω in world axes) and ṫ_M of :func:`state_forward`.
+    Returns False if M is singular."""
+    rhs = np.empty(6)
+    _minus_bias(J_inv, T, tau_bias, R, inertia, mass, gravity, y[7:13], w_ext, phi, rhs)
+    if not _forward_solve(J_inv, T, blocks, R, inertia, mass, rhs, dy[7:13]):
         return False
     w0, w1, w2 = y[7], y[8], y[9]
     qx, qy, qz, qw = y[3], y[4], y[5], y[6]
@@ -842,7 +1007,8 @@ def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
     for j in range(6):
         for b in range(6):
             T_inv[j, b] = J_inv[j, ks[j], b]
-        worst = max(worst, _frobenius_condition(J[j], J_inv[j], rows_J, cols_J[j]))
+        f = _frobenius_condition(J[j], J_inv[j], rows_J, cols_J[j])
+        worst = f if f > worst else worst  # noqa: FURB136 (max(worst, f))
     return _frobenius_condition(T, T_inv, rows_T, cols_T), worst
 
 
@@ -869,10 +1035,11 @@ class LegArrays:
                 self.prism[j, k] = "Prismatic" in joint.shortname()
             self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
         self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
-        self.inertia = np.array(robot.inertia, dtype=float)
+        # one array type for the kernels: C-contiguous float64
+        self.inertia = np.ascontiguousarray(robot.inertia, dtype=float)
         self.mass = float(robot.mass)
-        self.gravity = np.array(robot.gravity, dtype=float)
-        self.com = np.array(robot.com, dtype=float)
+        self.gravity = np.ascontiguousarray(robot.gravity, dtype=float)
+        self.com = np.ascontiguousarray(robot.com, dtype=float)
         self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
         # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
         length = robot.length
@@ -884,10 +1051,26 @@ class LegArrays:
         self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
 
 
+# The entry points each command calls on every run (the closed forms depend on the
+# robot's legs, the rarer kernels on the path taken: a second or less each).
+_COMMAND_KERNELS = {
+    "inverse": (batch_kinematics, batch_efforts),
+    "simulate": (state_follow_y, state_derivative, batch_closure, batch_kinematics,
+                 batch_efforts, batch_forward),
+}
+
+
 def cache_missing(command: str = "inverse") -> bool:
-    """True when the main kernels have not been compiled and cached yet on this install
-    (their first use then compiles them: some 10 s, once)."""
+    """True when a kernel that ``command`` ("inverse" or "simulate") compiles on every
+    run is not in the cache yet for this source and this machine (its first use then
+    compiles it, a few seconds once)."""
     try:
-        return not Path(batch_kinematics._cache._cache_file._index_path).exists()
-    except AttributeError:  # numba internals changed: say nothing
+        for kernel in _COMMAND_KERNELS[command]:
+            cache = kernel._cache
+            # an index entry for this code and this CPU (the signature aside)
+            want = cache._index_key(None, kernel.targetctx.codegen())[1:]
+            if not any(key[1:] == want for key in cache._cache_file._load_index()):
+                return True
+        return False
+    except Exception:  # noqa: BLE001 (numba internals changed, unreadable index: say nothing)
         return False
