@@ -6,9 +6,17 @@ whole tree, gravity included). Projected on the admissible motions the closure f
 vanish (K T = 0), and the actuator efforts φ solve Tᵀ S φ = Tᵀ τ: one actuator per
 degree of freedom, a square system; more actuators (redundant actuation), the efforts
 of least norm (weighted if asked); fewer, an error naming the motion no actuator
-drives. Idle modes (motions neither the actuators nor the task fix) are held at rest:
-the generalized force they would need is reported as ``idle_force`` (zero for a
-massless mode, such as the spin of a massless rod between two ball joints).
+drives.
+
+Idle modes (motions in ker K that neither the actuators nor the task fix, such as the
+spin of a rod between two ball joints) are passive: no generalized force acts on them,
+so they move by their own dynamics, (N_iᵀ M N_i) ζ̇ = -N_iᵀ τ₀ (N_i their basis, τ₀ the
+forces of the motion without idle acceleration); along a trajectory they start at rest
+and their rates are carried from sample to sample (explicit Euler on the samples, the
+positions by the closure solve's prediction). A massless idle mode (lighter than
+``MASSLESS`` times the heaviest diagonal entry of the mass matrix) takes no
+acceleration: it is held at its rate, at rest from the start. ``idle_force`` is what is left on the idle modes
+(zero, up to massless directions an actuator or the motion would push).
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ from .kinematics import (
 from .model import Mechanism
 
 MAX_JUMP = 0.5  # [rad or m] the largest change of a tree coordinate between two samples
+MASSLESS = 1e-6  # an idle mode lighter than this, relative to the tree's heaviest, is held
 
 
 @dataclass(frozen=True)
@@ -94,9 +103,11 @@ def _largest_coordinates(mech: Mechanism, motion: Array) -> str:
 
 
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
-                   weights: Array | None = None) -> SampleEfforts:
+                   weights: Array | None = None, idle_rates: Array | None = None
+                   ) -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
-    accelerations ü.
+    accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
+    modes; zero by default) is the idle modes' motion at this instant.
 
     Raises:
         LoopdynError: The coordinates or the actuators do not determine the motion here.
@@ -105,11 +116,25 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     if shp.rank_UN < shp.UN.shape[0]:
         raise LoopdynError("singular configuration: the independent coordinates fix only "
                            f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here")
+    Ni = shp.idle
     v = shp.T @ np.asarray(udot, dtype=float)
+    if idle_rates is not None and Ni.shape[1]:
+        v = v + Ni @ (Ni.T @ idle_rates)
     vdot = closure_accelerations(mech, s, q, v, uddot, shp)
-    tau = pin.rnea(mech.model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+    model = mech.model
+    tau = pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+    if Ni.shape[1]:  # the idle modes' own dynamics: no force on them
+        M = pin.crba(model, s.data, q)
+        M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
+        # the idle modes' inertia; directions lighter than MASSLESS × the heaviest
+        # diagonal entry of M count as massless and take no acceleration
+        lam, E = np.linalg.eigh(Ni.T @ M @ Ni)
+        keep = lam > MASSLESS * max(float(np.diag(M).max()), 1e-300)
+        zeta_dot = -E[:, keep] @ ((E[:, keep].T @ (Ni.T @ tau)) / lam[keep])
+        vdot = vdot + Ni @ zeta_dot
+        tau = tau + M @ (Ni @ zeta_dot)
     phi, redundant = actuator_efforts(mech, shp, tau, weights)
-    idle_force = shp.idle.T @ (tau - mech.S @ phi)
+    idle_force = Ni.T @ (tau - mech.S @ phi)
     return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant)
 
 
@@ -146,7 +171,7 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     phi = np.empty((n, mech.S.shape[1]))
     Q = np.empty((n, model.nq))
     V = np.empty((n, model.nv))
-    idle = []
+    idle_left = []
     redundant = False
     q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
     for i in range(n):
@@ -162,8 +187,10 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
                                   f"{np.abs(step).max():.3g} from the previous sample: the "
                                   "assembly branch is lost (sample more finely)", index=i,
                                   source=source)
+        idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
         try:
-            res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights)
+            res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
+                                 idle_rates=idle)
         except LoopdynError as err:
             raise SingularConfigurationError(float(t[i]), str(err), index=i,
                                              source=source) from None
@@ -171,10 +198,10 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
             raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
                                   source=source)
         phi[i], Q[i], V[i] = res.phi, q, res.v
-        idle.append(res.idle_force)
+        idle_left.append(res.idle_force)
         redundant = res.redundant
-        q_prev, v_prev, t_prev = q, res.v, t[i]
-    width = max((len(f) for f in idle), default=0)
-    idle_arr = np.array([np.pad(f, (0, width - len(f))) for f in idle]) if width else \
+        q_prev, v_prev, vdot_prev, t_prev = q, res.v, res.vdot, t[i]
+    width = max((len(f) for f in idle_left), default=0)
+    idle_arr = np.array([np.pad(f, (0, width - len(f))) for f in idle_left]) if width else \
         np.zeros((n, 0))
     return MechanismInverse(np.asarray(t, dtype=float), phi, Q, V, idle_arr, redundant)

@@ -48,22 +48,49 @@ def _hinge_normals(mech: Mechanism, k: int, R_a: Array) -> Array:
 
 
 def residual(mech: Mechanism, s: Scratch, q: Array) -> Array:
-    """The closure residual at q [m, rad]: zero when every loop is closed. Point: the
-    origins' offset; weld: that and the rotation vector from b to a (world axes);
-    hinge: the offset and the axes' misalignment across the two normals."""
+    """The closure residual at q [m, rad], in each closure's frame b: zero when every
+    loop is closed, and unchanged when both frames move together (so that the closure
+    solve never turns a joint that carries both). Point: a's origin in b; weld: that
+    and the rotation vector of a in b; hinge: the offset and the axes' misalignment
+    across two normals of the axis in b."""
+    return _relative(mech, s, q, jacobian=False)[0]
+
+
+def _relative(mech: Mechanism, s: Scratch, q: Array, jacobian: bool = True
+              ) -> tuple[Array, Array | None]:
+    """(residual, its Jacobian with respect to v): exact for the offsets, and with
+    Jlog3 ≈ 1 for the rotations (exact at a closed loop, enough for Newton)."""
     model, data = mech.model, s.data
-    pin.framesForwardKinematics(model, data, q)
-    out = []
-    for k, (c, (fa, fb)) in enumerate(zip(mech.closures, mech.frame_ids)):
+    if jacobian:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+    else:
+        pin.framesForwardKinematics(model, data, q)
+    res, rows = [], []
+    for c, (fa, fb) in zip(mech.closures, mech.frame_ids):
         A, B = data.oMf[fa], data.oMf[fb]
-        out.append(A.translation - B.translation)
+        Rb_T = B.rotation.T
+        d = A.translation - B.translation
+        res.append(Rb_T @ d)
+        if jacobian:
+            Ja = pin.getFrameJacobian(model, data, fa, LWA)
+            Jb = pin.getFrameJacobian(model, data, fb, LWA)
+            skew_d = np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+            rows.append(Rb_T @ (Ja[:3] - Jb[:3] + skew_d @ Jb[3:]))  # d/dt Rbᵀ d
+            w_rel = Rb_T @ (Ja[3:] - Jb[3:])
         if c.kind == "weld":
-            out.append(B.rotation @ pin.log3(B.rotation.T @ A.rotation))
+            res.append(pin.log3(Rb_T @ A.rotation))
+            if jacobian:
+                rows.append(w_rel)
         elif c.kind == "hinge":
             axis = np.asarray(c.axis, dtype=float) / np.linalg.norm(c.axis)
-            n = _hinge_normals(mech, k, A.rotation)
-            out.append(n @ np.cross(B.rotation @ axis, A.rotation @ axis))
-    return np.concatenate(out) if out else np.zeros(0)
+            n = orthonormal_from_z(axis)[:, :2].T  # normals fixed in b
+            res.append(n @ np.cross(axis, Rb_T @ A.rotation @ axis))
+            if jacobian:
+                rows.append(n @ w_rel)
+    r = np.concatenate(res) if res else np.zeros(0)
+    J = (np.vstack(rows) if rows else np.zeros((0, model.nv))) if jacobian else None
+    return r, J
 
 
 def constraint_jacobian(mech: Mechanism, s: Scratch, q: Array) -> Array:
@@ -254,8 +281,8 @@ def solve_positions(mech: Mechanism, s: Scratch, q0: Array, u: Array | None, *,
     q = np.array(q0, dtype=float)
     err_norm = np.inf
     for it in range(max_iter):
-        r = residual(mech, s, q)
-        parts, rows = [r], [constraint_jacobian(mech, s, q)]
+        r, J = _relative(mech, s, q)
+        parts, rows = [r], [J]
         if u is not None:
             parts.append(coordinate_error(mech, s, q, u))
             rows.append(coordinate_map(mech, s, q))
