@@ -20,7 +20,7 @@ from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample
 from loopdyn.mechanism.model import Task, build
 
-mujoco = pytest.importorskip("mujoco")
+import mujoco  # noqa: E402  (a dependency: the test fails, not skips, without it)
 from loopdyn.mechanism.mjcf import load_mjcf
 
 A, B, C, D = 0.2, 0.5, 0.4, 0.6  # crank, coupler, rocker, ground [m]

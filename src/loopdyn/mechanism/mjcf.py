@@ -108,11 +108,7 @@ def _prismatic(axis: Array) -> pin.JointModel:
 
 
 def _compile(path: Path):
-    try:
-        import mujoco
-    except ImportError:  # pragma: no cover - mujoco is an optional dependency
-        raise LoopdynError(f"{path}: reading an MJCF file needs the 'mujoco' package "
-                           "(pip install mujoco)") from None
+    import mujoco  # a dependency; imported here, when an MJCF file is read
     if path.is_dir():
         raise InputError(str(path), None, "is a directory, not an MJCF file")
     try:
