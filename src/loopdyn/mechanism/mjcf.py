@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError, LoopdynError, ModelError
+from ..errors import InputError, ModelError
 from ..spatial import Array
 from .model import Closure, MechanismSpec
 
