@@ -227,17 +227,25 @@ def assemble(args: argparse.Namespace) -> int:
     mech = asm.mech
     spec = mechanism_spec(args.robot, loops=getattr(args, "loops", None))
     urdf = _urdf_of(spec, args.robot)
+    import pinocchio as pin
+
     model = mech.model
+    # the correction from the description's own pose: a URDF's zero pose (its loader may
+    # have begun the closure solve for us), a mechanism file's start
+    start = pin.neutral(model) if kind == "urdf-loops" else spec.q_guess
+    correction = pin.difference(model, start, asm.q_home)
+    say(args, f"closed {len(mech.closures)} loop(s); the correction per joint from the "
+        f"{'zero pose' if kind == 'urdf-loops' else 'start pose'} [rad or m]:")
     for j in range(1, model.njoints):
         i, n = model.idx_vs[j], model.nvs[j]
-        c = asm.correction[i:i + n]
-        if n and np.abs(c).max() > 0:
+        c = correction[i:i + n]
+        if n and np.abs(c).max() > 1e-12:
             say(args, f"  {model.names[j]}: {np.round(c, 9).tolist()}")
     doc = mechanism_json(mech, str(Path(urdf).resolve()), asm.q_home)
     with write_together():
         write_mechanism_file(out, doc)
     say(args, f"wrote {out} (every loop closed to 1e-12; largest correction "
-        f"{np.abs(asm.correction).max():.3g} rad or m)")
+        f"{np.abs(correction).max():.3g} rad or m)")
     return 0
 
 
