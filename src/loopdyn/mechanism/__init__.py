@@ -42,6 +42,8 @@ def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -
 
 def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
             weights: Array | None = None) -> MechanismInverse:
-    """Efforts along samples (n, k) of the independent coordinates and their first two
-    derivatives, the branch followed from the assembled home."""
+    """Efforts along samples (n, k) of the independent coordinates and their rates and
+    accelerations (a task's orientation rates are ω and ω̇, world axes: see
+    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), the branch followed from the
+    assembled home."""
     return inverse_trajectory(asm.mech, t, u, ud, udd, q_start=asm.q_home, weights=weights)

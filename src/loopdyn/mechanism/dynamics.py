@@ -154,8 +154,11 @@ class MechanismInverse:
 def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array, *,
                        q_start: Array, weights: Array | None = None,
                        source: object | None = None) -> MechanismInverse:
-    """Efforts along samples of the independent coordinates (n, n_u) and their first two
-    derivatives, the assembly branch followed from ``q_start`` (an assembled
+    """Efforts along samples of the independent coordinates (n, n_u) and their rates and
+    accelerations (for a task frame: its origin's velocity and acceleration and, when the
+    mask holds the orientation, its angular velocity ω and ω̇ in world axes, not the
+    rpy angles' derivatives; as in the trajectory files' derivative group), the
+    assembly branch followed from ``q_start`` (an assembled
     configuration, e.g. home): each sample's closure solve starts from the previous
     one, moved on by its rates (first-order prediction).
 
