@@ -37,8 +37,10 @@ def test_batched_equals_textbook_on_shipped_robots(shipped: loopdyn.ParallelRobo
     robot = shipped
     traj = _short(robot.name, robot)
     assert _agree(robot, traj) < REL
+    # the wrench changes the efforts only (the joints, rates and conditions compared
+    # again are those above): on a third as many samples along the same motion
     w = np.array([30.0, -20.0, 50.0, 4.0, -3.0, 2.0]) * robot.mass
-    assert _agree(robot, traj, wrench=w) < REL
+    assert _agree(robot, _short(robot.name, robot, 40), wrench=w) < REL
 
 
 @pytest.mark.parametrize("name", ["flight-simulator", "seed-sru", "servo-rus"])

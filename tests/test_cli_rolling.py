@@ -49,14 +49,17 @@ def _table(path: Path) -> tuple[list[str], np.ndarray]:
 _bad = assert_refused
 
 
-@pytest.mark.parametrize("robot, make, wheels", [("omni", _omni_path, 3),
-                                                   ("diff-drive", _dd_path, 2)])
-def test_inverse_then_simulate_through_files(tmp_path: Path, robot: str, make, wheels: int
-                                             ) -> None:
+# --plot once per command (one figure function draws both, for either robot; a PNG
+# costs about half a second): on inverse for omni, on simulate for diff-drive
+@pytest.mark.parametrize("robot, make, wheels, plotted", [
+    ("omni", _omni_path, 3, "inverse"), ("diff-drive", _dd_path, 2, "simulate")])
+def test_inverse_then_simulate_through_files(tmp_path: Path, robot: str, make, wheels: int,
+                                             plotted: str) -> None:
     path = make(tmp_path)
     torques, back, plot = tmp_path / "tau.csv", tmp_path / "back.csv", tmp_path / "fig.png"
-    assert main(["rolling", "inverse", robot, str(path), "-o", str(torques),
-                 "--plot", str(plot)]) == 0
+    sim_plot = tmp_path / "sim.png"
+    assert main(["rolling", "inverse", robot, str(path), "-o", str(torques)]
+                + (["--plot", str(plot)] if plotted == "inverse" else [])) == 0
     header, data = _table(torques)
     taus = [f"tau{i}" for i in range(1, wheels + 1)]
     assert header[:1 + wheels] == ["t"] + taus
@@ -64,12 +67,14 @@ def test_inverse_then_simulate_through_files(tmp_path: Path, robot: str, make, w
     assert ("psi" in header) == (robot == "diff-drive")
     api = inverse_path(load(robot), read_path(path))
     np.testing.assert_allclose(data[:, 1:1 + wheels], api.tau, rtol=1e-14, atol=1e-15)
-    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert plot.exists() == (plotted == "inverse")
+    if plotted == "inverse":
+        assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     src = read_path(path)
     start = [str(v) for v in (src.x[0], src.y[0], src.sigma[0])]
     assert main(["rolling", "simulate", robot, str(torques), "-o", str(back), "--start",
-                 *start, "--plot", str(tmp_path / "sim.png")]) == 0
+                 *start] + (["--plot", str(sim_plot)] if plotted == "simulate" else [])) == 0
     header, data = _table(back)
     assert header[:10] == ["t", "x", "y", "sigma", "omega", "vx", "vy", "domega", "ax", "ay"]
     assert header[10:10 + wheels] == [f"thd{i}" for i in range(1, wheels + 1)]
@@ -77,7 +82,9 @@ def test_inverse_then_simulate_through_files(tmp_path: Path, robot: str, make, w
     assert np.abs(data[:, 1] - src.x).max() < 1e-5
     assert np.abs(data[:, 2] - src.y).max() < 1e-5
     assert np.abs(data[:, 3] - src.sigma).max() < 1e-5
-    assert (tmp_path / "sim.png").exists()
+    assert sim_plot.exists() == (plotted == "simulate")
+    if plotted == "simulate":
+        assert sim_plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_simulate_options(tmp_path: Path) -> None:

@@ -3,6 +3,7 @@ one process, and nothing is left behind when a value is not finite."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +21,25 @@ def _table(n: int, rng: np.random.Generator):
 
 def test_two_processes_write_the_same_bytes(tmp_path: Path, rng: np.random.Generator,
                                             monkeypatch: pytest.MonkeyPatch) -> None:
-    n = csvfiles.TWO_PROCESS_ROWS + 12_345
+    """The split is lowered to 20,000 rows (from 40,000) for a shorter table: each half
+    still holds a full 8,192-row piece and a partial one, and the halves are unequal.
+    The fork is counted, so the test cannot pass on the one-process path alone."""
+    monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 20_000)
+    monkeypatch.setattr(csvfiles.os, "cpu_count", lambda: 2)
+    forks = []
+    fork = os.fork
+
+    def counted_fork() -> int:
+        pid = fork()
+        if pid:
+            forks.append(pid)
+        return pid
+
+    monkeypatch.setattr(csvfiles.os, "fork", counted_fork)
+    n = csvfiles.TWO_PROCESS_ROWS + 1_001
     t, f, q, qd = _table(n, rng)
     write_efforts(tmp_path / "two.csv", t, f, q, qd, {"cond": np.full(n, 3.5)})
+    assert len(forks) == 1
     monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 10 ** 9)
     write_efforts(tmp_path / "one.csv", t, f, q, qd, {"cond": np.full(n, 3.5)})
     assert (tmp_path / "two.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()

@@ -10,6 +10,7 @@ below are run over horizons where the amplified integrator error stays below 1e-
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -55,6 +56,73 @@ def _exact_efforts(robot: loopdyn.ParallelRobot, name: str):
     return phi
 
 
+class _Chebyshev:
+    """A piecewise Chebyshev interpolant of a smooth vector function of time: degree
+    ``n`` on each piece between ``breaks``, through the function's values at the
+    Chebyshev points of the second kind (ends included), evaluated in barycentric form.
+    ``f(times (m,)) -> (m, k)`` gives the values, all nodes at once in increasing time."""
+
+    def __init__(self, f: Callable[[np.ndarray], np.ndarray], breaks: np.ndarray,
+                 n: int = 16) -> None:
+        j = np.arange(n + 1)
+        self.x = -np.cos(j * np.pi / n)  # on [-1, 1], increasing
+        self.w = (-1.0) ** j
+        self.w[[0, -1]] *= 0.5
+        self.breaks = np.asarray(breaks, dtype=float)
+        a, b = self.breaks[:-1, None], self.breaks[1:, None]
+        self.nodes = a + (b - a) * (self.x + 1) / 2
+        self.values = np.asarray(f(self.nodes.ravel()), dtype=float).reshape(
+            *self.nodes.shape, -1)
+
+    def __call__(self, t: float) -> np.ndarray:
+        k = int(np.clip(np.searchsorted(self.breaks, t, side="right") - 1,
+                        0, len(self.nodes) - 1))
+        d = t - self.nodes[k]
+        if np.any(d == 0.0):
+            return self.values[k][int(np.argmax(d == 0.0))].copy()
+        c = self.w / d
+        return c @ self.values[k] / c.sum()
+
+
+def _breaks(horizon: float) -> np.ndarray:
+    """Pieces of 0.2 s, one ending at t = 1 s, where the sample trajectories' ramp ends
+    (their fourth derivative jumps there, so no piece may straddle it)."""
+    return np.union1d(np.linspace(0.0, 1.0, 6),
+                      np.linspace(1.0, horizon, round((horizon - 1.0) / 0.2) + 1))
+
+
+EFFORTS_HORIZON = 3.0  # [s]: the longest run that uses them
+_EFFORTS: dict[str, _Chebyshev] = {}
+
+
+def _efforts(robot: loopdyn.ParallelRobot, name: str) -> _Chebyshev:
+    """φ(t) of the shipped robot's sample trajectory over [0, 3 s], interpolated to
+    round-off: an adaptive run needs thousands of φ(t), each an inverse kinematics and
+    an inverse dynamics (``_exact_efforts``); this takes loopdyn's batched inverse
+    dynamics at the 255 nodes (15 pieces of degree 16), once per robot and session, and
+    checks the interpolant against ``_exact_efforts`` (the one-sample path) between
+    nodes, twice on each piece (near an end, where a Chebyshev interpolant's error
+    peaks, and near the middle): measured 2e-15 to 1e-14 of the largest effort, 1e-12
+    asserted."""
+    if name not in _EFFORTS:
+        def batched(ts: np.ndarray) -> np.ndarray:
+            times, back = np.unique(ts, return_inverse=True)
+            run = loopdyn.inverse_trajectory(
+                robot, sample_trajectory(name, robot.home, times=times), method="recursive")
+            return run.efforts[back]
+
+        fit = _Chebyshev(batched, _breaks(EFFORTS_HORIZON))
+        scale = np.abs(fit.values).max()
+        x, m = fit.nodes, fit.nodes.shape[1] // 2
+        probes = np.sort(np.concatenate([(x[:, 0] + x[:, 1]) / 2,
+                                         (x[:, m] + x[:, m + 1]) / 2]))
+        exact = _exact_efforts(robot, name)
+        worst = max(np.abs(fit(t) - exact(t)).max() for t in probes)
+        assert worst < 1e-12 * scale, worst / scale
+        _EFFORTS[name] = fit
+    return _EFFORTS[name]
+
+
 def _pose_errors(sim: loopdyn.Trajectory, ref: loopdyn.Trajectory) -> tuple[float, float]:
     pos = np.abs(sim.xyz - ref.xyz).max()
     rot = max(np.linalg.norm(pin.log3(loopdyn.Pose.from_xyz_rpy(a, ra).R.T
@@ -70,7 +138,7 @@ def _pose_errors(sim: loopdyn.Trajectory, ref: loopdyn.Trajectory) -> tuple[floa
 def test_round_trip_simulate_of_inverse(robots, name: str, horizon: float, rtol: float) -> None:
     robot = robots[name]
     ref = sample_trajectory(name, robot.home, duration=horizon, rate=100.0)
-    sim = simulate(robot, _exact_efforts(robot, name), t_span=(0.0, horizon), t_out=ref.t,
+    sim = simulate(robot, _efforts(robot, name), t_span=(0.0, horizon), t_out=ref.t,
                    rtol=rtol, atol=rtol * 1e-2)
     assert sim.stopped is None
     pos, rot = _pose_errors(sim.trajectory, ref)
@@ -81,17 +149,22 @@ def test_round_trip_simulate_of_inverse(robots, name: str, horizon: float, rtol:
 @pytest.mark.slow
 def test_round_trip_over_3_s_with_a_stabilising_loop(robots) -> None:
     """servo-rus over the full 3 s, where its open-loop growth (9.0 /s) amplifies
-    round-off by 6e11: exact feed-forward efforts plus a PD loop on the actuated joints
-    toward loopdyn's own reference joints. The loop only stabilises: if inverse and
-    forward dynamics agree, its efforts stay negligible next to the feed-forward ones
-    (measured: 7e-13 of them), and the pose comes back to 1e-6 (measured: 6e-16 m and
-    9e-15 rad)."""
+    round-off by 6e11: exact feed-forward efforts (``_efforts``, to round-off) plus a PD
+    loop on the actuated joints toward loopdyn's own reference joints. The loop only
+    stabilises: if inverse and forward dynamics agree, its efforts stay negligible next
+    to the feed-forward ones (measured: 3e-11 of them, against 1e-9 asserted), and the
+    pose comes back to 1e-6 (measured: 8e-15 m and 1e-13 rad).
+
+    The integrator tolerance (rtol 1e-10) is what bounds the loop's efforts, and the
+    loop's gains make the steps short: measured 3e-11 at rtol 1e-10 (14,500 model
+    evaluations) and 8e-13 at rtol 1e-12 (29,400), both far below the 1e-9 that a
+    mismatch between the inverse and the forward model must stay under."""
     name = "servo-rus"
     robot = robots[name]
-    horizon = 3.0
+    horizon = EFFORTS_HORIZON
     ref = sample_trajectory(name, robot.home, duration=horizon, rate=100.0)
     inv = loopdyn.inverse_trajectory(robot, ref)
-    ff = _exact_efforts(robot, name)
+    ff = _efforts(robot, name)
     fine = sample_trajectory(name, robot.home, duration=horizon, rate=2000.0)
     joints = loopdyn.inverse_trajectory(robot, fine)
     from scipy.interpolate import CubicSpline
@@ -107,7 +180,7 @@ def test_round_trip_over_3_s_with_a_stabilising_loop(robots) -> None:
         return Kp @ (q_ref(t) - q) + Kd @ (qd_ref(t) - qd)
 
     sim = simulate(robot, ff, t_span=(0.0, horizon), t_out=ref.t, controller=pd,
-                   rtol=1e-12, atol=1e-14)
+                   rtol=1e-10, atol=1e-12)
     assert sim.stopped is None
     pos, rot = _pose_errors(sim.trajectory, ref)
     assert pos < 1e-6 and rot < 1e-6, (pos, rot)
@@ -264,7 +337,7 @@ def test_open_loop_growth_rates(robots) -> None:
 
 def test_rk4_converges_to_the_adaptive_solution(robots) -> None:
     robot = robots["flight-simulator"]
-    phi = _exact_efforts(robot, "flight-simulator")
+    phi = _efforts(robot, "flight-simulator")
     t_out = np.linspace(0.0, 1.0, 11)
     ref = simulate(robot, phi, t_span=(0, 1.0), t_out=t_out, rtol=1e-11, atol=1e-13)
     errs = []

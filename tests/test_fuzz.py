@@ -343,7 +343,8 @@ def test_fuzz_rolling_torques_csv(data: st.DataObject) -> None:
     kind = data.draw(st.sampled_from(["omni", "diff-drive"]))
     n = 3 if kind == "omni" else 2
     rows = ["t," + ",".join(f"tau{i}" for i in range(1, n + 1))]
-    rows += [",".join(["%.3g" % (0.1 * k)] + ["0.05"] * n) for k in range(8)]
+    # 70 ms of motion: what is fuzzed is the reading and the refusals, not the run
+    rows += [",".join(["%.3g" % (0.01 * k)] + ["0.05"] * n) for k in range(8)]
     text = data.draw(mutated_csv("\n".join(rows) + "\n"))
     with tempfile.TemporaryDirectory() as tmp:
         path, out = Path(tmp) / "torques.csv", Path(tmp) / "path.csv"

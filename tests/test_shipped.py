@@ -57,9 +57,12 @@ def test_sample_trajectory_starts_at_home_at_rest(name: str) -> None:
 def test_sample_derivatives_are_the_time_derivatives() -> None:
     """The shipped derivative group against central differences of the pose channels."""
     robot = loopdyn.load("flight-simulator")
-    fine = sample_trajectory("flight-simulator", robot.home, rate=10000.0, duration=2.0)
+    # samples 3000, 12000 and 19000 of a 10 kHz run and their neighbours (the same times
+    # as rate=10000.0, without the other 19,991 samples)
+    times = np.array([[k - 1, k, k + 1] for k in (3000, 12000, 19000)]).ravel() / 10000.0
+    fine = sample_trajectory("flight-simulator", robot.home, times=times)
     h = 1e-4
-    for i in (3000, 12000, 19000):
+    for i in (1, 4, 7):
         v_fd = (fine.xyz[i + 1] - fine.xyz[i - 1]) / (2 * h)
         np.testing.assert_allclose(fine.v[i], v_fd, atol=1e-6)
         R0, R1 = rotation_from_rpy(fine.rpy[i - 1]), rotation_from_rpy(fine.rpy[i + 1])
