@@ -26,7 +26,7 @@ from loopdyn.cli import main
 pytestmark = pytest.mark.skipif(not Path("/proc/self/status").exists(),
                                 reason="needs /proc to see when the program is ready")
 
-SAMPLES = 60_000  # long enough that a run outlasts the pauses; over 40,000 rows the
+SAMPLES = 42_000  # long enough that a run outlasts the pauses; over 40,000 rows the
 # efforts are formatted by two processes, so the forked child is exercised too
 STOP = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 

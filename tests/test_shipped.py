@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -19,17 +20,31 @@ from loopdyn.spatial import Pose, euler_rate_matrix, rotation_from_rpy, rpy_from
 REPO = Path(__file__).resolve().parent.parent
 
 
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def assert_same_text(shipped: str, generated: str) -> None:
+    """The same text, its numbers equal to 1e-12 (the generator's last bits depend on
+    the machine's floating-point libraries: -0.0 on one, -1.1e-17 on another)."""
+    assert NUMBER.split(shipped) == NUMBER.split(generated)
+    a = np.array([float(x) for x in NUMBER.findall(shipped)])
+    b = np.array([float(x) for x in NUMBER.findall(generated)])
+    assert a.shape == b.shape
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("name", SHIPPED)
 def test_urdf_folder_is_what_the_generator_writes(name: str, tmp_path: Path) -> None:
     folder = REPO / "urdf" / name
     assert (folder / "robot.toml").read_text() == shipped_text(name)
     robot = loopdyn.load(name)
     write_assembly(robot.description, tmp_path)
-    assert (folder / "assembly.json").read_text() == (tmp_path / "assembly.json").read_text()
+    assert_same_text((folder / "assembly.json").read_text(),
+                     (tmp_path / "assembly.json").read_text())
     for urdf in (tmp_path / "legs").glob("*.urdf"):
-        assert (folder / "legs" / urdf.name).read_text() == urdf.read_text()
-    assert (folder / "trajectory.csv").read_text() == trajectory_text(
-        sample_trajectory(name, robot.home))
+        assert_same_text((folder / "legs" / urdf.name).read_text(), urdf.read_text())
+    assert_same_text((folder / "trajectory.csv").read_text(),
+                     trajectory_text(sample_trajectory(name, robot.home)))
 
 
 @pytest.mark.parametrize("name", SHIPPED)
