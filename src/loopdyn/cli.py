@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import os
 import sys
 import warnings
@@ -239,6 +240,15 @@ def robot_summary(robot: object) -> str:
     return "\n".join(lines)
 
 
+def _command(name: str):
+    """The command function ``name`` of this module, looked up when it runs (the parser
+    is built once per process; a test may replace a command)."""
+    def run(args: argparse.Namespace) -> int:
+        return globals()[name](args)
+    return run
+
+
+@functools.cache
 def build_parser() -> argparse.ArgumentParser:
     robot_help = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
                   "assembly .json file")
@@ -273,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_model_options(inv)
     inv.add_argument("--weights", metavar="NAME=W,...", help="redundant actuation: weights "
                      "of the least-norm efforts (default 1 each)")
-    inv.set_defaults(func=_cmd_inverse)
+    inv.set_defaults(func=_command("_cmd_inverse"))
 
     sim = sub.add_parser("simulate", help="platform motion produced by actuator efforts "
                          "(Eq. 12.32)")
@@ -311,19 +321,19 @@ def build_parser() -> argparse.ArgumentParser:
                      "stderr (errors still)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz
-    sim.set_defaults(func=_cmd_simulate)
+    sim.set_defaults(func=_command("_cmd_simulate"))
 
     exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
     exp.add_argument("robot", metavar="ROBOT", help=robot_help)
     exp.add_argument("-o", "--output", required=True, metavar="DIR", help="the folder to "
                      "write (made if missing; the folder that holds it must exist)")
     exp.add_argument("--quiet", action="store_true", help="no closing line on stderr")
-    exp.set_defaults(func=_cmd_export)
+    exp.set_defaults(func=_command("_cmd_export"))
 
     info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
     info.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
     add_model_options(info)
-    info.set_defaults(func=_cmd_info)
+    info.set_defaults(func=_command("_cmd_info"))
     register_mechanism(sub)  # loopdyn assemble
     from .cli_preview import register as register_preview  # viz: loopdyn preview
     register_preview(sub)
