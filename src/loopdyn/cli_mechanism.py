@@ -30,7 +30,7 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 def is_mechanism(args: argparse.Namespace) -> bool:
     """Whether MODEL goes to the general mechanism core."""
-    from .mechanism.loading import model_kind
+    from .loading import model_kind
 
     return bool(getattr(args, "task", None) or getattr(args, "loops", None)) or model_kind(
         args.robot, getattr(args, "loops", None)) != "robot"
@@ -215,7 +215,8 @@ def assemble(args: argparse.Namespace) -> int:
 
     from .fileutil import write_together
     from .mechanism.files import mechanism_json, write_mechanism_file
-    from .mechanism.loading import mechanism_spec, model_kind
+    from .loading import model_kind
+    from .mechanism.loading import mechanism_spec
 
     out = Path(args.output)
     check_output(out, [args.robot, getattr(args, "loops", None)])

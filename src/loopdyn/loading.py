@@ -48,3 +48,25 @@ def load(robot: str | Path | RobotDescription) -> ParallelRobot:
     model = ParallelRobot(desc)
     check_home(model)
     return model
+
+
+def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
+    """What a MODEL argument is: ``mjcf``, ``urdf-loops`` (a URDF with loop closures),
+    ``mechanism`` (a ``loopdyn-mechanism/1`` file) or ``robot`` (a version-1 ROBOT).
+    Light: it reads at most the first bytes of a ``.json`` file's format."""
+    path = Path(str(model))
+    suffix = path.suffix.lower()
+    if loops is not None or suffix == ".urdf":
+        return "urdf-loops"
+    if suffix == ".xml":
+        return "mjcf"
+    if suffix == ".json" and path.is_file():
+        from .fileutil import read_json
+
+        try:
+            data = read_json(path)
+        except InputError:
+            return "robot"  # the assembly reader names the problem
+        if isinstance(data, dict) and data.get("format") == "loopdyn-mechanism/1":
+            return "mechanism"
+    return "robot"

@@ -177,6 +177,7 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     idle_left = []
     redundant = False
     q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
+    vdot_prev = np.zeros(model.nv)
     for i in range(n):
         guess = q_prev if t_prev is None else pin.integrate(model, q_prev,
                                                              v_prev * (t[i] - t_prev))

@@ -16,22 +16,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
-from ..fileutil import read_input_text, read_json, read_json_document, write_atomic
+from ..fileutil import read_input_text, read_json_document, write_atomic
 from ..spatial import Array
 from .model import CLOSURE_ROWS, Closure, Mechanism, MechanismSpec, Task
 
 FORMAT = "loopdyn-mechanism/1"
 KEYS = {"format", "name", "urdf", "gravity", "closures", "actuated", "task", "home", "start",
         "gear"}
-
-
-def is_mechanism_file(path: Path) -> bool:
-    """Whether a ``.json`` file says it is a mechanism file (without judging the rest)."""
-    try:
-        data = read_json(path)
-    except InputError:
-        return False
-    return isinstance(data, dict) and data.get("format") == FORMAT
 
 
 def _numbers(path: Path, where: str, value: Any, n: int | None = None) -> Array:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..loading import model_kind
 from ..spatial import Array
 from . import kinematics as kin
 from .model import Mechanism, MechanismSpec, Task, build
@@ -29,22 +30,6 @@ class Assembled:
     mech: Mechanism
     q_home: Array
     correction: Array
-
-
-def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
-    """``mjcf``, ``urdf-loops``, ``mechanism`` or ``robot`` (a version-1 description)."""
-    path = Path(str(model))
-    suffix = path.suffix.lower()
-    if loops is not None or suffix == ".urdf":
-        return "urdf-loops"
-    if suffix == ".xml":
-        return "mjcf"
-    if suffix == ".json":
-        from .files import is_mechanism_file
-
-        if path.is_file() and is_mechanism_file(path):
-            return "mechanism"
-    return "robot"
 
 
 def mechanism_spec(model: str | Path, *, loops: str | Path | None = None) -> MechanismSpec:
