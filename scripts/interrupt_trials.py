@@ -6,7 +6,9 @@ First times one uninterrupted run; then, ``--tries`` times, starts the same run 
 sends the signal at a moment drawn uniformly over that duration (counted from the
 start of the process, so it may fall in Python's own start-up, the imports, loading,
 computing or writing). Each outcome is classed as: stopped cleanly (exit 128 + signal,
-the one line on stderr, no output, no temporary file, no child process left); killed
+the one line on stderr, no output, no temporary file, no child process left); stopped
+after writing (the signal came once the output was complete: exit 128 + signal, the
+line says so, the whole output there); killed
 during Python's start-up (the signal's default action, before any code of loopdyn ran:
 a shell reports 128 + signal too, nothing is printed or written); finished (exit 0
 with the whole output: the signal came too late); or wrong (anything else, printed).
@@ -72,7 +74,8 @@ def main() -> int:
         print(f"one uninterrupted run: {duration:.2f} s; {args.tries} tries with SIG"
               f"{args.signal} at uniform moments in [0, {duration:.2f}] s")
         rng = random.Random(args.seed)
-        counts = {"stopped": 0, "killed in start-up": 0, "finished": 0, "wrong": 0}
+        counts = {"stopped": 0, "stopped after writing": 0, "killed in start-up": 0,
+                  "finished": 0, "wrong": 0}
         for k in range(args.tries):
             folder = Path(tmp) / f"try{k}"
             folder.mkdir()
@@ -91,6 +94,10 @@ def main() -> int:
                     and not alive and lines == [f"loopdyn: interrupted by SIG{args.signal}; "
                                                 "no output written"]:
                 counts["stopped"] += 1
+            elif proc.returncode == 128 + signum and out.exists() and not left and not alive \
+                    and lines and lines[-1].endswith("(complete)") and len(
+                    out.read_text().splitlines()) == args.samples + 1:
+                counts["stopped after writing"] += 1
             elif proc.returncode == -signum and not lines and not out.exists() and not left:
                 counts["killed in start-up"] += 1
             elif proc.returncode == 0 and out.exists() and not left and not alive and len(

@@ -128,14 +128,17 @@ def test_stop_signal_at_any_moment(tmp_path: Path, long_trajectory: Path, signum
             proc.kill()
             proc.wait()
     lines = err.strip().splitlines()
+    name = signal.Signals(signum).name
     if proc.returncode == 0:  # it finished first: then all of it is there
         assert out.exists() and len(out.read_text().splitlines()) == SAMPLES + 1
         assert lines and lines[-1].startswith(f"loopdyn: wrote {out}")
+    elif out.exists():  # stopped in its last instructions, the output complete
+        assert proc.returncode == 128 + signum, err
+        assert lines[-1] == f"loopdyn: interrupted by {name} after writing {out} (complete)"
+        assert len(out.read_text().splitlines()) == SAMPLES + 1
     else:
-        name = signal.Signals(signum).name
         assert proc.returncode == 128 + signum, err
         assert lines == [f"loopdyn: interrupted by {name}; no output written"], err
-        assert not out.exists()
     assert not [p.name for p in tmp_path.iterdir() if p.name != "efforts.csv"]
     assert not _processes_naming(str(out))
 

@@ -1,5 +1,5 @@
 """``python -m loopdyn`` runs the command line."""
 
-from .cli import entry_point
+from ._entry import entry_point
 
 entry_point()

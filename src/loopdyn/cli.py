@@ -29,6 +29,7 @@ from .cli_util import (
     catch_stop_signals,
     check_output,
     condition_bound,
+    ignore_stop_signals,
     interrupted_status,
     number,
     output_times,
@@ -43,7 +44,7 @@ from .cli_util import (
 )
 from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
-from .fileutil import write_together
+from .fileutil import write_together, written
 
 _Progress = Progress  # the name tests and scripts of earlier versions import
 
@@ -371,7 +372,10 @@ def _say_if_compiling(args: argparse.Namespace) -> None:
             "next runs load them from the cache)")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, exiting: bool = False) -> int:
+    """Run one command; return its exit status. ``exiting``: the process ends after
+    this (the console script): a stop signal from now on is ignored rather than the
+    caller's handlers put back, since the outputs are complete."""
     old_handlers = catch_stop_signals()
     old_warning = warnings.showwarning
     args = None
@@ -404,8 +408,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = old_warning
-        restore_signals(old_handlers)
+        if exiting:
+            ignore_stop_signals()
+        else:
+            restore_signals(old_handlers)
+        written.clear()
 
-
-def entry_point() -> None:
-    sys.exit(main())

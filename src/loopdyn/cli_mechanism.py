@@ -214,8 +214,8 @@ def assemble(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .fileutil import write_together
-    from .mechanism.files import mechanism_json, write_mechanism_file
     from .loading import model_kind
+    from .mechanism.files import mechanism_json, write_mechanism_file
     from .mechanism.loading import mechanism_spec
 
     out = Path(args.output)

@@ -20,19 +20,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from .errors import InputError, Interrupted
+from .errors import STOP_SIGNALS as SIGNAL_NAMES
+from .errors import InputError, raise_interrupted
 from .fileutil import output_target
 
-STOP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
-                     if hasattr(signal, n))
-
-
-def _on_stop_signal(signum: int, frame: object) -> None:
-    # one stop: the clean-up that follows (temporary files, child processes) is not
-    # itself interrupted by a second Ctrl-C or a repeated SIGTERM
-    for s in STOP_SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
-    raise Interrupted(signum)
+STOP_SIGNALS = tuple(getattr(signal, n) for n in SIGNAL_NAMES if hasattr(signal, n))
 
 
 def catch_stop_signals() -> dict[int, object]:
@@ -45,11 +37,17 @@ def catch_stop_signals() -> dict[int, object]:
         return old
     for s in STOP_SIGNALS:
         handler = signal.getsignal(s)
-        if handler is signal.SIG_IGN or handler is _on_stop_signal:
+        if handler is signal.SIG_IGN or handler is raise_interrupted:
             continue
         old[s] = handler
-        signal.signal(s, _on_stop_signal)
+        signal.signal(s, raise_interrupted)
     return old
+
+
+def ignore_stop_signals() -> None:
+    """From now on a stop signal changes nothing (the command's outputs are complete)."""
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
 
 
 def restore_signals(old: dict[int, object]) -> None:
@@ -60,9 +58,15 @@ def restore_signals(old: dict[int, object]) -> None:
 
 def interrupted_status(err: BaseException) -> int:
     """Print the one line for a stop signal and return the exit status 128 + signal."""
+    from .fileutil import written
+
     signum = getattr(err, "signum", signal.SIGINT)
-    print(f"loopdyn: interrupted by {signal.Signals(signum).name}; no output written",
-          file=sys.stderr)
+    name = signal.Signals(signum).name
+    if written:  # the signal came once the outputs were complete: say so
+        print(f"loopdyn: interrupted by {name} after writing "
+              f"{', '.join(map(str, written))} (complete)", file=sys.stderr)
+    else:
+        print(f"loopdyn: interrupted by {name}; no output written", file=sys.stderr)
     return 128 + int(signum)
 
 

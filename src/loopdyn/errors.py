@@ -110,3 +110,17 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
         self.signum = signum
+
+
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")  # the signals a command stops cleanly on
+
+
+def raise_interrupted(signum: int, frame: object) -> None:
+    """The command line's handler of the stop signals: one stop (the clean-up that
+    follows is not itself interrupted by a second Ctrl-C), as an :class:`Interrupted`."""
+    import signal
+
+    for name in STOP_SIGNALS:
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    raise Interrupted(signum)

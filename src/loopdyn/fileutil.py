@@ -16,6 +16,7 @@ from typing import BinaryIO
 from .errors import InputError
 
 _pending: list[list[tuple[str, Path]]] = []  # open write_together blocks: (temp, target)
+written: list[Path] = []  # the outputs renamed into place so far (the CLI's last words)
 
 
 @contextlib.contextmanager
@@ -35,6 +36,7 @@ def write_together() -> Iterator[None]:
     try:
         for k, (tmp, target) in enumerate(done):
             os.replace(tmp, target)
+            written.append(target)
     except BaseException:
         for tmp, _ in done[k:]:
             _remove(tmp)
@@ -106,6 +108,7 @@ def write_atomic(path: str | os.PathLike[str],
             _pending[-1].append((tmp, path))
         else:
             os.replace(tmp, path)
+            written.append(path)
     except BaseException as err:
         _remove(tmp)
         if isinstance(err, OSError):  # a full disk, a file too large, ...

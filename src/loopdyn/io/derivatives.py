@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+
 from ..errors import InputError
 from ..spatial import Array, euler_rate_matrix, euler_rate_matrix_dot
 from .csvfiles import Trajectory

@@ -13,7 +13,6 @@ import pinocchio as pin
 
 from .robot import ParallelRobot
 
-
 _ALIGNED = {("Revolute", 0): pin.JointModelRX, ("Revolute", 1): pin.JointModelRY,
             ("Revolute", 2): pin.JointModelRZ, ("Prismatic", 0): pin.JointModelPX,
             ("Prismatic", 1): pin.JointModelPY, ("Prismatic", 2): pin.JointModelPZ}
