@@ -20,9 +20,7 @@ the helpers are the few lines of ``tests/test_mjcf.py`` they need.
 
 from __future__ import annotations
 
-from pathlib import Path
 
-import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -31,6 +29,9 @@ from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
 from loopdyn.mechanism.mjcf import load_mjcf
 from loopdyn.mechanism.model import Task, build
+from mujoco_checks import compile_mjcf as _compile
+from mujoco_checks import mj_state as _mj_state
+from mujoco_checks import mujoco_efforts
 
 G = 9.81  # [m/s²] MuJoCo's default gravity, along -z
 
@@ -45,60 +46,6 @@ def _unit(x: np.ndarray) -> np.ndarray:
 
 
 # --- MuJoCo's side (copied from tests/test_mjcf.py, site connects only) -----------------
-def _compile(path: Path):
-    m = mujoco.MjModel.from_xml_path(str(path))
-    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    return m
-
-
-def _mj_state(m, q: np.ndarray, v: np.ndarray, vdot: np.ndarray):
-    """MuJoCo's qpos, qvel, qacc of Pinocchio's q, v, v̇: quaternions (x, y, z, w) →
-    (w, x, y, z); a free joint's linear velocity from body to world axes (and its
-    derivative, R (a + ω × v))."""
-    qpos, qvel, qacc = np.array(q, dtype=float), np.array(v, dtype=float), np.array(vdot)
-    for j in range(m.njnt):
-        a, dof, t = int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]), int(m.jnt_type[j])
-        k = a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a
-        if t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
-            qpos[k], qpos[k + 1:k + 4] = q[k + 3], q[k:k + 3]
-        if t == mujoco.mjtJoint.mjJNT_FREE:
-            x, y, z, w = q[k:k + 4]
-            R = pin.Quaternion(w, x, y, z).matrix()
-            lin, ang = v[dof:dof + 3], v[dof + 3:dof + 6]
-            qvel[dof:dof + 3] = R @ lin
-            qacc[dof:dof + 3] = R @ (vdot[dof:dof + 3] + np.cross(ang, lin))
-    return qpos, qvel, qacc
-
-
-def _mujoco_efforts(m, qpos, qvel, qacc):
-    """(u, the relative residual, MuJoCo's equality residual) of the least-squares solve
-    of M q̈ + c − f_passive = momentᵀ u + J_eqᵀ λ, J_eq the site connects' Jacobians."""
-    d = mujoco.MjData(m)
-    d.qpos[:], d.qvel[:] = qpos, qvel
-    mujoco.mj_forward(m, d)
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
-    moment = np.zeros((m.nu, m.nv))
-    mujoco.mju_sparse2dense(moment, d.actuator_moment, d.moment_rownnz, d.moment_rowadr,
-                            d.moment_colind)
-    rows = []
-    for e in range(m.neq):
-        assert m.eq_type[e] == mujoco.mjtEq.mjEQ_CONNECT
-        assert m.eq_objtype[e] == mujoco.mjtObj.mjOBJ_SITE
-        jac = []
-        for site in (m.eq_obj1id[e], m.eq_obj2id[e]):
-            jp = np.zeros((3, m.nv))
-            mujoco.mj_jac(m, d, jp, None, d.site_xpos[site].copy(), int(m.site_bodyid[site]))
-            jac.append(jp)
-        rows.append(jac[0] - jac[1])
-    lhs = M @ qacc + d.qfrc_bias - d.qfrc_passive
-    A_ = np.hstack([moment.T, np.vstack(rows).T])
-    x = np.linalg.lstsq(A_, lhs, rcond=None)[0]
-    resid = np.abs(A_ @ x - lhs).max() / max(np.abs(lhs).max(), 1e-300)
-    eq = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-    return x[:m.nu], resid, np.abs(d.efc_pos[eq]).max()
-
-
 def _rod_spins(mech, data, q: np.ndarray, v: np.ndarray, rods: list[str]) -> np.ndarray:
     """Each rod's angular velocity about its own axis (its body z), world: its spin."""
     pin.forwardKinematics(mech.model, data, q, v)
@@ -207,7 +154,7 @@ def test_rss_efforts_agree_with_mujocos_rigid_equations(rss) -> None:
         idle = rng.normal(size=mech.nv) * 3.0 if spinning else None  # spins turning
         res = inverse_sample(mech, s, q, twist, accel, idle_rates=idle)
         assert np.abs(res.idle_force).max() < 1e-10 * np.abs(res.tau).max()  # passive
-        u, resid, closed = _mujoco_efforts(m, *_mj_state(m, q, res.v, res.vdot))
+        u, _, resid, closed = mujoco_efforts(m, *_mj_state(m, q, res.v, res.vdot))
         assert closed < 1e-12 and resid < 1e-12
         worst_resid = max(worst_resid, resid)
         worst = max(worst, np.abs(u - res.phi).max() / np.abs(res.phi).max())
@@ -403,7 +350,7 @@ def test_delta_efforts_agree_with_mujocos_rigid_equations(delta) -> None:
         res = inverse_sample(mech, s, q, rng.normal(size=3) * 0.5, rng.normal(size=3) * 5.0,
                              idle_rates=idle)
         assert np.abs(res.idle_force).max() < 1e-10 * np.abs(res.tau).max()
-        u, resid, closed = _mujoco_efforts(m, *_mj_state(m, q, res.v, res.vdot))
+        u, _, resid, closed = mujoco_efforts(m, *_mj_state(m, q, res.v, res.vdot))
         assert closed < 1e-12 and resid < 1e-12
         worst = max(worst, np.abs(u - res.phi).max() / np.abs(res.phi).max())
     assert worst < 1e-9, worst
