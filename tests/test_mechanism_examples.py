@@ -20,6 +20,8 @@ the helpers are the few lines of ``tests/test_mjcf.py`` they need.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 
 import numpy as np
 import pinocchio as pin
@@ -108,16 +110,22 @@ def rss_xml() -> str:
 </mujoco>"""
 
 
-@pytest.fixture(scope="module")
-def rss(tmp_path_factory):
-    path = tmp_path_factory.mktemp("rss") / "rss.xml"
-    path.write_text(rss_xml())
+def _assembled(folder: Path, text: str, mask: str):
+    """(mechanism, scratch, assembled home, correction, MuJoCo's model) of an MJCF text
+    whose task is the site ``tcp`` with ``mask``."""
+    path = folder / "model.xml"
+    path.write_text(text)
     spec = load_mjcf(path)
-    spec.task = Task("tcp", "xyzrpy")
+    spec.task = Task("tcp", mask)
     mech = build(spec)
     s = kin.Scratch.of(mech)
     q_home, corr = kin.assemble(mech, s)
     return mech, s, q_home, corr, _compile(path)
+
+
+@pytest.fixture(scope="module")
+def rss(tmp_path_factory):
+    return _assembled(tmp_path_factory.mktemp("rss"), rss_xml(), "xyzrpy")
 
 
 RODS6 = [f"rod{i}" for i in range(6)]
@@ -301,14 +309,7 @@ def delta_xml() -> str:
 
 @pytest.fixture(scope="module")
 def delta(tmp_path_factory):
-    path = tmp_path_factory.mktemp("delta") / "delta.xml"
-    path.write_text(delta_xml())
-    spec = load_mjcf(path)
-    spec.task = Task("tcp", "xyz")
-    mech = build(spec)
-    s = kin.Scratch.of(mech)
-    q_home, corr = kin.assemble(mech, s)
-    return mech, s, q_home, corr, _compile(path)
+    return _assembled(tmp_path_factory.mktemp("delta"), delta_xml(), "xyz")
 
 
 def _plate_rotation_rows(mech) -> slice:

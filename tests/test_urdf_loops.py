@@ -216,7 +216,6 @@ def test_efforts_against_pinocchio_forward_dynamics_and_a_lagrange_solve(name: s
     for label, q in _poses(name):
         shp = kin.shaping(mech, s, q)
         K = kin.constraint_jacobian(mech, s, q)
-        M = mass_matrix(model, q)
         U = kin.coordinate_map(mech, s, q)
         for _ in range(3):
             udot, uddot = rng.normal(size=n_a), rng.normal(size=n_a)
