@@ -24,7 +24,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "urdf" / "two-arms"
-BOX = {"mass": 4.0, "size": 0.3}  # [kg], [m] a 30 cm cube
+BOX = {"mass": 1.5, "size": 0.3}  # [kg], [m] a 30 cm cube
 BOX_HOME = np.array([0.55, 0.0, 0.35])  # [m] world
 BASES = {"left": (0.0, 0.42, 0.0), "right": (0.0, -0.42, 0.0)}
 # a start for each arm's closure solve near its grasp (elbow up, wrist turned in)

@@ -326,3 +326,24 @@ def test_power_balance_along_a_trajectory() -> None:
     assert work == pytest.approx(energy[-1] - energy[0], rel=1e-6,
                                  abs=1e-6 * np.abs(power_in).max())
     assert np.trapezoid(dissipated, t) > 0.01 * abs(work)  # the dampers mattered
+
+
+def test_cli_mechanism_ratings_warn_and_strict_refuses(tmp_path: Path, capsys) -> None:
+    """The joints' URDF <limit effort velocity> against the efforts and rates: a warning
+    naming the joint and the first time; --strict refuses (exit 2, nothing written)."""
+    from loopdyn.cli import main
+
+    model = _mechanism_file(tmp_path)
+    (tmp_path / "fourbar.urdf").write_text(FOURBAR.replace('effort="100"', 'effort="2"'))
+    traj, t, theta = _crank_csv(tmp_path)
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(model), str(traj), "-o", str(out)]) == 0
+    err = capsys.readouterr().err.splitlines()
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    first = float(data[np.argmax(np.abs(data[:, 1]) > 2.0), 0])
+    assert err[0] == (f"loopdyn: warning: crank_joint effort {np.abs(data[:, 1]).max():.4g} "
+                      f"N m exceeds its limit 2 N m, first at t={first:.6g} s; --strict "
+                      "refuses such a run")
+    out.unlink()
+    assert main(["inverse", str(model), str(traj), "-o", str(out), "--strict"]) == 2
+    assert "(--strict)" in capsys.readouterr().err and not out.exists()

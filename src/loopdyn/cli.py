@@ -36,6 +36,7 @@ from .cli_util import (
     positive,
     rate,
     relative_tolerance,
+    report_limits,
     restore_signals,
     say,
     shown,
@@ -147,16 +148,9 @@ def efforts_at(efforts, t, interpolation: str):
 def _check_limits(args: argparse.Namespace, robot, t, efforts, rates, source) -> None:
     """Efforts and rates against the actuators' ratings: a warning line, or with
     ``--strict`` a refusal naming the first time (nothing is written)."""
-    from .errors import TrajectoryError
     from .limits import limit_violations
 
-    found = limit_violations(robot, t, efforts, rates)
-    if not found:
-        return
-    if args.strict:
-        raise TrajectoryError(found[0].t, f"{found[0]} (--strict)", source=source)
-    more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
-    warnings.warn(f"{found[0]}{more}; --strict refuses such a run")
+    report_limits(args, limit_violations(robot, t, efforts, rates), source)
 
 
 def _cmd_export(args: argparse.Namespace) -> int:

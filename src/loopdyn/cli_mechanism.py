@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli_util import check_output, number, say, shown
+from .cli_util import check_output, number, report_limits, say, shown
 from .errors import InputError
 
 MODEL_HELP = ("an MJCF file (.xml), a URDF with loop closures (robot.yaml beside it, or "
@@ -133,8 +133,17 @@ def inverse(args: argparse.Namespace) -> int:
                              source=s.source)
     q = np.array([joint_values(mech, qq) for qq in res.q])
     qd = res.v[:, mech.act_v]
-    write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
     units = [_unit(mech, j) for j in mech.act_j]
+    from .limits import violations
+
+    # the joints' ratings (URDF <limit effort velocity>) against the joint efforts
+    # (gear × actuator effort) and rates
+    report_limits(args, violations(list(mech.actuated), [u == "N" for u in units], res.t,
+                                   res.phi * mech.gear, qd,
+                                   np.asarray(mech.model.effortLimit)[mech.act_v],
+                                   np.asarray(mech.model.velocityLimit)[mech.act_v]),
+                  s.source)
+    write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
     peak = np.abs(res.phi).max(axis=0)
     say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
         + ("; redundant actuation: the least-norm efforts" if res.redundant else "")

@@ -16,6 +16,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -88,6 +89,18 @@ class Progress:
             if done == total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
+
+
+def report_limits(args: argparse.Namespace, found: list, source: object) -> None:
+    """Ratings exceeded: a warning line, or with ``--strict`` a refusal naming the first."""
+    from .errors import TrajectoryError
+
+    if not found:
+        return
+    if args.strict:
+        raise TrajectoryError(found[0].t, f"{found[0]} (--strict)", source=source)
+    more = f" (and {len(found) - 1} more)" if len(found) > 1 else ""
+    warnings.warn(f"{found[0]}{more}; --strict refuses such a run")
 
 
 def say(args: object, text: str) -> None:

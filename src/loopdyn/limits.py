@@ -18,8 +18,7 @@ from .spatial import Array
 class LimitExceeded:
     """One actuator past one of its ratings along a motion."""
 
-    leg: int  # 0-based, in the description's order
-    joint: str
+    actuator: str  # "leg 3 (leg3_slide)", or a mechanism's joint name
     quantity: str  # "effort" or "rate"
     t: float  # the first time it is past the limit [s]
     peak: float  # the largest |value| over the motion
@@ -27,26 +26,36 @@ class LimitExceeded:
     unit: str
 
     def __str__(self) -> str:
-        return (f"leg {self.leg + 1} ({self.joint}) {self.quantity} {self.peak:.4g} {self.unit} "
-                f"exceeds its limit {self.limit:.4g} {self.unit}, first at t={self.t:.6g} s")
+        return (f"{self.actuator} {self.quantity} {self.peak:.4g} {self.unit} exceeds its "
+                f"limit {self.limit:.4g} {self.unit}, first at t={self.t:.6g} s")
 
 
-def limit_violations(robot: ParallelRobot, t: Array, efforts: Array, rates: Array
-                     ) -> list[LimitExceeded]:
-    """Every actuator rating the motion exceeds: ``efforts`` and actuated joint
-    ``rates`` are (n, legs) at times ``t``; ordered by the first time."""
+def violations(names: list[str], prismatic: list[bool], t: Array, efforts: Array,
+               rates: Array, effort_limits: Array, velocity_limits: Array
+               ) -> list[LimitExceeded]:
+    """Every rating exceeded: ``efforts`` and ``rates`` (n, k) of the k actuators named,
+    against their limits (0, or not finite: no rating); ordered by the first time."""
     found = []
-    for i, leg in enumerate(robot.legs):
-        k = leg.k
-        prismatic = bool(leg.prismatic[k])
+    for i, name in enumerate(names):
+        units = ("N", "m/s") if prismatic[i] else ("N m", "rad/s")
         for quantity, values, limit, unit in (
-                ("effort", efforts[:, i], leg.effort_limit[k], "N" if prismatic else "N m"),
-                ("rate", rates[:, i], leg.velocity_limit[k], "m/s" if prismatic else "rad/s")):
-            if not limit > 0:
+                ("effort", efforts[:, i], effort_limits[i], units[0]),
+                ("rate", rates[:, i], velocity_limits[i], units[1])):
+            if not (0 < limit < 1e30):  # no rating given
                 continue
             over = np.abs(values) > limit
             if over.any():
                 first = int(np.argmax(over))
-                found.append(LimitExceeded(i, leg.joint_names[k], quantity, float(t[first]),
+                found.append(LimitExceeded(name, quantity, float(t[first]),
                                            float(np.abs(values).max()), float(limit), unit))
-    return sorted(found, key=lambda v: (v.t, v.leg))
+    return sorted(found, key=lambda v: v.t)
+
+
+def limit_violations(robot: ParallelRobot, t: Array, efforts: Array, rates: Array
+                     ) -> list[LimitExceeded]:
+    """:func:`violations` of a Stewart platform's legs' actuated joints."""
+    legs = robot.legs
+    return violations([f"leg {i + 1} ({leg.joint_names[leg.k]})" for i, leg in enumerate(legs)],
+                      [bool(leg.prismatic[leg.k]) for leg in legs], t, efforts, rates,
+                      np.array([leg.effort_limit[leg.k] for leg in legs]),
+                      np.array([leg.velocity_limit[leg.k] for leg in legs]))

@@ -279,8 +279,8 @@
   <link name="box">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0" />
-      <mass value="4.0" />
-      <inertia ixx="0.06" ixy="0" ixz="0" iyy="0.06" iyz="0" izz="0.06" />
+      <mass value="1.5" />
+      <inertia ixx="0.022500000000000003" ixy="0" ixz="0" iyy="0.022500000000000003" iyz="0" izz="0.022500000000000003" />
     </inertial>
   </link>
   <joint name="box_free" type="floating">
