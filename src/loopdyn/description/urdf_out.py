@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from xml.sax.saxutils import quoteattr
+from html import escape
 
 import numpy as np
 
@@ -58,6 +58,12 @@ def _geometry(v: Visual) -> str:
     if v.kind == "sphere":
         return f'<sphere radius="{v.size[0]:.17g}"/>'
     return f'<box size="{_fmt(v.size)}"/>'
+
+
+def quoteattr(text: str) -> str:
+    """An XML attribute value, quoted and escaped (the standard library's html.escape:
+    xml.sax.saxutils would import urllib, 50 ms of start-up)."""
+    return f'"{escape(text, quote=True)}"'
 
 
 def urdf_text(robot_name: str, links: list[LinkSpec], joints: list[JointSpec]) -> str:
