@@ -98,10 +98,8 @@ def _serve(scene, args: argparse.Namespace) -> int:
                 from .errors import PreviewError
 
                 raise PreviewError("the meshcat server stopped")
-    except KeyboardInterrupt:
-        pass
-    finally:
-        served.close()
+    finally:  # Ctrl-C (or SIGTERM, SIGHUP) ends serving: the server is stopped, and the
+        served.close()  # command exits 128 + the signal like every other one
     return 0
 
 
