@@ -232,14 +232,14 @@ def test_page_with_efforts_has_a_legend_and_colour_tracks(robots) -> None:
 
 
 def test_serve_on_a_free_port_then_close(robots) -> None:
+    """port=None: meshcat listens on the first free port from 7000 up (no port found by
+    binding and closing, which another program could take in between)."""
+    import re
     import urllib.request
 
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    served = meshcat_view.serve(build_scene(robots["servo-rus"]), port=port)
+    served = meshcat_view.serve(build_scene(robots["servo-rus"]), port=None)
     try:
-        assert served.url == f"http://127.0.0.1:{port}/static/"
+        assert re.fullmatch(r"http://127\.0\.0\.1:\d+/static/", served.url)
         with urllib.request.urlopen(served.url, timeout=10) as page:
             assert b"meshcat" in page.read().lower()
     finally:

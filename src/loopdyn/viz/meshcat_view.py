@@ -349,7 +349,8 @@ _SERVER = """
 import sys
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 try:
-    bridge = ZMQWebSocketBridge(host=sys.argv[1], port=int(sys.argv[2]))
+    port = None if sys.argv[2] == "auto" else int(sys.argv[2])  # auto: the first free one
+    bridge = ZMQWebSocketBridge(host=sys.argv[1], port=port)
 except OSError as err:
     print("error=" + str(err), flush=True)
     sys.exit(3)
@@ -394,18 +395,21 @@ def _read_lines(proc: subprocess.Popen, count: int, deadline: float) -> list[str
     return [line.decode("utf-8", "replace").strip() for line in buf.split(b"\n")[:count]]
 
 
-def start_server(port: int = DEFAULT_PORT, *, host: str = HOST,
+def start_server(port: int | None = DEFAULT_PORT, *, host: str = HOST,
                  timeout: float = 20.0) -> tuple[subprocess.Popen, str, str]:
-    """Start meshcat's server (zmq + tornado) with its web page on ``host:port``.
+    """Start meshcat's server (zmq + tornado) with its web page on ``host:port``; with
+    ``port=None`` on the first port from 7000 up that it can listen on (meshcat's own
+    search: each port is really listened on, so no other program can take it between).
 
     Returns:
         (process, zmq_url, web_url).
     Raises:
         PreviewError: The port is in use or the server did not start.
     """
-    if not 0 < port < 65536:
+    if port is not None and not 0 < port < 65536:
         raise PreviewError(f"--port {port}: not a TCP port (1 to 65535)")
-    proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER, host, str(port)],
+    proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVER, host,
+                             "auto" if port is None else str(port)],
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     found = dict(line.partition("=")[::2] for line in _read_lines(
@@ -421,7 +425,7 @@ def start_server(port: int = DEFAULT_PORT, *, host: str = HOST,
     raise PreviewError(f"the meshcat server did not start on {host}:{port}")
 
 
-def serve(scene: Scene, *, port: int = DEFAULT_PORT, loop: bool = True,
+def serve(scene: Scene, *, port: int | None = DEFAULT_PORT, loop: bool = True,
           open_browser: bool = False) -> Served:
     """Show ``scene`` on a local meshcat server; the caller prints ``url`` and closes it.
 
