@@ -179,3 +179,25 @@ def test_a_signal_inside_main_becomes_its_exit_status(capsys: pytest.CaptureFixt
     monkeypatch.setattr(cli, "_cmd_info", stopped)
     assert main(["info", "servo-rus"]) == 143
     assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
+
+
+def test_ctrl_c_stops_a_served_preview_and_its_server(tmp_path: Path) -> None:
+    """``preview`` serving until Ctrl-C: exit 130, one line, and meshcat's server process
+    gone. Sent once the program has printed its URL (it is serving)."""
+    proc = subprocess.Popen([sys.executable, "-m", "loopdyn", "preview", "servo-rus",
+                             "--port", "auto"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint)
+    try:
+        line = proc.stdout.readline()  # the URL: the server is up
+        assert "meshcat viewer of servo-rus: http://127.0.0.1:" in line, line
+        servers = _processes_naming("ZMQWebSocketBridge")
+        assert servers
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == ["loopdyn: interrupted by SIGINT; no output written"]
+    assert not set(_processes_naming("ZMQWebSocketBridge")) & set(servers)

@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "(opens without network; FILE#t=1.5 opens paused at t = 1.5 s) instead "
                     "of serving")
     pv.add_argument("--port", type=port, default=DEFAULT_PORT, help="local port of the "
-                    f"meshcat web server (default {DEFAULT_PORT})")
+                    f"meshcat web server (default {DEFAULT_PORT}; auto: the first free one)")
     pv.add_argument("--open", action="store_true", help="open the viewer in the default "
                     "web browser")
     pv.add_argument("--rate", type=rate, default=DEFAULT_RATE, help="animation frames "

@@ -217,7 +217,10 @@ def within(limit: float, unit: str):
     return check
 
 
-def port(text: str) -> int:
+def port(text: str) -> int | None:
+    """A TCP port, or ``auto`` (None: the first free one from 7000 up)."""
+    if text == "auto":
+        return None
     try:
         x = int(text)
     except ValueError:
