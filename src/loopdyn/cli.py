@@ -47,8 +47,6 @@ from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
 from .fileutil import write_together, written
 
-_Progress = Progress  # the name tests and scripts of earlier versions import
-
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
     from . import cli_mechanism

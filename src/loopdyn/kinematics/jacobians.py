@@ -35,11 +35,6 @@ class Jacobians:
     L: Array
 
 
-def characteristic_length(robot: ParallelRobot) -> float:
-    """Mean distance from C_M to the legs' end frames at home [m] (scales conditioning)."""
-    return robot.length
-
-
 def check_home(robot: ParallelRobot) -> None:
     """Refuse a robot whose home pose is singular or near-singular.
 

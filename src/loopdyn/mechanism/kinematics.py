@@ -247,13 +247,6 @@ def shaping(mech: Mechanism, s: Scratch, q: Array) -> Shaping:
     return Shaping(T, N, idle, rank, UN, r)
 
 
-def closure_rates(mech: Mechanism, s: Scratch, q: Array, v: Array, udot: Array,
-                  shp: Shaping | None = None) -> Array:
-    """v = T u̇ (the idle modes at rest) at q."""
-    shp = shp if shp is not None else shaping(mech, s, q)
-    return shp.T @ np.asarray(udot, dtype=float)
-
-
 def closure_accelerations(mech: Mechanism, s: Scratch, q: Array, v: Array, uddot: Array,
                           shp: Shaping | None = None) -> Array:
     """v̇ with K v̇ = -k̇ and U v̇ = ü - U̇ v (the idle modes unaccelerated): v̇ = T ü +
@@ -334,9 +327,8 @@ def check_mobility(mech: Mechanism, s: Scratch, q: Array) -> Shaping:
     """The shaping at q, refusing coordinates that do not determine the motion.
 
     Raises:
-        LoopdynError: naming the motion no coordinate fixes when there are fewer
-            coordinates than the mobility and no idle mode explains it... (raised by
-            the inverse when the actuators cannot produce the motion).
+        LoopdynError: The coordinates fix fewer degrees of freedom than there are of
+            them (a singular configuration, or more coordinates than the mobility).
     """
     shp = shaping(mech, s, q)
     if shp.rank_UN < shp.UN.shape[0]:
