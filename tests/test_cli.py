@@ -378,9 +378,11 @@ def test_compiling_is_said_when_stderr_is_not_a_terminal(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """The first run after installing compiles the kernels: a line says so, also in a
     log (stderr not a terminal), and not with --quiet."""
-    from loopdyn.dynamics import kernels
+    from loopdyn.dynamics import compiled, kernels
 
-    monkeypatch.setattr(kernels, "cache_missing", lambda command: command == "inverse")
+    monkeypatch.setattr(compiled, "aot_module", lambda: None)  # no build from install
+    monkeypatch.setattr(kernels, "cache_missing",
+                        lambda command, ahead_of_time=True: command == "inverse")
     traj = _short_trajectory(tmp_path, n=5)
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
     err = capsys.readouterr().err.splitlines()
@@ -388,6 +390,25 @@ def test_compiling_is_said_when_stderr_is_not_a_terminal(
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv"),
                  "--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_a_short_inverse_served_by_the_install_build_compiles_nothing(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the kernels built at install, a short inverse neither compiles nor says so,
+    even with numba's cache empty; a run too long for that build does say so."""
+    from loopdyn.dynamics import compiled, kernels
+
+    if compiled.aot_module() is None:
+        pytest.skip("no ahead-of-time build here")
+    monkeypatch.setattr(kernels, "cache_missing", lambda command, ahead_of_time=True: True)
+    traj = _short_trajectory(tmp_path, n=5)
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("loopdyn: wrote"), err
+    monkeypatch.setattr(compiled, "AOT_SAMPLES", 4)  # now 5 samples are a long run
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
+    assert capsys.readouterr().err.startswith("loopdyn: compiling the numerical kernels")
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:

@@ -17,7 +17,7 @@ from test_closed_loop import perturbed_description
 from test_real_urdf import Arm, _ur5_urdf, _write_assembly
 
 import loopdyn
-from loopdyn.dynamics import kernels
+from loopdyn.dynamics import compiled, kernels
 from loopdyn.dynamics.batched import batched_robot, rotations_from_rpy
 from loopdyn.dynamics.combined import CombinedDynamics
 from loopdyn.samples import sample_trajectory
@@ -48,7 +48,7 @@ def test_jacobians_and_drift_equal_pinocchio(robots, rng) -> None:
     """J_J at C_M and the drift J̇_J θ̇_J against Pinocchio's frame Jacobian and classical
     acceleration of the C_M frame, leg by leg on the legs' own models."""
     for robot in robots:
-        a = kernels.LegArrays(robot)
+        a = compiled.LegArrays(robot)
         for _ in range(3):
             pose, theta = _state(robot, rng)
             c = pose.p + pose.R @ robot.com
@@ -74,7 +74,7 @@ def test_jacobians_and_drift_equal_pinocchio(robots, rng) -> None:
 
 def test_tip_poses_equal_pinocchio_forward_kinematics(robots, rng) -> None:
     for robot in robots:
-        a = kernels.LegArrays(robot)
+        a = compiled.LegArrays(robot)
         theta = robot.q_home + rng.normal(size=(6, 6)) * 0.05
         S, tR, tp = np.empty((6, 6, 6)), np.empty((6, 3, 3)), np.empty((6, 3))
         kernels.leg_screws(*a.geometry[:4], theta, S, a.tipR, a.tipp, tR, tp)
@@ -111,7 +111,7 @@ def test_compiled_closed_forms_equal_the_numpy_ones(rng) -> None:
             E = leg.end_in_platform * cf.joint6_from_tip
             ref, ok_ref = cf.solve(R @ E.rotation, p + R @ E.translation)
             q, ok = np.empty((n, 6)), np.empty(n, dtype=bool)
-            kernels.closed_form_leg(*args, R, p, q, ok, 0, n)
+            compiled.closed_form_leg(*args, R, p, q, ok, 0, n)
             assert ok.all() and ok_ref.all()
             np.testing.assert_allclose(q, ref, atol=1e-12)
             # and the legs' tips reach the platform's end frames
@@ -205,3 +205,41 @@ def test_non_finite_input_is_refused_not_crashed() -> None:
     assert np.isnan(out).all()
     theta = np.full((1, 6, 6), np.nan)
     assert comb.closure(np.eye(3)[None], np.zeros((1, 3)), theta) == np.inf
+
+
+def test_the_ahead_of_time_build_exists_where_it_can_be_made() -> None:
+    """The install compiles the inverse kernels ahead of time (setup.py); on a machine
+    with a C compiler and numba.pycc it must have worked, else warm runs pay numba's
+    start-up without anyone noticing."""
+    import importlib.util
+    import shutil
+
+    from loopdyn.dynamics import aot
+
+    if importlib.util.find_spec("numba.pycc") is None:
+        pytest.skip("this numba has no numba.pycc: every run uses the JIT")
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        pytest.skip("no C compiler: every run uses the JIT")
+    assert compiled.aot_module() is not None, (
+        f"no loopdyn.dynamics.{aot.module_name()} module: reinstall loopdyn (pip install "
+        "-e .) to build it for this kernels.py")
+    assert all(hasattr(compiled.aot_module(), name) for name in aot.EXPORTED)
+
+
+def test_ahead_of_time_and_jit_builds_give_the_same_efforts(monkeypatch, rng) -> None:
+    """One source, two builds: the efforts of a perturbed robot of each architecture
+    agree to round-off between the module built at install and numba's JIT."""
+    if compiled.aot_module() is None:
+        pytest.skip("no ahead-of-time build here (see the test above)")
+    for name in ("flight-simulator", "seed-sru", "servo-rus"):
+        robot = loopdyn.load(perturbed_description(name, seed=5))
+        traj = sample_trajectory(name, robot.home, duration=0.5)
+        monkeypatch.delenv("LOOPDYN_JIT", raising=False)
+        assert compiled.is_jit(compiled.kernel("batch_efforts", len(traj))) is False
+        a = loopdyn.inverse_trajectory(robot, traj)
+        monkeypatch.setenv("LOOPDYN_JIT", "1")
+        assert compiled.is_jit(compiled.kernel("batch_efforts", len(traj)))
+        b = loopdyn.inverse_trajectory(robot, traj)
+        scale = np.abs(b.efforts).max()
+        np.testing.assert_allclose(a.efforts, b.efforts, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(a.theta, b.theta, rtol=0, atol=1e-12)

@@ -52,12 +52,21 @@ def test_parsing_and_the_package_import_load_nothing_heavy(argv) -> None:
         assert status in (0, 2)
 
 
-def test_inverse_imports_only_what_it_computes_with(tmp_path: Path) -> None:
+@pytest.mark.parametrize("quiet", [True, False], ids=["--quiet", "talking"])
+def test_inverse_imports_only_what_it_computes_with(tmp_path: Path, quiet: bool) -> None:
+    from loopdyn.dynamics import compiled
+
     status, loaded = _imports(["inverse", "flight-simulator",
                                str(REPO / "urdf" / "flight-simulator" / "trajectory.csv"),
-                               "-o", str(tmp_path / "e.csv"), "--quiet"])
+                               "-o", str(tmp_path / "e.csv")] + ["--quiet"] * quiet)
     assert status == 0
     # the preview's and the figures' libraries stay out of a computation
     assert not set(loaded) & {"yourdfpy", "trimesh", "meshcat", "matplotlib", "IPython",
                               "lxml"}, loaded
-    assert {"numpy", "pinocchio", "numba"} <= set(loaded)
+    assert {"numpy", "pinocchio"} <= set(loaded)
+    # 401 samples: the kernels built at install serve them, numba's JIT is not started
+    # (its import and its first call are most of a warm run otherwise)
+    if compiled.aot_module() is not None:
+        assert "numba" not in loaded, loaded
+    else:
+        assert "numba" in loaded

@@ -67,7 +67,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     robot = load(args.robot)
     check_output(out, robot.description.files())  # not a leg URDF the robot is built from
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
-    _say_if_compiling(args)
+    _say_if_compiling(args, len(traj))
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
                                 max_condition=args.max_condition,
                                 progress=Progress("inverse", args.quiet),
@@ -351,15 +351,24 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"loopdyn: warning: {message}", file=sys.stderr)
 
 
-def _say_if_compiling(args: argparse.Namespace) -> None:
+def _say_if_compiling(args: argparse.Namespace, samples: int | None = None) -> None:
     """Say on stderr that the kernels are about to be compiled, the first time after
     installing (whether or not stderr is a terminal: a silent minute looks like a hang);
-    called once the inputs are read, so that a bad file still gets its one line."""
+    called once the inputs are read, so that a bad file still gets its one line. An
+    inverse run of ``samples`` samples that the kernels built ahead of time serve
+    compiles nothing (:mod:`loopdyn.dynamics.compiled`)."""
     if getattr(args, "quiet", False):
         return
+    from .dynamics import compiled
+
+    served = compiled.aot_module() is not None  # the kernels built at install
+    if args.command == "inverse" and served and samples is not None:
+        if samples <= compiled.AOT_SAMPLES:
+            return  # nothing to compile, and numba not even imported
+        served = False  # a long run: the JIT's threads
     from .dynamics.kernels import cache_missing
 
-    if cache_missing(args.command):
+    if cache_missing(args.command, ahead_of_time=served):
         say(args, "compiling the numerical kernels (first run after installing; the "
             "next runs load them from the cache)")
 

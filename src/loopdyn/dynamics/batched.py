@@ -2,8 +2,8 @@
 
 For a chunk of samples: the closed-form leg inverse kinematics of the shipped
 architectures (:mod:`loopdyn.kinematics.closed_form`, here compiled), then, compiled
-(:mod:`loopdyn.dynamics.kernels`), per sample the leg Jacobians J_J at C_M, J_J⁻¹, T,
-θ̇_J = J_J⁻¹ t_M (Eq. 12.17) and θ̈_J = J_J⁻¹(ṫ_M − J̇_J θ̇_J) (Eq. 12.23); one call of
+(:mod:`loopdyn.dynamics.kernels`; which build, :mod:`loopdyn.dynamics.compiled`), per
+sample the leg Jacobians J_J at C_M, J_J⁻¹, T, θ̇_J = J_J⁻¹ t_M (Eq. 12.17) and θ̈_J = J_J⁻¹(ṫ_M − J̇_J θ̇_J) (Eq. 12.23); one call of
 Pinocchio's RNEA on the combined model of the six legs
 (:class:`loopdyn.model.legs.LegsModel`) for all samples of the chunk; and
 
@@ -11,8 +11,8 @@ Pinocchio's RNEA on the combined model of the six legs
 
 (Eqs. 12.11, 12.18 and 12.20 combined; τ_J the RNEA efforts plus joint damping). No
 mass matrix is formed. Chunks keep the work buffers bounded; within a chunk the
-samples are shared between the cores (the seed's "parallelizable"): numba threads for
-the kernels, OpenMP threads for Pinocchio's ``rneaInParallel``.
+samples are shared between the cores (the seed's "parallelizable"): threads for the JIT
+kernels, OpenMP threads for Pinocchio's ``rneaInParallel``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose
-from . import kernels
+from . import compiled
 
 CHUNK = 4096
 
@@ -61,24 +61,21 @@ class BatchedRobot:
         self.lower = np.array([leg.lower for leg in robot.legs])
         self.upper = np.array([leg.upper for leg in robot.legs])
         self.prismatic = np.array([leg.prismatic for leg in robot.legs])
-        self.arrays = kernels.LegArrays(robot)
+        self.arrays = compiled.LegArrays(robot)
         self.closed_args = [None if cf is None else _closed_args(leg, cf)
                             for leg, cf in zip(robot.legs, self.closed)]
         # RNEA over all samples of a chunk in one Pinocchio call (OpenMP threads)
         self.pool = pin.ModelPool(self.legs.model, max(1, os.cpu_count() or 1))
 
 
-_CODES = {"UPS": kernels.UPS, "RUS": kernels.RUS, "SRU": kernels.SRU}
-
-
 def _closed_args(leg, cf: ClosedFormLeg) -> tuple:
-    """The arguments of :func:`kernels.closed_form_leg` for a recognised leg."""
+    """The arguments of :func:`compiled.closed_form_leg` for a recognised leg."""
     E = leg.end_in_platform * cf.joint6_from_tip  # last joint's frame in the platform
     prm = cf.params
     params = np.array([prm["h"], prm["l"]] if cf.architecture == "RUS" else
                       [prm["l1"], prm["l2"]] if cf.architecture == "SRU" else [0.0, 0.0])
     Ru = np.array(prm["Ru"], dtype=float) if "Ru" in prm else np.eye(3)
-    return (_CODES[cf.architecture], params, Ru, float(cf.branch),
+    return (cf.architecture, params, Ru, float(cf.branch),
             np.array(cf.q_home, dtype=float), np.array(cf.base.rotation),
             np.array(cf.base.translation), np.array(E.rotation), np.array(E.translation))
 
@@ -93,10 +90,13 @@ def batched_robot(robot: ParallelRobot) -> BatchedRobot:
 
 
 def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
-               first_index: int = 0, from_home: bool = False, checks: bool = True) -> Array:
+               first_index: int = 0, from_home: bool = False, checks: bool = True,
+               run_length: int | None = None) -> Array:
     """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
     ``previous`` = (pose, joints) before the first sample (``from_home``: that is home,
-    reached along the straight path, so no jump is looked for before the first sample)."""
+    reached along the straight path, so no jump is looked for before the first sample).
+    ``run_length``: the samples of the whole run (this call's by default), choosing the
+    kernels' build (:func:`loopdyn.dynamics.compiled.kernel`)."""
     robot = b.robot
     n = len(p)
     theta = np.empty((n, 6, 6))
@@ -106,11 +106,15 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     ok = np.ones((6, n), dtype=np.bool_)
     closed = [(j, args) for j, args in enumerate(b.closed_args) if args is not None]
 
+    run = n if run_length is None else run_length
+
     def solve(start: int, stop: int) -> None:
         for j, args in closed:
-            kernels.closed_form_leg(*args, R, p, q[j], ok[j], start, stop)
+            compiled.closed_form_leg(*args, R, p, q[j], ok[j], start, stop, n=run)
 
-    kernels.in_threads(solve, n)
+    if closed:
+        jit = compiled.is_jit(compiled.kernel(compiled.CLOSED_FORMS[closed[0][1][0]], run))
+        compiled.in_threads(solve, n, parallel=jit)
     for j, _ in closed:
         if not ok[j].all():
             i = int(np.argmin(ok[j]))
@@ -176,12 +180,15 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
                   v: Array, domega: Array, a: Array, *, wrench: Array | None = None,
                   max_condition: float | None = None,
                   previous: tuple[Pose, Array] | None = None, first_index: int = 0,
-                  condition: bool = True) -> tuple[Array, Array, Array, Array, Array]:
+                  condition: bool = True, run_length: int | None = None
+                  ) -> tuple[Array, Array, Array, Array, Array]:
     """Efforts for n samples at once (see the module docstring).
 
     Args:
         wrench: External (f, m) at the declared platform mass center, world axes: (6,)
             for all samples or (n, 6).
+        run_length: The samples of the whole run these are part of (these n by
+            default): short runs use the kernels built ahead of time.
     Returns:
         (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,),
         NaN unless ``condition``).
@@ -196,7 +203,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     core = _core(robot, t, R, np.asarray(xyz, dtype=float), np.concatenate([omega, c_dot], 1),
                  np.concatenate([domega, c_ddot], 1), wrench=wrench,
                  max_condition=max_condition, previous=previous, first_index=first_index,
-                 condition=condition)
+                 condition=condition, run_length=run_length)
     b = batched_robot(robot)
     idx = np.arange(6)
     cond = core["cond_T"] if core["cond_T"] is not None else np.full(len(t), np.nan)
@@ -229,12 +236,12 @@ def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
     model, data = b.legs.model, b.legs.data
     q36 = core["theta"].reshape(n, 36)
     blocks = np.empty((n, 6, 6, 6))
-    diagonal = kernels.DIAGONAL_BLOCKS
+    diagonal = compiled.DIAGONAL_BLOCKS
     crba = pin.crba
     for i in range(n):  # the legs' inertia matrices I_J: diagonal blocks of one CRBA
         blocks[i] = crba(model, data, q36[i]).ravel()[diagonal]
     tdot = np.empty((n, 6))
-    bad = kernels.batch_forward(core["J_inv"], core["T"], blocks, np.ascontiguousarray(R),
+    bad = compiled.kernel("batch_forward")(core["J_inv"], core["T"], blocks, np.ascontiguousarray(R),
                                 b.arrays.inertia, b.arrays.mass,
                                 np.ascontiguousarray(np.asarray(phi, float) - core["phi"]), tdot)
     if bad >= 0:
@@ -247,24 +254,27 @@ def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
 def _core(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array, tw_dot: Array, *,
           wrench: Array | None = None, max_condition: float | None = None,
           previous: tuple[Pose, Array] | None = None, first_index: int = 0,
-          checks: bool = True, condition: bool = False) -> dict[str, Array]:
+          checks: bool = True, condition: bool = False, run_length: int | None = None
+          ) -> dict[str, Array]:
     """The batched recursive path from poses and twists at C_M (angular first)."""
     with np.errstate(all="ignore"):  # non-finite results are caught and reported
         return _core_unchecked(robot, t, R, p, tw, tw_dot, wrench=wrench,
                                max_condition=max_condition, previous=previous,
-                               first_index=first_index, checks=checks, condition=condition)
+                               first_index=first_index, checks=checks, condition=condition,
+                               run_length=len(t) if run_length is None else run_length)
 
 
 def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
                     tw_dot: Array, *, wrench: Array | None, max_condition: float | None,
                     previous: tuple[Pose, Array] | None, first_index: int,
-                    checks: bool, condition: bool) -> dict[str, Array]:
+                    checks: bool, condition: bool, run_length: int) -> dict[str, Array]:
     from ..kinematics.jacobians import scaled_condition_batch_exact, scaled_condition_T
 
     b = batched_robot(robot)
     n = len(t)
     theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
-                       first_index=first_index, from_home=previous is None, checks=checks)
+                       first_index=first_index, from_home=previous is None, checks=checks,
+                       run_length=run_length)
     c = p + R @ robot.com
     # leg Jacobians at C_M, J_J⁻¹, T, θ̇_J (Eq. 12.17) and θ̈_J (Eq. 12.23): compiled
     J_inv = np.empty((n, 6, 6, 6))
@@ -277,10 +287,12 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     bound_T = np.empty(n)
     bound_legs = np.empty((n, 6))
     c = np.ascontiguousarray(c)
-    found = [i for i in kernels.in_threads(
-        lambda start, stop: kernels.batch_kinematics(
+    kinematics = compiled.kernel("batch_kinematics", run_length)
+    found = [i for i in compiled.in_threads(
+        lambda start, stop: kinematics(
             *arr.geometry, arr.ks, theta, c, tw, tw_dot, J_inv, T, theta_d, theta_dd,
-            *arr.scales, bound_T, bound_legs, start, stop), n) if i >= 0]
+            *arr.scales, bound_T, bound_legs, start, stop), n,
+        parallel=compiled.is_jit(kinematics)) if i >= 0]
     bad = found[0] if found else -1
     if bad >= 0:
         raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
@@ -294,7 +306,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
                                | ~(bound_T < max_condition))
         if len(maybe):  # exact 2-norms only where the cheap bounds say they may be too large
             J = np.empty((len(maybe), 6, 6, 6))
-            kernels.batch_jacobians(*arr.geometry, theta[maybe], c[maybe], J)
+            compiled.kernel("batch_jacobians")(*arr.geometry, theta[maybe], c[maybe], J)
             exact = scaled_condition_batch_exact(robot, J)
             bad_legs[maybe[~(exact.max(axis=1) < max_condition)]] = True
             exact_T = scaled_condition_T(robot, T[maybe])
@@ -307,7 +319,8 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
                        f"exceeds {max_condition:.3g}")
             else:
                 J = np.empty((1, 6, 6, 6))
-                kernels.batch_jacobians(*arr.geometry, theta[i:i + 1], c[i:i + 1], J)
+                compiled.kernel("batch_jacobians")(*arr.geometry, theta[i:i + 1],
+                                                   c[i:i + 1], J)
                 c_legs = scaled_condition_batch_exact(robot, J)[0]
                 leg = int(np.argmax(c_legs))
                 msg = (f"leg {leg + 1} near-singular: condition number of its Jacobian "
@@ -321,7 +334,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     qd36 = theta_d.reshape(n, 36)
     qdd36 = theta_dd.reshape(n, 36)
     tau = np.empty((n, 36))
-    pin.rneaInParallel(min(kernels.threads(), b.pool.size()), b.pool, q36.T, qd36.T,
+    pin.rneaInParallel(min(compiled.threads(), b.pool.size()), b.pool, q36.T, qd36.T,
                        qdd36.T, tau.T)
     tau += b.legs.damping * qd36
     # platform Newton-Euler (Eq. 12.11) at C_M, world axes, the legs' reactions (Eq.
@@ -334,8 +347,9 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
         w_ext[:, :3] = m + np.cross(offset, f)
         w_ext[:, 3:] = f
     phi = np.empty((n, 6))
-    kernels.batch_efforts(J_inv, T, tau, np.ascontiguousarray(R), arr.inertia, arr.mass,
-                          arr.gravity, tw, tw_dot, w_ext, phi)
+    compiled.kernel("batch_efforts", run_length)(
+        J_inv, T, tau, np.ascontiguousarray(R), arr.inertia, arr.mass, arr.gravity, tw,
+        tw_dot, w_ext, phi)
     if not np.all(np.isfinite(phi)):
         i = int(np.argmax(~np.isfinite(phi).all(axis=1)))
         raise TrajectoryError(float(t[i]), "the efforts are not finite (velocities or "
@@ -387,7 +401,7 @@ def iter_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
         res = inverse_batch(robot, traj.t[sl], traj.xyz[sl], traj.rpy[sl], traj.omega[sl],
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
                             max_condition=max_condition, previous=previous, first_index=s,
-                            condition=condition)
+                            condition=condition, run_length=len(traj))
         previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
                     res[3][-1])
         yield s, e, res

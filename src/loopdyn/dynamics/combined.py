@@ -20,7 +20,7 @@ from ..kinematics.ik import MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
-from . import kernels
+from . import compiled, kernels
 from .parallel import external_wrench
 
 
@@ -50,7 +50,7 @@ class CombinedDynamics:
         self.legs = LegsModel(robot)
         self.ends = [leg.end_in_platform for leg in robot.legs]
         self.ks = np.array([leg.k for leg in robot.legs])
-        self.arrays = kernels.LegArrays(robot)
+        self.arrays = compiled.LegArrays(robot)
         self._end_R = np.array([e.rotation for e in self.ends])
         self._end_p = np.array([e.translation for e in self.ends])
         self._zero6 = np.zeros(6)
@@ -144,7 +144,7 @@ class CombinedDynamics:
             phi = phi(theta[idx, self.ks], kin[3][idx, self.ks])
         tau = self._legs_rnea(kin, theta)
         M36 = pin.crba(self.legs.model, self.legs.data, theta.ravel())
-        return _vec(phi, (6,), "efforts"), tau, M36.ravel()[kernels.DIAGONAL_BLOCKS]
+        return _vec(phi, (6,), "efforts"), tau, M36.ravel()[compiled.DIAGONAL_BLOCKS]
 
     def _legs_rnea(self, kin: tuple[Array, ...], theta: Array) -> Array:
         """The legs' joint efforts for the motion in ``kin`` (RNEA) plus damping."""

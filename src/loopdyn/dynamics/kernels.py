@@ -36,11 +36,10 @@ small:
 
 from __future__ import annotations
 
-import os
 from collections import namedtuple
 
 import numpy as np
-from numba import get_num_threads, njit
+from numba import njit
 
 # Entry points, called from Python. Division by zero gives inf or NaN (caught by the
 # callers' checks), as in NumPy.
@@ -384,44 +383,6 @@ def _frobenius_condition(A, A_inv, rows, cols):
     return np.sqrt(s1 * s2)
 
 
-_POOL: list = []
-_FORKED: list = []  # non-empty in a process forked from one that may have run threads
-
-
-def _after_fork_in_child() -> None:
-    # the parent's worker threads (and OpenMP's) do not exist in the child
-    _POOL.clear()
-    _FORKED.append(True)
-
-
-os.register_at_fork(after_in_child=_after_fork_in_child)
-
-
-def threads() -> int:
-    """Threads to use: numba's thread count (``NUMBA_NUM_THREADS``, the cores by
-    default); one in a forked child, where the parent's thread pools are gone (GNU
-    OpenMP hangs there)."""
-    return 1 if _FORKED else get_num_threads()
-
-
-def in_threads(task, n: int) -> list:
-    """``task(start, stop)`` over [0, n) in contiguous blocks, one per thread (as many
-    threads as numba's thread count, ``NUMBA_NUM_THREADS``; one for short runs): the
-    kernels release the GIL, so the blocks run on all cores. Returns the results in
-    block order."""
-    k = max(1, min(threads(), n // 64))
-    if k == 1:
-        return [task(0, n)]
-    if not _POOL or _POOL[0]._max_workers < k:
-        from concurrent.futures import ThreadPoolExecutor
-
-        _POOL[:] = [ThreadPoolExecutor(max_workers=k, thread_name_prefix="loopdyn")]
-    edges = (np.arange(k + 1) * n) // k
-    futures = [_POOL[0].submit(task, int(edges[b]), int(edges[b + 1])) for b in range(k)]
-    return [f.result() for f in futures]
-
-
-
 @jit
 def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
@@ -498,12 +459,6 @@ def batch_efforts(J_inv, T, tau, R, inertia, mass, gravity, tw, tw_dot, w_ext, p
         _platform_wrench(J_inv[i], tau[i], R[i], inertia, mass, gravity, tw[i], tw_dot[i],
                          w_ext[i], w)
         _mtv_into(T[i], w, phi[i])
-
-
-# flat indices of the six diagonal 6×6 blocks I_J of the legs' 36×36 CRBA matrix, as
-# (6, 6, 6): ``M36.ravel()[DIAGONAL_BLOCKS]`` is what the forward kernels take
-DIAGONAL_BLOCKS = (36 * (6 * np.arange(6)[:, None, None] + np.arange(6)[None, :, None])
-                   + 6 * np.arange(6)[:, None, None] + np.arange(6)[None, None, :])
 
 
 @_inner
@@ -621,9 +576,6 @@ def newton_legs(XR, Xp, axis, prism, tipR, tipp, target_R, target_p, guess, tol,
 
 
 # --- closed-form leg inverse kinematics (see kinematics.closed_form) ----------------------
-
-UPS, RUS, SRU = 0, 1, 2
-
 
 # one helper per axis: an axis passed as a constant would be compiled once per value
 @_inner
@@ -793,25 +745,6 @@ def closed_form_sru(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, s
         q[0] = np.arctan2(-Rs[1, 2], Rs[2, 2])
         q[2] = np.arctan2(-Rs[0, 1], Rs[0, 0])
         q[3], q[4], q[5] = q4, alpha - q4, q6
-
-
-_CLOSED_FORMS = {UPS: closed_form_ups, RUS: closed_form_rus, SRU: closed_form_sru}
-
-
-def closed_form_leg(code, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out, ok, start,
-                    stop) -> None:
-    """Joint values out (n, 6) of one recognised leg (``code`` UPS, RUS or SRU) for the
-    platform poses R (n, 3, 3), p (n, 3) of samples [start, stop): the last joint's frame
-    is at (R ER, p + R Ep), the leg's first joint at (R0, A) in the world; ok (n,) False
-    where the leg cannot reach. ``params`` holds (h, l) for RUS and (l1, l2) for SRU;
-    ``Ru`` the RUS crank-to-universal rotation. R, p, out and ok must be C-contiguous;
-    the leg's own arrays are copied to the kernels' one array type here."""
-    c = np.ascontiguousarray
-    _CLOSED_FORMS[code](c(params, dtype=float), c(Ru, dtype=float), float(branch),
-                        c(q_home, dtype=float), c(np.transpose(R0), dtype=float),
-                        c(A, dtype=float), c(ER, dtype=float), c(Ep, dtype=float), R, p,
-                        out, ok, start, stop)
-
 
 
 # --- one state at a time (simulator, control loops) ---------------------------------------
@@ -1013,42 +946,7 @@ def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
 
 
 
-# --- the robot's arrays, the cache ----------------------------------------------------
-
-
-class LegArrays:
-    """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
-
-    def __init__(self, robot) -> None:
-        self.XR = np.empty((6, 6, 3, 3))
-        self.Xp = np.empty((6, 6, 3))
-        self.axis = np.empty((6, 6, 3))
-        self.prism = np.zeros((6, 6), dtype=np.bool_)
-        self.tipR = np.empty((6, 3, 3))
-        self.tipp = np.empty((6, 3))
-        for j, leg in enumerate(robot.legs):
-            for k in range(6):
-                joint = leg.model.joints[k + 1]
-                X = leg.model.jointPlacements[k + 1]
-                self.XR[j, k], self.Xp[j, k] = X.rotation, X.translation
-                self.axis[j, k] = joint.extract().axis
-                self.prism[j, k] = "Prismatic" in joint.shortname()
-            self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
-        self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
-        # one array type for the kernels: C-contiguous float64
-        self.inertia = np.ascontiguousarray(robot.inertia, dtype=float)
-        self.mass = float(robot.mass)
-        self.gravity = np.ascontiguousarray(robot.gravity, dtype=float)
-        self.com = np.ascontiguousarray(robot.com, dtype=float)
-        self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
-        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
-        length = robot.length
-        self.rows_T = np.array([length] * 3 + [1.0] * 3)
-        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
-        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
-        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
-                               dtype=float)
-        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
+# --- the cache ------------------------------------------------------------------------
 
 
 # The entry points each command calls on every run (the closed forms depend on the
@@ -1060,12 +958,18 @@ _COMMAND_KERNELS = {
 }
 
 
-def cache_missing(command: str = "inverse") -> bool:
+def cache_missing(command: str = "inverse", *, ahead_of_time: bool = True) -> bool:
     """True when a kernel that ``command`` ("inverse" or "simulate") compiles on every
     run is not in the cache yet for this source and this machine (its first use then
-    compiles it, a few seconds once)."""
+    compiles it, a few seconds once). With ``ahead_of_time``, the kernels that the
+    module built at install serves (:mod:`loopdyn.dynamics.compiled`) count as there."""
+    from . import aot, compiled
+
+    served = aot.EXPORTED if ahead_of_time and compiled.aot_module() is not None else ()
     try:
         for kernel in _COMMAND_KERNELS[command]:
+            if kernel.__name__ in served:
+                continue
             cache = kernel._cache
             # an index entry for this code and this CPU (the signature aside)
             want = cache._index_key(None, kernel.targetctx.codegen())[1:]

@@ -1,0 +1,42 @@
+"""Install-time hook: compile the inverse dynamics' kernels ahead of time.
+
+Everything else about the package is in pyproject.toml. The one extension module is
+built by numba from loopdyn's own kernels (see src/loopdyn/dynamics/aot.py for why);
+if that cannot be done here (no C compiler, a numba without numba.pycc), the install
+goes on without it and loopdyn compiles the kernels just in time, as it always can.
+"""
+
+import sys
+from pathlib import Path
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+SRC = Path(__file__).resolve().parent / "src"
+
+
+def _aot():
+    sys.path.insert(0, str(SRC))
+    from loopdyn.dynamics import aot
+
+    return aot
+
+
+class KernelsAheadOfTime(build_ext):
+    """Builds the extension with numba.pycc instead of compiling C sources."""
+
+    def build_extension(self, ext: Extension) -> None:
+        target = Path(self.get_ext_fullpath(ext.name)).parent
+        target.mkdir(parents=True, exist_ok=True)
+        try:
+            out = _aot().build(target)
+            print(f"loopdyn: kernels compiled ahead of time: {out}")
+        except Exception as err:  # noqa: BLE001 (any failure: the JIT does the work)
+            print(f"loopdyn: warning: kernels not compiled ahead of time ({err}); the "
+                  "first run compiles them just in time", file=sys.stderr)
+
+
+setup(
+    ext_modules=[Extension(f"loopdyn.dynamics.{_aot().module_name()}", sources=[])],
+    cmdclass={"build_ext": KernelsAheadOfTime},
+)

@@ -1,0 +1,163 @@
+"""The compiled kernels as the engines call them: ahead of time, or numba's JIT.
+
+The kernels have one source, :mod:`loopdyn.dynamics.kernels`. Two builds of it serve:
+
+- the module compiled ahead of time at install (:mod:`loopdyn.dynamics.aot`): loads in a
+  millisecond with NumPy alone, but holds the GIL, so it runs on one core. Runs of up to
+  ``AOT_SAMPLES`` samples use it (a warm short run then never imports numba);
+- numba's JIT (cached on disk): some 0.8 s to start in every process, then releases the
+  GIL, so longer runs share their samples between the cores.
+
+``LOOPDYN_JIT=1`` in the environment makes every call use the JIT (the tests compare the
+two builds). This module imports no numba itself; what the kernels take from Python (the
+legs' arrays, the thread split) lives here for the same reason.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+from collections.abc import Callable
+
+import numpy as np
+
+from . import aot
+
+AOT_SAMPLES = 20_000  # the longest run the single-core ahead-of-time build takes
+
+_AOT: list = []  # [module or None], looked up once
+
+
+def aot_module():
+    """The ahead-of-time module built from this very source, or None (not built, built
+    from another version of ``kernels.py``, or ``LOOPDYN_JIT`` set)."""
+    if os.environ.get("LOOPDYN_JIT", "") not in ("", "0"):
+        return None
+    if not _AOT:
+        try:
+            _AOT.append(importlib.import_module(f"{__package__}.{aot.module_name()}"))
+        except (ImportError, OSError):
+            _AOT.append(None)
+    return _AOT[0]
+
+
+def kernel(name: str, n: int | None = None) -> Callable:
+    """The kernel ``name`` for a run of ``n`` samples: the ahead-of-time build when there
+    is one and ``n`` ≤ ``AOT_SAMPLES``, numba's JIT otherwise (``n=None``: the JIT)."""
+    if n is not None and n <= AOT_SAMPLES:
+        module = aot_module()
+        if module is not None and hasattr(module, name):
+            return getattr(module, name)
+    from . import kernels
+
+    return getattr(kernels, name)
+
+
+def is_jit(fn: Callable) -> bool:
+    """Whether ``fn`` is a numba JIT kernel (which releases the GIL)."""
+    return hasattr(fn, "py_func")
+
+
+# --- threads ---------------------------------------------------------------------------
+
+_POOL: list = []
+_FORKED: list = []  # non-empty in a process forked from one that may have run threads
+
+
+def _after_fork_in_child() -> None:
+    # the parent's worker threads (and OpenMP's) do not exist in the child
+    _POOL.clear()
+    _FORKED.append(True)
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
+def threads() -> int:
+    """Threads to use: numba's thread count (``NUMBA_NUM_THREADS``, the cores by
+    default); one in a forked child, where the parent's thread pools are gone (GNU
+    OpenMP hangs there)."""
+    if _FORKED:
+        return 1
+    if "numba" in sys.modules:
+        return int(sys.modules["numba"].get_num_threads())
+    env = os.environ.get("NUMBA_NUM_THREADS", "")
+    return int(env) if env.isdigit() and int(env) > 0 else (os.cpu_count() or 1)
+
+
+def in_threads(task, n: int, *, parallel: bool = True) -> list:
+    """``task(start, stop)`` over [0, n) in contiguous blocks, one per thread (as many
+    threads as :func:`threads`; one for short runs, or when not ``parallel``: a kernel
+    that holds the GIL gains nothing from threads). Returns the results in block order."""
+    k = max(1, min(threads(), n // 64)) if parallel else 1
+    if k == 1:
+        return [task(0, n)]
+    if not _POOL or _POOL[0]._max_workers < k:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOL[:] = [ThreadPoolExecutor(max_workers=k, thread_name_prefix="loopdyn")]
+    edges = (np.arange(k + 1) * n) // k
+    futures = [_POOL[0].submit(task, int(edges[b]), int(edges[b + 1])) for b in range(k)]
+    return [f.result() for f in futures]
+
+
+# --- what the kernels take from Python ------------------------------------------------
+
+# flat indices of the six diagonal 6×6 blocks I_J of the legs' 36×36 CRBA matrix, as
+# (6, 6, 6): ``M36.ravel()[DIAGONAL_BLOCKS]`` is what the forward kernels take
+DIAGONAL_BLOCKS = (36 * (6 * np.arange(6)[:, None, None] + np.arange(6)[None, :, None])
+                   + 6 * np.arange(6)[:, None, None] + np.arange(6)[None, None, :])
+
+CLOSED_FORMS = {"UPS": "closed_form_ups", "RUS": "closed_form_rus", "SRU": "closed_form_sru"}
+
+
+def closed_form_leg(architecture: str, params, Ru, branch, q_home, R0, A, ER, Ep, R, p, out,
+                    ok, start, stop, *, n: int | None = None) -> None:
+    """Joint values out (n, 6) of one recognised leg (``architecture`` UPS, RUS or SRU)
+    for the platform poses R (n, 3, 3), p (n, 3) of samples [start, stop): the last
+    joint's frame is at (R ER, p + R Ep), the leg's first joint at (R0, A) in the world;
+    ok (n,) False where the leg cannot reach. ``params`` holds (h, l) for RUS and (l1,
+    l2) for SRU; ``Ru`` the RUS crank-to-universal rotation. R, p, out and ok must be
+    C-contiguous; the leg's own arrays are copied to the kernels' one array type here.
+    ``n``: the run's length, choosing the build (:func:`kernel`)."""
+    c = np.ascontiguousarray
+    kernel(CLOSED_FORMS[architecture], n)(
+        c(params, dtype=float), c(Ru, dtype=float), float(branch), c(q_home, dtype=float),
+        c(np.transpose(R0), dtype=float), c(A, dtype=float), c(ER, dtype=float),
+        c(Ep, dtype=float), R, p, out, ok, start, stop)
+
+
+class LegArrays:
+    """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
+
+    def __init__(self, robot) -> None:
+        self.XR = np.empty((6, 6, 3, 3))
+        self.Xp = np.empty((6, 6, 3))
+        self.axis = np.empty((6, 6, 3))
+        self.prism = np.zeros((6, 6), dtype=np.bool_)
+        self.tipR = np.empty((6, 3, 3))
+        self.tipp = np.empty((6, 3))
+        for j, leg in enumerate(robot.legs):
+            for k in range(6):
+                joint = leg.model.joints[k + 1]
+                X = leg.model.jointPlacements[k + 1]
+                self.XR[j, k], self.Xp[j, k] = X.rotation, X.translation
+                self.axis[j, k] = joint.extract().axis
+                self.prism[j, k] = "Prismatic" in joint.shortname()
+            self.tipR[j], self.tipp[j] = leg.tip_in_joint6.rotation, leg.tip_in_joint6.translation
+        self.ks = np.array([leg.k for leg in robot.legs], dtype=np.int64)
+        # one array type for the kernels: C-contiguous float64
+        self.inertia = np.ascontiguousarray(robot.inertia, dtype=float)
+        self.mass = float(robot.mass)
+        self.gravity = np.ascontiguousarray(robot.gravity, dtype=float)
+        self.com = np.ascontiguousarray(robot.com, dtype=float)
+        self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
+        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
+        length = robot.length
+        self.rows_T = np.array([length] * 3 + [1.0] * 3)
+        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
+        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
+        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
+                               dtype=float)
+        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
