@@ -382,7 +382,7 @@ def test_compiling_is_said_when_stderr_is_not_a_terminal(
 
     monkeypatch.setattr(compiled, "aot_module", lambda: None)  # no build from install
     monkeypatch.setattr(kernels, "cache_missing",
-                        lambda command, ahead_of_time=True: command == "inverse")
+                        lambda command, served=(): command == "inverse")
     traj = _short_trajectory(tmp_path, n=5)
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
     err = capsys.readouterr().err.splitlines()
@@ -401,7 +401,7 @@ def test_a_short_inverse_served_by_the_install_build_compiles_nothing(
 
     if compiled.aot_module() is None:
         pytest.skip("no ahead-of-time build here")
-    monkeypatch.setattr(kernels, "cache_missing", lambda command, ahead_of_time=True: True)
+    monkeypatch.setattr(kernels, "cache_missing", lambda command, served=(): True)
     traj = _short_trajectory(tmp_path, n=5)
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(tmp_path / "e.csv")]) == 0
     err = capsys.readouterr().err.splitlines()

@@ -428,7 +428,6 @@ def test_combined_model_evaluation_equals_the_reference(shipped: loopdyn.Paralle
     """What the simulator evaluates (all legs in one Pinocchio model) against
     forward_dynamics leg by leg, with an external wrench; and its all-legs Newton IK."""
     from loopdyn.dynamics.combined import CombinedDynamics
-    from loopdyn.dynamics.parallel import external_wrench
 
     robot = shipped
     comb = CombinedDynamics(robot)
@@ -442,5 +441,5 @@ def test_combined_model_evaluation_equals_the_reference(shipped: loopdyn.Paralle
         w = rng.normal(size=6) * robot.mass
         t, _ = platform_twist(robot, s)
         ref = forward_dynamics(robot, s.pose, t, theta, phi, wrench=w)[0]
-        got = comb.forward(s.pose, t, theta, phi, external_wrench(robot, s.pose, w))[0]
+        got = comb.forward(s.pose, t, theta, phi, robot.wrench_at_com(s.pose.R, w))[0]
         assert np.abs(got - ref).max() < 1e-11 * np.abs(ref).max()

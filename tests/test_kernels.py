@@ -100,26 +100,28 @@ def test_newton_closes_the_loops(robots, rng) -> None:
                                robot.q_home) is None  # out of reach: no convergence
 
 
-def test_compiled_closed_forms_equal_the_numpy_ones(rng) -> None:
+def test_compiled_closed_forms_equal_newtons_method(rng) -> None:
+    """The closed forms (written once, compiled) against the leg's own Newton solve on
+    Pinocchio's kinematics (the reference), both builds of the kernels, on legs with no
+    symmetry left."""
     for name in ("flight-simulator", "seed-sru", "servo-rus"):
         robot = loopdyn.load(perturbed_description(name, seed=3))
         b = batched_robot(robot)
-        n = 200
-        R = rotations_from_rpy(robot.home.rpy + 0.04 * rng.normal(size=(n, 3)))
+        n = 60
+        rpy = robot.home.rpy + 0.04 * rng.normal(size=(n, 3))
+        R = rotations_from_rpy(rpy)
         p = robot.home.p + 0.01 * robot.length * rng.normal(size=(n, 3))
-        for leg, cf, args in zip(robot.legs, b.closed, b.closed_args):
-            E = leg.end_in_platform * cf.joint6_from_tip
-            ref, ok_ref = cf.solve(R @ E.rotation, p + R @ E.translation)
-            q, ok = np.empty((n, 6)), np.empty(n, dtype=bool)
-            compiled.closed_form_leg(*args, R, p, q, ok, 0, n)
-            assert ok.all() and ok_ref.all()
-            np.testing.assert_allclose(q, ref, atol=1e-12)
-            # and the legs' tips reach the platform's end frames
-            for i in range(0, n, 50):
-                tip = leg.tip_pose(q[i])
-                np.testing.assert_allclose(tip.translation,
-                                           p[i] + R[i] @ leg.end_in_platform.translation,
-                                           atol=1e-12)
+        for j, (leg, args) in enumerate(zip(robot.legs, b.closed_args)):
+            assert args is not None
+            for build in (n, None):  # ahead of time (if built), then the JIT
+                q, ok = np.empty((n, 6)), np.empty(n, dtype=bool)
+                compiled.closed_form_leg(*args, R, p, q, ok, 0, n, n=build)
+                assert ok.all()
+                for i in range(0, n, 6):
+                    target = robot.tip_target(leg, loopdyn.Pose(p[i], R[i]))
+                    ref, res, _ = leg.solve_ik(target, robot.q_home[j], tol=1e-13)
+                    assert res < 1e-12
+                    np.testing.assert_allclose(q[i], ref, atol=1e-11)
 
 
 def test_results_do_not_depend_on_the_number_of_threads(rng) -> None:

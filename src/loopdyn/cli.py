@@ -359,16 +359,16 @@ def _say_if_compiling(args: argparse.Namespace, samples: int | None = None) -> N
     compiles nothing (:mod:`loopdyn.dynamics.compiled`)."""
     if getattr(args, "quiet", False):
         return
-    from .dynamics import compiled
+    from .dynamics import aot, compiled
 
-    served = compiled.aot_module() is not None  # the kernels built at install
-    if args.command == "inverse" and served and samples is not None:
+    built = compiled.aot_module() is not None  # the kernels built at install
+    if args.command == "inverse" and built and samples is not None:
         if samples <= compiled.AOT_SAMPLES:
             return  # nothing to compile, and numba not even imported
-        served = False  # a long run: the JIT's threads
+        built = False  # a long run: the JIT's threads
     from .dynamics.kernels import cache_missing
 
-    if cache_missing(args.command, ahead_of_time=served):
+    if cache_missing(args.command, served=aot.EXPORTED if built else ()):
         say(args, "compiling the numerical kernels (first run after installing; the "
             "next runs load them from the cache)")
 

@@ -34,15 +34,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from .dynamics import kernels
 from .dynamics.combined import CombinedDynamics
-from .dynamics.parallel import (
-    PlatformState,
-    external_wrench,
-    platform_state_from_twist,
-)
+from .dynamics.parallel import PlatformState, platform_state_from_twist
 from .errors import (
     InputError,
     JointLimitError,
@@ -60,7 +55,15 @@ from .kinematics.jacobians import (
     scaled_condition_batch_exact,
 )
 from .model.robot import ParallelRobot
-from .spatial import Array, Pose, cross
+from .spatial import (
+    Array,
+    Pose,
+    cross,
+    motion_at_origin,
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+    rpy_from_rotation,
+)
 
 ADAPTIVE = {"rk45": "RK45", "dop853": "DOP853", "radau": "Radau"}  # scipy.integrate classes
 INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
@@ -78,21 +81,6 @@ def step_budget(duration: float) -> int:
 WrenchInput = Array | Callable[[float, PlatformState], Array] | None
 Controller = Callable[[float, Array, Array], Array]
 """Feedback efforts ``u(t, q, qd)`` added to the open-loop efforts (actuator space)."""
-
-
-def _quat_from_R(R: Array) -> Array:
-    return np.array(pin.Quaternion(np.array(R)).coeffs())  # x, y, z, w
-
-
-def _R_from_quats(q: Array) -> Array:
-    """Rotation matrices (n, 3, 3) of quaternions (n, 4) (x, y, z, w), normalised first."""
-    q = q / np.linalg.norm(q, axis=1)[:, None]
-    x, y, z, w = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)],
-        -2)
 
 
 class _Samples:
@@ -180,7 +168,7 @@ class Simulator:
     def state_from(self, pose: Pose, omega: Array, v_origin: Array) -> Array:
         r = pose.R @ self.robot.com
         c = pose.p + r
-        return np.concatenate([c, _quat_from_R(pose.R), omega, v_origin + cross(omega, r)])
+        return np.concatenate([c, quaternion_from_rotation(pose.R), omega, v_origin + cross(omega, r)])
 
     def legs(self, y: Array, t: float) -> tuple[Pose, Array]:
         """Pose and leg joint values for state ``y``, following the branch: Newton on all
@@ -227,7 +215,7 @@ class Simulator:
                 def phi(q: Array, qd: Array) -> Array:  # type: ignore[misc]
                     return phi0 + np.asarray(ctrl(t, q, qd), dtype=float)
             w = self._wrench(t, pose, y)
-            w_cm = None if w is None else external_wrench(self.robot, pose, w)
+            w_cm = None if w is None else self.robot.wrench_at_com(pose.R, w)
             kin = self._kin
             if kin is None:
                 raise np.linalg.LinAlgError("singular")
@@ -462,7 +450,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
         return SimulationResult(None, np.empty((0, 6)), np.empty((0, 6)), np.empty((0, 6, 6)),
                                 stopped, sim.closure_error, sim.evaluations, t_end)
     Y = np.array(ys)
-    R = _R_from_quats(Y[:, 3:7])
+    R = rotation_from_quaternion(Y[:, 3:7])
     r = R @ robot.com
     p = Y[:, 0:3] - r
     tw = Y[:, 7:13]
@@ -483,11 +471,8 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     out = forward_batch(robot, t, R, p, tw, phi, wrench=wrench,
                         previous=sim.start_legs)
     w, dw = tw[:, :3], out["tdot"][:, :3]
-    v = tw[:, 3:] - np.cross(w, r)
-    a = out["tdot"][:, 3:] - np.cross(dw, r) - np.cross(w, np.cross(w, r))
-    rpy = np.unwrap(np.column_stack([np.arctan2(R[:, 2, 1], R[:, 2, 2]),
-                                     np.arctan2(-R[:, 2, 0], np.hypot(R[:, 0, 0], R[:, 1, 0])),
-                                     np.arctan2(R[:, 1, 0], R[:, 0, 0])]), axis=0)
+    v, a = motion_at_origin(r, w, tw[:, 3:], dw, out["tdot"][:, 3:])
+    rpy = np.unwrap(rpy_from_rotation(R), axis=0)
     # the loop closure at every output: the legs' tips against the platform's end frames
     sim.closure_error = max(sim.closure_error, sim._combined.closure(R, p, out["theta"]))
     traj = Trajectory(np.asarray(t, dtype=float), p, rpy, w.copy(), v, dw.copy(), a,

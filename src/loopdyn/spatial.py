@@ -32,25 +32,73 @@ def skew(v: Vec3) -> Mat3:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def rotation_from_rpy(rpy: Vec3) -> Mat3:
-    """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy = (roll, pitch, yaw)`` [rad]."""
-    r, p, y = (float(a) for a in rpy)
+def rotation_from_rpy(rpy: Array) -> Array:
+    """``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` for ``rpy = (roll, pitch, yaw)`` [rad]; rpy of
+    shape (..., 3) gives rotations (..., 3, 3)."""
+    rpy = np.asarray(rpy, dtype=float)
+    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+    return np.stack([
+        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
+        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
+        np.stack([-sp, cp * sr, cp * cr], -1)], -2)
 
 
-def rpy_from_rotation(R: Mat3) -> Vec3:
-    """Inverse of :func:`rotation_from_rpy`, pitch in [-pi/2, pi/2]."""
-    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
+def rpy_from_rotation(R: Array) -> Array:
+    """Inverse of :func:`rotation_from_rpy`, pitch in [-pi/2, pi/2]; (..., 3, 3) rotations
+    give (..., 3) angles."""
+    R = np.asarray(R, dtype=float)
+    pitch = np.arctan2(-R[..., 2, 0], np.hypot(R[..., 0, 0], R[..., 1, 0]))
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    return np.stack([roll, pitch, yaw], -1)
+
+
+def quaternion_from_rotation(R: Mat3) -> Array:
+    """The unit quaternion (x, y, z, w: Pinocchio's order) of a rotation."""
+    import pinocchio as pin
+
+    return np.array(pin.Quaternion(np.array(R, dtype=float)).coeffs())
+
+
+def rotation_from_quaternion(q: Array) -> Array:
+    """Rotations (..., 3, 3) of quaternions (..., 4) (x, y, z, w), normalised first."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1)[..., None]
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)],
+        -2)
+
+
+def motion_at_point(r: Array, omega: Array, v: Array, domega: Array, a: Array
+                    ) -> tuple[Array, Array]:
+    """Velocity and acceleration of the body point at ``r`` from the body's origin
+    (Eq. 12.10 and its derivative): ``v + ω × r`` and ``a + ω̇ × r + ω × (ω × r)``, all
+    world axes, r the point's offset from the origin; any leading shape (..., 3)."""
+    w = np.asarray(omega, dtype=float)
+    return (v + np.cross(w, r),
+            a + np.cross(domega, r) + np.cross(w, np.cross(w, r)))
+
+
+def motion_at_origin(r: Array, omega: Array, c_dot: Array, domega: Array, c_ddot: Array
+                     ) -> tuple[Array, Array]:
+    """Inverse of :func:`motion_at_point`: the origin's velocity and acceleration from
+    those of the body point at offset ``r``."""
+    w = np.asarray(omega, dtype=float)
+    return (c_dot - np.cross(w, r),
+            c_ddot - np.cross(domega, r) - np.cross(w, np.cross(w, r)))
+
+
+def wrench_at(offset: Array, f: Array, m: Array) -> Array:
+    """A force ``f`` and moment ``m`` acting at a point, as the wrench [n; f] (angular
+    first) about the point ``offset`` away from it: ``n = m + offset × f``, where
+    ``offset`` goes from the new reference point to the application point; any leading
+    shape (..., 3) gives (..., 6)."""
+    f = np.asarray(f, dtype=float)
+    return np.concatenate([m + np.cross(offset, f), f], axis=-1)
 
 
 def euler_rate_matrix(rpy: Vec3) -> Mat3:
@@ -95,7 +143,7 @@ class Pose:
         object.__setattr__(self, "R", R)
 
     @classmethod
-    def trusted(cls, p: Vec3, R: Mat3) -> "Pose":
+    def trusted(cls, p: Vec3, R: Mat3) -> Pose:
         """A pose from arrays already known to be a position and a rotation (no checks;
         for hot loops inside loopdyn)."""
         pose = object.__new__(cls)
@@ -104,21 +152,21 @@ class Pose:
         return pose
 
     @classmethod
-    def from_xyz_rpy(cls, xyz: Vec3, rpy: Vec3) -> "Pose":
+    def from_xyz_rpy(cls, xyz: Vec3, rpy: Vec3) -> Pose:
         return cls(np.asarray(xyz, dtype=float), rotation_from_rpy(np.asarray(rpy, dtype=float)))
 
     @classmethod
-    def identity(cls) -> "Pose":
+    def identity(cls) -> Pose:
         return cls(np.zeros(3), np.eye(3))
 
     @property
     def rpy(self) -> Vec3:
         return rpy_from_rotation(self.R)
 
-    def __mul__(self, other: "Pose") -> "Pose":
+    def __mul__(self, other: Pose) -> Pose:
         return Pose(self.p + self.R @ other.p, self.R @ other.R)
 
-    def inverse(self) -> "Pose":
+    def inverse(self) -> Pose:
         return Pose(-self.R.T @ self.p, self.R.T)
 
     def apply(self, x: Vec3) -> Vec3:

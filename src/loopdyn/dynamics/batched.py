@@ -34,20 +34,11 @@ from ..kinematics.closed_form import ClosedFormLeg, recognise
 from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Pose
+from ..spatial import Array, Pose, motion_at_point
+from ..spatial import rotation_from_rpy as rotations_from_rpy  # (n, 3) -> (n, 3, 3)
 from . import compiled
 
 CHUNK = 4096
-
-
-def rotations_from_rpy(rpy: Array) -> Array:
-    """(n, 3, 3) rotations Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy[:, 0], rpy[:, 1], rpy[:, 2]
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.stack([
-        np.stack([cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr], -1),
-        np.stack([sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr], -1),
-        np.stack([-sp, cp * sr, cp * cr], -1)], -2)
 
 
 class BatchedRobot:
@@ -69,15 +60,10 @@ class BatchedRobot:
 
 
 def _closed_args(leg, cf: ClosedFormLeg) -> tuple:
-    """The arguments of :func:`compiled.closed_form_leg` for a recognised leg."""
-    E = leg.end_in_platform * cf.joint6_from_tip  # last joint's frame in the platform
-    prm = cf.params
-    params = np.array([prm["h"], prm["l"]] if cf.architecture == "RUS" else
-                      [prm["l1"], prm["l2"]] if cf.architecture == "SRU" else [0.0, 0.0])
-    Ru = np.array(prm["Ru"], dtype=float) if "Ru" in prm else np.eye(3)
-    return (cf.architecture, params, Ru, float(cf.branch),
-            np.array(cf.q_home, dtype=float), np.array(cf.base.rotation),
-            np.array(cf.base.translation), np.array(E.rotation), np.array(E.translation))
+    """The arguments of :func:`compiled.closed_form_leg` for a recognised leg (but the
+    poses): its own, and its last joint's frame in the platform."""
+    E = leg.end_in_platform * cf.joint6_from_tip
+    return cf.kernel_args() + (np.array(E.rotation), np.array(E.translation))
 
 
 def batched_robot(robot: ParallelRobot) -> BatchedRobot:
@@ -197,9 +183,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
         naming the sample (``first_index`` is added to the indices).
     """
     R = rotations_from_rpy(rpy)
-    r = R @ robot.com
-    c_dot = v + np.cross(omega, r)  # twists at C_M (Eq. 12.10)
-    c_ddot = a + np.cross(domega, r) + np.cross(omega, np.cross(omega, r))
+    c_dot, c_ddot = motion_at_point(R @ robot.com, omega, v, domega, a)  # at C_M (Eq. 12.10)
     core = _core(robot, t, R, np.asarray(xyz, dtype=float), np.concatenate([omega, c_dot], 1),
                  np.concatenate([domega, c_ddot], 1), wrench=wrench,
                  max_condition=max_condition, previous=previous, first_index=first_index,
@@ -339,13 +323,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     tau += b.legs.damping * qd36
     # platform Newton-Euler (Eq. 12.11) at C_M, world axes, the legs' reactions (Eq.
     # 12.18) and φ = Tᵀ w: compiled
-    w_ext = np.zeros((n, 6))
-    if wrench is not None:
-        W = np.broadcast_to(np.asarray(wrench, dtype=float), (n, 6))
-        f, m = W[:, :3], W[:, 3:]
-        offset = R @ (robot.declared_com - robot.com)
-        w_ext[:, :3] = m + np.cross(offset, f)
-        w_ext[:, 3:] = f
+    w_ext = np.ascontiguousarray(robot.wrench_at_com(R, wrench))
     phi = np.empty((n, 6))
     compiled.kernel("batch_efforts", run_length)(
         J_inv, T, tau, np.ascontiguousarray(R), arr.inertia, arr.mass, arr.gravity, tw,

@@ -21,7 +21,6 @@ from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
 from . import compiled, kernels
-from .parallel import external_wrench
 
 
 def _vec(x, shape: tuple[int, ...], what: str) -> Array:
@@ -236,6 +235,15 @@ class CombinedDynamics:
         return phi, J_inv, J_inv[np.arange(6), self.ks, :]
 
 
+def combined_dynamics(robot: ParallelRobot) -> CombinedDynamics:
+    """The (cached) one-state companion of ``robot``."""
+    cached = getattr(robot, "_combined", None)
+    if cached is None:
+        cached = CombinedDynamics(robot)
+        robot._combined = cached
+    return cached
+
+
 class InverseStream:
     """Inverse dynamics one sample at a time, for control loops: the leg joints are
     followed from the previous sample (first-order prediction, one all-legs Newton step
@@ -277,7 +285,7 @@ class InverseStream:
                                              "Jacobian is not invertible)")
         w_cm = None
         if wrench is not None:
-            w_cm = external_wrench(robot, pose, np.asarray(wrench, dtype=float))
+            w_cm = robot.wrench_at_com(pose.R, np.asarray(wrench, dtype=float))
         phi = combined.efforts(kin, pose, twist, tdot, theta, w_cm)
         self.pose, self.theta, self.J_inv = pose, theta, kin[1]
         return phi

@@ -958,14 +958,11 @@ _COMMAND_KERNELS = {
 }
 
 
-def cache_missing(command: str = "inverse", *, ahead_of_time: bool = True) -> bool:
+def cache_missing(command: str = "inverse", *, served: tuple[str, ...] = ()) -> bool:
     """True when a kernel that ``command`` ("inverse" or "simulate") compiles on every
     run is not in the cache yet for this source and this machine (its first use then
-    compiles it, a few seconds once). With ``ahead_of_time``, the kernels that the
-    module built at install serves (:mod:`loopdyn.dynamics.compiled`) count as there."""
-    from . import aot, compiled
-
-    served = aot.EXPORTED if ahead_of_time and compiled.aot_module() is not None else ()
+    compiles it, a few seconds once); the kernels named in ``served`` (by the module
+    built at install, :mod:`loopdyn.dynamics.compiled`) do not count."""
     try:
         for kernel in _COMMAND_KERNELS[command]:
             if kernel.__name__ in served:

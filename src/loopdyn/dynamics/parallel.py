@@ -28,7 +28,7 @@ import numpy as np
 from ..errors import SingularConfigurationError
 from ..kinematics.jacobians import Jacobians, jacobians
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Mat6, Pose, Vec3, Vec6, cross, skew
+from ..spatial import Array, Mat6, Pose, Vec3, Vec6, motion_at_origin, motion_at_point, skew
 from . import noc
 
 METHODS = ("textbook", "recursive")
@@ -49,27 +49,23 @@ class PlatformState:
     a: Vec3
 
     @classmethod
-    def at_rest(cls, pose: Pose) -> "PlatformState":
+    def at_rest(cls, pose: Pose) -> PlatformState:
         z = np.zeros(3)
         return cls(pose, z, z, z, z)
 
 
 def platform_twist(robot: ParallelRobot, s: PlatformState) -> tuple[Vec6, Vec6]:
     """(t_M, ṫ_M) = ([ω; ċ_M], [ω̇; c̈_M]) at the mass center C_M (Eq. 12.10)."""
-    r = s.pose.R @ robot.com
     w, dw = np.asarray(s.omega, float), np.asarray(s.domega, float)
-    c_dot = s.v + cross(w, r)
-    c_ddot = s.a + cross(dw, r) + cross(w, cross(w, r))
+    c_dot, c_ddot = motion_at_point(s.pose.R @ robot.com, w, s.v, dw, s.a)
     return np.concatenate([w, c_dot]), np.concatenate([dw, c_ddot])
 
 
 def platform_state_from_twist(robot: ParallelRobot, pose: Pose, t: Vec6, tdot: Vec6
                               ) -> PlatformState:
     """Inverse of :func:`platform_twist`."""
-    r = pose.R @ robot.com
     w, dw = t[:3], tdot[:3]
-    v = t[3:] - cross(w, r)
-    a = tdot[3:] - cross(dw, r) - cross(w, cross(w, r))
+    v, a = motion_at_origin(pose.R @ robot.com, w, t[3:], dw, tdot[3:])
     return PlatformState(pose, w.copy(), v, dw.copy(), a)
 
 
@@ -91,15 +87,6 @@ def angular_velocity_matrix(omega: Vec3) -> Mat6:
 def gravity_wrench(robot: ParallelRobot) -> Vec6:
     """w^G = [0; m g], the platform weight at C_M."""
     return np.concatenate([np.zeros(3), robot.mass * robot.gravity])
-
-
-def external_wrench(robot: ParallelRobot, pose: Pose, wrench_fm: Array | None) -> Vec6:
-    """w^W = [n; f] at C_M from the contract's (f, m) at the declared platform mass center."""
-    if wrench_fm is None:
-        return np.zeros(6)
-    f, m = np.asarray(wrench_fm[:3], float), np.asarray(wrench_fm[3:], float)
-    offset = pose.R @ (robot.declared_com - robot.com)  # from C_M to the application point
-    return np.concatenate([m + cross(offset, f), f])
 
 
 @dataclass(frozen=True)
@@ -231,15 +218,13 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
         jac = _jacobians_checked(robot, theta, t_s, max_condition)
     t, tdot = platform_twist(robot, state)
     motion = leg_motion(robot, theta, jac, t, tdot)
-    wW = external_wrench(robot, state.pose, wrench)
+    wW = robot.wrench_at_com(state.pose.R, wrench)
     wG = gravity_wrench(robot)
-    if method == "recursive":
-        MM = platform_mass_matrix(robot, state.pose)
-        w = MM @ tdot + angular_velocity_matrix(t[:3]) @ MM @ t - wW - wG
-        for j, leg in enumerate(robot.legs):
-            tau = leg.rnea(motion.theta[j], motion.theta_d[j], motion.theta_dd[j])
-            w += jac.J_inv[j].T @ tau
-        return jac.T.T @ w, motion, jac
+    if method == "recursive":  # the fast engine's one-sample entry (compiled, RNEA)
+        from .combined import combined_dynamics
+
+        phi = combined_dynamics(robot).inverse(state.pose, t, tdot, theta, wW)[0]
+        return phi, motion, jac
     return _textbook(robot, state, jac, motion, wW, wG).phi, motion, jac
 
 
@@ -263,7 +248,7 @@ def sample_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
     jac = _jacobians_checked(robot, theta, 0.0, None)
     t, tdot = platform_twist(robot, state)
     motion = leg_motion(robot, theta, jac, t, tdot)
-    return _textbook(robot, state, jac, motion, external_wrench(robot, state.pose, wrench),
+    return _textbook(robot, state, jac, motion, robot.wrench_at_com(state.pose.R, wrench),
                      gravity_wrench(robot))
 
 

@@ -12,8 +12,12 @@ exported or hand-written assembly with the same structure gets the closed form t
 
 Each solver maps poses of the last joint's frame (n samples) to the six joint values;
 where a formula has two branches, the branch of ``q_home`` is kept (branches only meet
-at singular configurations). A recognised leg is checked at build time: the closed form
-must give back ``q_home`` at home to 1e-9, else the leg falls back to Newton's method.
+at singular configurations). The formulas are written once, compiled, in
+:mod:`loopdyn.dynamics.kernels` (``closed_form_ups`` and its two siblings); this module
+recognises the legs and holds their parameters. A recognised leg is checked at build
+time: the closed form must give back ``q_home`` at home to 1e-9, else the leg falls back
+to Newton's method (:meth:`loopdyn.model.leg.LegModel.solve_ik`, the reference the tests
+hold the closed forms to).
 """
 
 from __future__ import annotations
@@ -34,40 +38,6 @@ _PATTERNS = {
 }
 
 
-def _rx(a: Array) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1),
-                     np.stack([z, s, c], -1)], -2)
-
-
-def _ry(a: Array) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                     np.stack([-s, z, c], -1)], -2)
-
-
-def _rz(a: Array) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    o, z = np.ones_like(a), np.zeros_like(a)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)
-
-
-def _xyz_angles(W: Array) -> tuple[Array, Array, Array]:
-    """(a, b, c) with W = Rx(a) Ry(b) Rz(c), |b| < π/2."""
-    b = np.arcsin(np.clip(W[..., 0, 2], -1.0, 1.0))
-    a = np.arctan2(-W[..., 1, 2], W[..., 2, 2])
-    c = np.arctan2(-W[..., 0, 1], W[..., 0, 0])
-    return a, b, c
-
-
-def _near(angle: Array, ref: float) -> Array:
-    """``angle`` shifted by a multiple of 2π to lie within π of ``ref``."""
-    return ref + np.angle(np.exp(1j * (angle - ref)))
-
-
 @dataclass(frozen=True)
 class ClosedFormLeg:
     """Closed-form inverse kinematics of one recognised leg."""
@@ -79,68 +49,34 @@ class ClosedFormLeg:
     q_home: Array
     joint6_from_tip: pin.SE3
 
+    def kernel_args(self) -> tuple:
+        """The leg's own arguments of :func:`loopdyn.dynamics.compiled.closed_form_leg`
+        (architecture, parameters, crank-to-universal rotation, branch, q_home, base
+        rotation and position)."""
+        prm = self.params
+        params = np.array([prm["h"], prm["l"]] if self.architecture == "RUS" else
+                          [prm["l1"], prm["l2"]] if self.architecture == "SRU" else [0.0, 0.0])
+        Ru = np.array(prm["Ru"], dtype=float) if "Ru" in prm else np.eye(3)
+        return (self.architecture, params, Ru, float(self.branch),
+                np.array(self.q_home, dtype=float), np.array(self.base.rotation),
+                np.array(self.base.translation))
+
     def solve(self, R6: Array, p6: Array) -> tuple[Array, Array]:
         """Joint values (n, 6) for last-joint frame poses (n, 3, 3), (n, 3), and a mask
-        of the samples the leg can reach."""
-        R0, A = self.base.rotation, self.base.translation
-        d = (p6 - A) @ R0  # R0ᵀ (p − A), row-wise
-        W = np.einsum("ji,njk->nik", R0, R6)  # R0ᵀ R6
-        return _SOLVERS[self.architecture](self, d, W)
+        of the samples the leg can reach (the compiled formulas)."""
+        from ..dynamics import compiled
+
+        R6 = np.ascontiguousarray(R6, dtype=float)
+        p6 = np.ascontiguousarray(p6, dtype=float)
+        n = len(p6)
+        q, ok = np.empty((n, 6)), np.ones(n, dtype=np.bool_)
+        compiled.closed_form_leg(*self.kernel_args(), np.eye(3), np.zeros(3), R6, p6, q, ok,
+                                 0, n, n=n)
+        return q, ok
 
     def solve_one(self, R6: Array, p6: Array) -> tuple[Array, bool]:
         q, ok = self.solve(R6[None], p6[None])
         return q[0], bool(ok[0])
-
-
-def _ups(leg: ClosedFormLeg, d: Array, W: Array) -> tuple[Array, Array]:
-    q3 = np.linalg.norm(d, axis=1)
-    u = d / np.where(q3 > 0, q3, 1.0)[:, None]
-    q2 = np.arcsin(np.clip(u[:, 0], -1.0, 1.0))
-    q1 = np.arctan2(-u[:, 1], u[:, 2])
-    Wr = np.einsum("nji,njk->nik", _rx(q1) @ _ry(q2), W)
-    q4, q5, q6 = _xyz_angles(Wr)
-    return np.column_stack([q1, q2, q3, q4, q5, q6]), q3 > 0
-
-
-def _rus(leg: ClosedFormLeg, d: Array, W: Array) -> tuple[Array, Array]:
-    h, rod, Ru = leg.params["h"], leg.params["l"], leg.params["Ru"]
-    rho = np.hypot(d[:, 0], d[:, 1])
-    c = (np.einsum("ni,ni->n", d, d) + h * h - rod * rod) / (2 * h)
-    ratio = c / np.where(rho > 0, rho, 1.0)
-    ok = np.abs(ratio) <= 1.0
-    q1 = np.arctan2(d[:, 1], d[:, 0]) + leg.branch * np.arccos(np.clip(ratio, -1.0, 1.0))
-    q1 = _near(q1, leg.q_home[0])
-    Rc = _rz(q1) @ Ru
-    tip = np.column_stack([h * np.cos(q1), h * np.sin(q1), np.zeros_like(q1)])
-    w = np.einsum("nji,nj->ni", Rc, d - tip) / rod
-    q3 = np.arcsin(np.clip(w[:, 0], -1.0, 1.0))
-    q2 = np.arctan2(-w[:, 1], w[:, 2])
-    Wr = np.einsum("nji,njk->nik", Rc @ _rx(q2) @ _ry(q3), W)
-    q4, q5, q6 = _xyz_angles(Wr)
-    return np.column_stack([q1, q2, q3, q4, q5, q6]), ok
-
-
-def _sru(leg: ClosedFormLeg, d: Array, W: Array) -> tuple[Array, Array]:
-    l1, l2 = leg.params["l1"], leg.params["l2"]
-    dist2 = np.einsum("ni,ni->n", d, d)
-    cos4 = (dist2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    ok = np.abs(cos4) <= 1.0
-    q4 = np.sign(leg.q_home[3]) * np.arccos(np.clip(cos4, -1.0, 1.0))
-    vy, vz = -l2 * np.sin(q4), l1 + l2 * np.cos(q4)
-    w = np.einsum("nji,nj->ni", W, d)  # Wᵀ d
-    amp = np.hypot(vy, vz)
-    ratio = w[:, 1] / amp
-    ok &= np.abs(ratio) <= 1.0
-    alpha = np.arctan2(vz, vy) + leg.branch * np.arccos(np.clip(ratio, -1.0, 1.0))
-    alpha = _near(alpha, leg.q_home[3] + leg.q_home[4])
-    zp = -np.sin(alpha) * vy + np.cos(alpha) * vz
-    q6 = np.arctan2(-w[:, 0] / zp, w[:, 2] / zp)
-    Rs = W @ _ry(-q6) @ _rx(-alpha)
-    q1, q2, q3 = _xyz_angles(Rs)
-    return np.column_stack([q1, q2, q3, q4, alpha - q4, q6]), ok
-
-
-_SOLVERS = {"UPS": _ups, "RUS": _rus, "SRU": _sru}
 
 
 def _is(M: pin.SE3, translation: Array | None = None, tol: float = 1e-12) -> bool:

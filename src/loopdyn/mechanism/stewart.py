@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.robot import ParallelRobot
+from ..spatial import quaternion_from_rotation
 from .model import Closure, MechanismSpec, Task
 
 PLATFORM = "platform"
@@ -49,7 +50,7 @@ def stewart_spec(robot: ParallelRobot) -> MechanismSpec:
         closures.append(Closure("weld", tip, attach))
         actuated.append(leg_joint_name(leg.name, leg.joint_names[leg.k]))
         damping.append(leg.damping)
-    quat = pin.Quaternion(np.array(robot.home.R)).coeffs()  # x, y, z, w
+    quat = quaternion_from_rotation(robot.home.R)  # x, y, z, w
     q_home = np.concatenate([robot.home.p, quat, np.ravel(robot.q_home)])
     return MechanismSpec(robot.name, model, closures, actuated, Task(PLATFORM, "xyzrpy"),
                          q_guess=q_home, damping=np.concatenate(damping),

@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from ..description.schema import RobotDescription
 from ..errors import AssemblyError, ModelError
-from ..spatial import Mat3, Pose, Vec3
+from ..spatial import Array, Mat3, Pose, Vec3, wrench_at
 from .leg import LegModel
 
 HOME_TOLERANCE = 1e-9  # [m, rad] closure residual allowed for q_home at home
@@ -77,6 +77,17 @@ class ParallelRobot:
     def inertia_world(self, pose: Pose) -> Mat3:
         """Platform inertia about C_M in world axes [kg·m²]."""
         return pose.R @ self.inertia @ pose.R.T
+
+    def wrench_at_com(self, R: Array, wrench_fm: Array | None) -> Array:
+        """w^W = [n; f] about C_M from the contract's (f, m) at the declared platform mass
+        center, world axes, the platform at rotation R (3, 3) or R (n, 3, 3) with
+        wrenches (6,) or (n, 6); zero when ``wrench_fm`` is None."""
+        R = np.asarray(R, dtype=float)
+        if wrench_fm is None:
+            return np.zeros(R.shape[:-2] + (6,))
+        w = np.broadcast_to(np.asarray(wrench_fm, dtype=float), R.shape[:-2] + (6,))
+        offset = R @ (self.declared_com - self.com)  # from C_M to the application point
+        return wrench_at(offset, w[..., :3], w[..., 3:])
 
     @property
     def actuated_prismatic(self) -> np.ndarray:

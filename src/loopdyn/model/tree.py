@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..spatial import Array, Pose
+from ..spatial import Array, Pose, quaternion_from_rotation
 from .robot import ParallelRobot
 
 
@@ -69,7 +69,7 @@ def build_tree(robot: ParallelRobot, *, min_inertia: float = 0.0) -> TreeModel:
 def tree_state(tree: TreeModel, pose: Pose, omega: Array, v_origin: Array, theta: Array,
                theta_d: Array) -> tuple[Array, Array]:
     """(q, v) of the tree: free-flyer velocity in the platform's local frame."""
-    quat = pin.Quaternion(np.array(pose.R)).coeffs()  # x, y, z, w
+    quat = quaternion_from_rotation(pose.R)  # x, y, z, w
     q = np.concatenate([pose.p, quat, np.ravel(theta)])
     v = np.concatenate([pose.R.T @ v_origin, pose.R.T @ omega, np.ravel(theta_d)])
     return q, v
