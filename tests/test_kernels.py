@@ -18,9 +18,10 @@ from test_real_urdf import Arm, _ur5_urdf, _write_assembly
 
 import loopdyn
 from loopdyn.dynamics import compiled, kernels
-from loopdyn.dynamics.batched import batched_robot, rotations_from_rpy
+from loopdyn.dynamics.batched import batched_robot
 from loopdyn.dynamics.combined import CombinedDynamics
 from loopdyn.samples import sample_trajectory
+from loopdyn.spatial import rotation_from_rpy
 
 
 def _robots(tmp_path: Path) -> list[loopdyn.ParallelRobot]:
@@ -109,7 +110,7 @@ def test_compiled_closed_forms_equal_newtons_method(rng) -> None:
         b = batched_robot(robot)
         n = 60
         rpy = robot.home.rpy + 0.04 * rng.normal(size=(n, 3))
-        R = rotations_from_rpy(rpy)
+        R = rotation_from_rpy(rpy)
         p = robot.home.p + 0.01 * robot.length * rng.normal(size=(n, 3))
         for j, (leg, args) in enumerate(zip(robot.legs, b.closed_args)):
             assert args is not None

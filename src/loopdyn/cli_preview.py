@@ -18,7 +18,8 @@ from .defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
 from .errors import InputError
 
 ROBOT_HELP = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
-              "assembly .json file")
+              "assembly .json file; or a mechanism: an MJCF file (.xml), a URDF with loop "
+              "closures (robot.yaml beside it, or --loops), a mechanism file (.json)")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,12 +30,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         "local meshcat server (the URL is printed; Ctrl-C stops it), or as one "
         "self-contained page with --html. The motion plays at true speed and loops; "
         "play, pause, time scrubber and speed are under Open Controls -> Animations.")
-    pv.add_argument("robot", metavar="ROBOT", help=ROBOT_HELP)
+    from .cli_mechanism import add_model_options
+
+    pv.add_argument("robot", metavar="MODEL", help=ROBOT_HELP)
     pv.add_argument("trajectory", metavar="TRAJ.csv", nargs="?",
-                    help="platform trajectory CSV (default: the home pose)")
+                    help="trajectory CSV (default: the home pose): the platform pose, or a "
+                    "mechanism's actuated joints or task frame; a mechanism's actuated "
+                    "links are then coloured by the efforts of its inverse dynamics")
     pv.add_argument("--efforts", metavar="EFFORTS.csv", help="efforts CSV (t, f1..f6, as "
                     "written by inverse): actuated links coloured from low to high "
-                    "|effort| relative to the actuator limit")
+                    "|effort| relative to the actuator limit (Stewart platforms)")
+    add_model_options(pv)
     pv.add_argument("--html", metavar="FILE", help="write one self-contained HTML page "
                     "(opens without network; FILE#t=1.5 opens paused at t = 1.5 s) instead "
                     "of serving")
@@ -52,6 +58,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_preview(args: argparse.Namespace) -> int:
+    from . import cli_mechanism
+
+    if cli_mechanism.is_mechanism(args):
+        return _preview_mechanism(args)
     from .fileutil import write_atomic
     from .io.csvfiles import read_efforts, read_trajectory
     from .loading import load
@@ -72,6 +82,47 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     if html_path is not None:
         check_output(html_path, robot.description.files())
     scene = build_scene(robot, traj, efforts, rate=args.rate)  # refuses unreachable poses
+    if html_path is not None:
+        from .viz.meshcat_view import static_html
+
+        write_atomic(html_path, static_html(scene, loop=not args.no_loop))
+        say(args, f"wrote {html_path} (open it in a browser; no network needed)")
+        return 0
+    return _serve(scene, args)
+
+
+def _preview_mechanism(args: argparse.Namespace) -> int:
+    """``loopdyn preview MODEL [TRAJ.csv]`` for a mechanism: the model's own visuals,
+    posed by the tree's configuration from its inverse dynamics along TRAJ.csv (every
+    sample solved before anything is drawn), actuated links coloured by the efforts."""
+    from . import cli_mechanism
+    from .fileutil import write_atomic
+    from .viz.mechanism_scene import mechanism_scene, model_visuals
+
+    html_path = None if args.html is None else Path(args.html)
+    loops = getattr(args, "loops", None)
+    if html_path is not None:
+        check_output(html_path, [args.robot, args.trajectory, loops])
+    if args.rate is not None and not args.rate > 0:
+        raise InputError(None, "--rate", f"must be positive, got {args.rate:g}")
+    if args.efforts is not None:
+        raise InputError(args.efforts, None, "--efforts is for Stewart platforms: a "
+                         "mechanism's efforts come from its inverse dynamics along TRAJ.csv "
+                         "(leave --efforts out)")
+    asm = cli_mechanism._load(args)
+    result = None
+    if args.trajectory is not None:  # refuses a bad file or sample before any warning
+        from .mechanism.dynamics import inverse_trajectory
+
+        use, s = cli_mechanism._samples(args.trajectory, asm.mech)
+        result = inverse_trajectory(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home,
+                                    source=s.source)
+    visuals = model_visuals(args.robot, loops=loops)
+    if html_path is not None:
+        check_output(html_path, [asm.mech.source, visuals.source, *visuals.files])
+    scene = mechanism_scene(asm, visuals, result, rate=args.rate)
+    for note in scene.notes:
+        say(args, f"note: {note}")
     if html_path is not None:
         from .viz.meshcat_view import static_html
 
@@ -110,9 +161,13 @@ def legend_lines(scene) -> list[str]:
         return []
     lines = [("actuated links coloured by |effort| / actuator limit: blue 0, yellow 50%, "
               "red 100%, magenta above")]
+    source = getattr(legend, "source", "URDF")
+    names = getattr(legend, "names", None)
     for j in range(len(legend.limits)):
-        src = "URDF <limit effort>" if legend.from_urdf[j] else "largest |f|: no URDF limit"
-        lines.append(f"  leg {j + 1}: limit {legend.limits[j]:.6g} {legend.units[j]} ({src}), "
+        src = ((f"{source} <limit effort>" if source == "URDF" else source)
+               if legend.from_urdf[j] else f"largest |f|: no {source} limit")
+        who = f"leg {j + 1}" if names is None else names[j]
+        lines.append(f"  {who}: limit {legend.limits[j]:.6g} {legend.units[j]} ({src}), "
                      f"peak {100 * legend.peak[j]:.0f}%")
     return lines
 

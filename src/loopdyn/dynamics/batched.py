@@ -34,8 +34,7 @@ from ..kinematics.closed_form import ClosedFormLeg, recognise
 from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Pose, motion_at_point
-from ..spatial import rotation_from_rpy as rotations_from_rpy  # (n, 3) -> (n, 3, 3)
+from ..spatial import Array, Pose, motion_at_point, rotation_from_rpy
 from . import compiled
 
 CHUNK = 4096
@@ -182,7 +181,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
         WorkspaceError, JointLimitError, BranchLostError, SingularConfigurationError
         naming the sample (``first_index`` is added to the indices).
     """
-    R = rotations_from_rpy(rpy)
+    R = rotation_from_rpy(rpy)
     c_dot, c_ddot = motion_at_point(R @ robot.com, omega, v, domega, a)  # at C_M (Eq. 12.10)
     core = _core(robot, t, R, np.asarray(xyz, dtype=float), np.concatenate([omega, c_dot], 1),
                  np.concatenate([domega, c_ddot], 1), wrench=wrench,
@@ -380,7 +379,7 @@ def iter_chunks(robot: ParallelRobot, traj, *, wrench: Array | None = None,
                             traj.v[sl], traj.domega[sl], traj.a[sl], wrench=wrench,
                             max_condition=max_condition, previous=previous, first_index=s,
                             condition=condition, run_length=len(traj))
-        previous = (Pose(traj.xyz[e - 1], rotations_from_rpy(traj.rpy[e - 1:e])[0]),
+        previous = (Pose(traj.xyz[e - 1], rotation_from_rpy(traj.rpy[e - 1:e])[0]),
                     res[3][-1])
         yield s, e, res
 

@@ -64,6 +64,8 @@ def _geometry(shape: Shape):
     """(meshcat geometry, 4x4 from the shape frame to the meshcat object frame)."""
     import meshcat.geometry as mg
 
+    if shape.vertices is not None:  # a shape carrying its own triangles (meshes, capsules)
+        return mg.TriangularMeshGeometry(shape.vertices, shape.faces), np.eye(4)
     if shape.kind == "box":
         return mg.Box(list(shape.size)), np.eye(4)
     if shape.kind == "sphere":
@@ -76,10 +78,24 @@ def _geometry(shape: Shape):
     raise ValueError(f"unknown shape kind {shape.kind!r}")
 
 
+def _view_shift(scene: Scene) -> np.ndarray | None:
+    """For a scene that frames its whole motion (``view_bounds``, mechanisms): the
+    translation taking its centre to the origin, where meshcat's orbit controls look
+    (the drawing and its floor grid are moved by it; None for other scenes)."""
+    view = getattr(scene, "view_bounds", None)
+    if view is None:
+        return None
+    lo, hi = view()
+    shift = np.eye(4)
+    shift[:3, 3] = -0.5 * (lo + hi)
+    return shift
+
+
 def _camera(scene: Scene) -> tuple[np.ndarray, list[float]]:
     """(translation of /Cameras/default, camera position in its rotated frame)."""
-    lo, hi = scene.bounds(0)
-    centre = 0.5 * (lo + hi)
+    view = getattr(scene, "view_bounds", None)  # a scene may frame its whole motion
+    lo, hi = view() if view is not None else scene.bounds(0)
+    centre = np.zeros(3) if view is not None else 0.5 * (lo + hi)  # see _view_shift
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-2)
     direction = np.array([1.0, -0.72, 0.5])
     offset = direction / np.linalg.norm(direction) * 2.0 * radius
@@ -105,6 +121,10 @@ def send_scene(vis, scene: Scene, *, loop: bool = True, play: bool = True) -> No
     vis["/Cameras/default/rotated/<object>"].set_property("position", position)
 
     root = vis[ROOT]
+    shift = _view_shift(scene)
+    if shift is not None:
+        root.set_transform(shift)
+        vis["/Grid"].set_transform(shift @ np.diag([s, s, s, 1.0]))
     for node in scene.nodes:
         nv = root[node.name]
         for shape in node.shapes:
@@ -312,10 +332,14 @@ def overlay_html(scene: Scene) -> str:
                      f'{stops});"></div>'
                      '<div class="ticks"><span>0</span><span>50%</span><span>100%</span></div>'
                      f'<span class="over" style="background: {_rgb_css(legend.over)}"></span>'
-                     " above the limit<table><tr><td>leg</td><td>limit</td><td>peak</td></tr>")
+                     " above the limit<table><tr><td>"
+                     f"{'leg' if legend.names is None else 'joint'}</td><td>limit</td>"
+                     "<td>peak</td></tr>")
         for j in range(len(legend.limits)):
-            src = "URDF" if legend.from_urdf[j] else "largest |f|: no URDF limit"
-            parts.append(f"<tr><td>{j + 1}</td><td>{legend.limits[j]:.6g} "
+            src = (legend.source if legend.from_urdf[j]
+                   else f"largest |f|: no {legend.source} limit")
+            label = j + 1 if legend.names is None else html.escape(legend.names[j])
+            parts.append(f"<tr><td>{label}</td><td>{legend.limits[j]:.6g} "
                          f"{legend.units[j]} ({src})</td><td>{100 * legend.peak[j]:.0f}%"
                          "</td></tr>")
         parts.append("</table></div>")

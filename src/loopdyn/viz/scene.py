@@ -52,6 +52,12 @@ class Shape:
     length; axis z, as in URDF), ``"sphere"`` (radius,), ``"plate"`` (thickness,): a
     prism whose mid-plane polygon is ``outline`` (m, 3), the plate's normal being
     ``normal``. ``origin`` is the 4x4 pose of the geometry in the node frame.
+
+    A shape with ``vertices`` (k, 3) [m, shape frame] and ``faces`` (m, 3) (vertex
+    indices, counter-clockwise seen from outside) is drawn as those triangles, whatever
+    its ``kind``: ``"mesh"`` (a mesh file's or an MJCF mesh's vertices, ``size`` the
+    scale already applied), ``"capsule"`` (radius, length of the cylinder part; axis
+    z), ``"ellipsoid"`` (x, y, z radii).
     """
 
     name: str
@@ -61,6 +67,8 @@ class Shape:
     origin: Array = field(default_factory=lambda: np.eye(4))
     outline: Array | None = None
     normal: Array | None = None
+    vertices: Array | None = None
+    faces: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -83,7 +91,9 @@ class Node:
 
 @dataclass(frozen=True)
 class EffortLegend:
-    """What the effort colours mean: per leg the limit used [N or N·m] and its source."""
+    """What the effort colours mean: per leg (or per actuated joint, ``names``) the limit
+    used [N or N·m] and its source (``source``: the file's limit, e.g. a URDF
+    ``<limit effort>``)."""
 
     limits: Array  # (6,)
     units: tuple[str, ...]  # "N" or "N·m" per leg
@@ -91,6 +101,8 @@ class EffortLegend:
     peak: Array  # (6,) largest |f| / limit over the frames
     stops: tuple = EFFORT_STOPS
     over: tuple[float, float, float] = OVER_LIMIT_RGB
+    names: tuple[str, ...] | None = None  # the actuated joints (None: legs 1 to 6)
+    source: str = "URDF"  # where a limit comes from when ``from_urdf``
 
 
 @dataclass(frozen=True)
@@ -247,9 +259,10 @@ def _leg_joints(robot: ParallelRobot, traj: Trajectory) -> Array:
         TrajectoryError: A sample the legs cannot reach (or past a joint limit), named
             by its index, time and the trajectory file.
     """
-    from ..dynamics.batched import batched_robot, leg_joints, rotations_from_rpy
+    from ..dynamics.batched import batched_robot, leg_joints
+    from ..spatial import rotation_from_rpy
 
-    R = rotations_from_rpy(traj.rpy)
+    R = rotation_from_rpy(traj.rpy)
     try:
         return leg_joints(batched_robot(robot), R, np.asarray(traj.xyz, dtype=float),
                           traj.t, previous=(robot.home, robot.q_home), from_home=True)
@@ -318,10 +331,10 @@ def build_scene(robot: ParallelRobot, traj: Trajectory | None = None,
         keep = frame_indices(np.asarray(traj.t), rate)
         times = np.asarray(traj.t, dtype=float)[keep]
         theta = theta_all[keep]
-        from ..dynamics.batched import rotations_from_rpy
+        from ..spatial import rotation_from_rpy
 
         plat = np.tile(np.eye(4), (len(keep), 1, 1))
-        plat[:, :3, :3] = rotations_from_rpy(np.asarray(traj.rpy)[keep])
+        plat[:, :3, :3] = rotation_from_rpy(np.asarray(traj.rpy)[keep])
         plat[:, :3, 3] = np.asarray(traj.xyz)[keep]
     n = len(times)
     f = None if efforts is None else _efforts_at(efforts, times, len(legs))
