@@ -87,6 +87,10 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from . import cli_mechanism
+
+    if cli_mechanism.is_mechanism(args):
+        return cli_mechanism.simulate(args)
     import numpy as np
 
     from .dynamics.parallel import PlatformState
@@ -152,6 +156,14 @@ def _check_limits(args: argparse.Namespace, robot, t, efforts, rates, source) ->
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    if getattr(args, "format", "assembly") == "mjcf":  # any MODEL, as MJCF for MuJoCo
+        from .cli_mechanism import export_mjcf
+
+        return export_mjcf(args)
+    for option in ("task", "loops"):
+        if getattr(args, option, None):
+            raise InputError(None, f"--{option}", "applies to --format mjcf only (the "
+                             "assembly format exports a version-1 ROBOT)")
     from .description.assembly import leg_file_names, write_assembly
     from .loading import load
 
@@ -278,10 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
                      "of the least-norm efforts (default 1 each)")
     inv.set_defaults(func=_command("_cmd_inverse"))
 
-    sim = sub.add_parser("simulate", help="platform motion produced by actuator efforts "
-                         "(Eq. 12.32)")
-    sim.add_argument("robot", metavar="ROBOT", help=robot_help)
-    sim.add_argument("efforts", metavar="EFFORTS.csv", help="efforts CSV: t, f1, ..., f6")
+    sim = sub.add_parser("simulate", help="the motion actuator efforts produce (Eq. 12.32)")
+    sim.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
+    sim.add_argument("efforts", metavar="EFFORTS.csv", help="efforts CSV: t, f1, ..., f6 "
+                     "(a mechanism: t and one column per actuated joint)")
     sim.add_argument("-o", "--output", required=True, metavar="TRAJ.csv")
     sim.add_argument("--start", nargs=6, type=within(1e3, "m or rad"),
                      metavar=("X", "Y", "Z", "ROLL", "PITCH",
@@ -314,12 +326,20 @@ def build_parser() -> argparse.ArgumentParser:
                      "stderr (errors still)")
     sim.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
                      "travel and platform pose against time to this PNG")  # viz
+    add_model_options(sim)
     sim.set_defaults(func=_command("_cmd_simulate"))
 
-    exp = sub.add_parser("export", help="write the assembly file and leg URDFs")
-    exp.add_argument("robot", metavar="ROBOT", help=robot_help)
+    exp = sub.add_parser("export", help="write the assembly file and leg URDFs, or "
+                         "(--format mjcf) any model as MJCF for MuJoCo")
+    exp.add_argument("robot", metavar="MODEL", help=f"{robot_help}; with --format mjcf "
+                     f"any MODEL: {MODEL_HELP}")
     exp.add_argument("-o", "--output", required=True, metavar="DIR", help="the folder to "
                      "write (made if missing; the folder that holds it must exist)")
+    exp.add_argument("--format", choices=("assembly", "mjcf"), default="assembly",
+                     help="assembly (default): DIR/assembly.json and DIR/legs/*.urdf; mjcf: "
+                     "DIR/<name>.xml, closures as equalities, the actuated joints as "
+                     "motors, at the assembled home (keyframe 'home')")
+    add_model_options(exp)
     exp.add_argument("--quiet", action="store_true", help="no closing line on stderr")
     exp.set_defaults(func=_command("_cmd_export"))
 

@@ -152,6 +152,73 @@ def inverse(args: argparse.Namespace) -> int:
     return 0
 
 
+def simulate(args: argparse.Namespace) -> int:
+    """``loopdyn simulate MODEL EFFORTS.csv -o TRAJ.csv`` for a mechanism.
+
+    EFFORTS.csv has ``t`` and one column per actuated joint (N or N m, before the
+    gear: what ``loopdyn inverse MODEL`` writes). The run starts where the file's
+    ``<joint>.q`` and ``<joint>.qd`` columns say at its first row (the start of the motion
+    the efforts were computed for), or at home at rest without them. TRAJ.csv has ``t``,
+    the actuated joints' values and their ``<joint>_d``, ``<joint>_dd``: a joint
+    trajectory that ``loopdyn inverse MODEL`` reads back.
+    """
+    import numpy as np
+
+    from .cli_util import Progress, output_times
+    from .errors import LoopdynError
+    from .io.csvfiles import _write_table, read_columns
+    from .limits import violations
+    from .mechanism.forward import simulate_mechanism, start_state
+
+    out = Path(args.output)
+    check_output(out, [args.efforts, args.robot, getattr(args, "loops", None)])
+    for option in ("start", "start_twist", "wrench", "plot"):
+        if getattr(args, option, None) is not None:
+            raise InputError(None, f"--{option.replace('_', '-')}", "applies to a version-1 "
+                             "robot: a mechanism starts at its home at rest, or where the "
+                             "efforts file's <joint>.q and <joint>.qd columns say")
+    asm = _load(args)
+    mech = asm.mech
+    check_output(out, [mech.source])
+    names, n_a = mech.actuated, len(mech.actuated)
+    group = tuple(f"{n}.q" for n in names) + tuple(f"{n}.qd" for n in names)
+    data, lines, started = read_columns(Path(args.efforts), ("t",) + names, group)
+    if len(data) < 2:
+        raise InputError(args.efforts, None, "at least two effort samples are needed")
+    t, phi = data[:, 0], data[:, 1:1 + n_a]
+    q0, v0 = asm.q_home, None
+    if started:
+        try:
+            q0, v0 = start_state(mech, asm.q_home, data[0, 1 + n_a:1 + 2 * n_a],
+                                 data[0, 1 + 2 * n_a:])
+        except LoopdynError as err:
+            raise InputError(args.efforts, f"line {int(lines[0])}", "the start (the "
+                             f"<joint>.q and <joint>.qd columns): {err}") from None
+    res = simulate_mechanism(asm, q0, t, phi, v0=v0, t_out=output_times(t, args.rate),
+                             integrator=args.integrator, rtol=args.rtol, atol=args.atol,
+                             dt=args.dt, interpolation=args.interpolation,
+                             max_condition=args.max_condition,
+                             progress=Progress("simulate", args.quiet, unit="‰"))
+    units = [_unit(mech, j) for j in mech.act_j]
+    if res.stopped is None:
+        report_limits(args, violations(list(names), [u == "N" for u in units], res.t,
+                                       res.phi * mech.gear, res.joint_rates,
+                                       np.asarray(mech.model.effortLimit)[mech.act_v],
+                                       np.asarray(mech.model.velocityLimit)[mech.act_v]),
+                      args.efforts)
+    if len(res.t) and (res.stopped is None or args.keep_partial):
+        header = ["t", *names, *(f"{n}_d" for n in names), *(f"{n}_dd" for n in names)]
+        _write_table(out, header, [res.t[:, None], res.joints, res.joint_rates,
+                                   res.joint_accelerations])
+    if res.stopped is not None:
+        raise res.stopped.at_source(args.efforts)
+    say(args, f"wrote {shown(out)} ({len(res.t)} rows, {res.t[-1] - res.t[0]:g} s "
+        "simulated); final " + ", ".join(f"{n} {number(x)}" for n, x in
+                                         zip(names, res.joints[-1]))
+        + f"; loop-closure error {res.closure_error:.2g}")
+    return 0
+
+
 def _unit(mech, j: int) -> str:
     return "N" if "P" in mech.model.joints[int(j)].shortname().replace("Spherical", "") \
         else "N m"
@@ -256,6 +323,45 @@ def assemble(args: argparse.Namespace) -> int:
         write_mechanism_file(out, doc)
     say(args, f"wrote {out} (every loop closed to 1e-12; largest correction "
         f"{np.abs(correction).max():.3g} rad or m)")
+    return 0
+
+
+def export_mjcf(args: argparse.Namespace) -> int:
+    """``loopdyn export MODEL --format mjcf -o DIR``: ``DIR/<name>.xml``, any MODEL at its
+    assembled home, checked in MuJoCo (it compiles, its closures hold at home) before it
+    is written; nothing is left behind on an error (DIR included, when this made it)."""
+    import contextlib
+
+    from .fileutil import write_together
+    from .mechanism.mjcf_out import file_name, mjcf_model, write_export
+
+    out = Path(args.output)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():  # DIR itself is made, as an output file would be, not its folder
+        raise InputError(out, None, f"output folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InputError(out, None, "exists and is not a folder")
+    asm = _load(args)  # validates everything before anything is written
+    mech = asm.mech
+    export = mjcf_model(mech, asm.q_home)  # refuses what MJCF cannot hold, named
+    target = out / file_name(mech)
+    if target.exists():
+        check_output(target, [args.robot, getattr(args, "loops", None), mech.source])
+    made = not out.exists()
+    if made:
+        out.mkdir()
+    try:
+        with write_together():
+            path = write_export(export, mech, out)
+    except BaseException:
+        if made:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
+    left = f"; {len(export.notes)} note(s) in the file" if export.notes else ""
+    say(args, f"wrote {path} ({export.nv} degrees of freedom in MuJoCo, "
+        f"{len(mech.closures)} closure(s) as equalities, {len(mech.actuated)} motor(s), "
+        f"keyframe 'home'; compiled and closed at home in MuJoCo{left})")
     return 0
 
 

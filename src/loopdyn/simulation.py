@@ -83,8 +83,9 @@ Controller = Callable[[float, Array, Array], Array]
 """Feedback efforts ``u(t, q, qd)`` added to the open-loop efforts (actuator space)."""
 
 
-class _Samples:
-    """φ(t) interpolated from effort samples; also takes an array of times (n,) -> (n, 6)."""
+class EffortSamples:
+    """φ(t) interpolated from effort samples (n, n_a) (any number of actuators); also
+    takes an array of times (m,) -> (m, n_a)."""
 
     def __init__(self, t: Array, f: Array, interpolation: str) -> None:
         self.t, self.f = t, f
@@ -97,10 +98,12 @@ class _Samples:
     def __call__(self, s: float | Array) -> Array:
         if self.spline is not None:
             return self.spline(s)
-        return np.stack([np.interp(s, self.t, self.f[:, j]) for j in range(6)], axis=-1)
+        return np.stack([np.interp(s, self.t, self.f[:, j]) for j in range(self.f.shape[1])],
+                        axis=-1)
 
     def many(self, s: Array) -> Array:
-        return np.asarray(self(np.asarray(s, dtype=float)), dtype=float).reshape(len(s), 6)
+        return np.asarray(self(np.asarray(s, dtype=float)), dtype=float).reshape(
+            len(s), self.f.shape[1])
 
 
 def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[[float], Array]:
@@ -110,7 +113,7 @@ def effort_function(efforts: Efforts, interpolation: str = "cubic") -> Callable[
         raise LoopdynError(f"{efforts.source}: at least two effort samples are needed")
     if interpolation not in ("cubic", "linear"):
         raise ValueError(f"interpolation must be 'cubic' or 'linear', got {interpolation!r}")
-    return _Samples(t, f, interpolation)
+    return EffortSamples(t, f, interpolation)
 
 
 @dataclass
@@ -454,7 +457,7 @@ def _result(sim: Simulator, t: Array, ys: list[Array], stopped: TrajectoryError 
     r = R @ robot.com
     p = Y[:, 0:3] - r
     tw = Y[:, 7:13]
-    if isinstance(sim.phi, _Samples):  # all output times at once
+    if isinstance(sim.phi, EffortSamples):  # all output times at once
         phi_t = sim.phi.many(t)
     else:
         phi_t = np.array([np.asarray(sim.phi(s), dtype=float) for s in t])

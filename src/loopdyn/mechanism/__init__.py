@@ -7,24 +7,29 @@ The small API::
     asm = mechanism.load("robot.urdf")               # MJCF, URDF + robot.yaml, .json, ...
     asm = mechanism.assemble(asm.mech, q0)           # close the loops from another pose
     res = mechanism.inverse(asm, t, u, ud, udd)      # efforts along coordinate samples
+    sim = mechanism.simulate(asm, t, phi)            # the motion efforts produce
+    mechanism.export_mjcf(asm, "out/")               # the model for MuJoCo
 
 Modules: ``model`` (the constant model and its checks), ``kinematics`` (closures, T,
-closure solve), ``dynamics`` (inverse dynamics), ``stewart`` (version-1 descriptions
-as mechanisms), ``files`` (the mechanism file), ``loading`` (every model kind), and
-the ``mjcf`` and ``urdf_loops`` loaders.
+closure solve), ``dynamics`` (inverse dynamics), ``forward`` (forward dynamics and
+simulation), ``stewart`` (version-1 descriptions as mechanisms), ``files`` (the
+mechanism file), ``loading`` (every model kind), the ``mjcf`` and ``urdf_loops``
+loaders, and ``mjcf_out`` (MJCF export).
 """
 
 from __future__ import annotations
 
 from ..spatial import Array
 from .dynamics import MechanismInverse, inverse_trajectory
+from .forward import MechanismSimulation, simulate_mechanism
 from .kinematics import Scratch
 from .kinematics import assemble as _assemble
 from .loading import Assembled, load_mechanism
 from .model import Closure, Mechanism, MechanismSpec, Task, build
 
-__all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSpec", "Task",
-           "assemble", "build", "inverse", "load"]
+__all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSimulation",
+           "MechanismSpec", "Task", "assemble", "build", "export_mjcf", "inverse", "load",
+           "simulate"]
 
 
 def load(model: str, *, loops: str | None = None, task: Task | None = None) -> Assembled:
@@ -47,3 +52,17 @@ def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
     :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), the branch followed from the
     assembled home."""
     return inverse_trajectory(asm.mech, t, u, ud, udd, q_start=asm.q_home, weights=weights)
+
+
+def simulate(asm: Assembled, t: Array, phi: Array, **options) -> MechanismSimulation:
+    """The motion that effort samples ``phi`` (n, n_a) at times ``t`` produce from the
+    assembled home at rest (options: :func:`loopdyn.mechanism.forward.simulate_mechanism`)."""
+    return simulate_mechanism(asm, None, t, phi, **options)
+
+
+def export_mjcf(asm: Assembled, folder: str) -> str:
+    """Write the mechanism as MJCF at its assembled home into ``folder``; the file's path
+    (see :mod:`loopdyn.mechanism.mjcf_out`)."""
+    from .mjcf_out import write_mjcf
+
+    return str(write_mjcf(asm.mech, asm.q_home, folder))
