@@ -45,6 +45,14 @@ def load(robot: str | Path | RobotDescription) -> ParallelRobot:
     from .kinematics.jacobians import check_home
 
     desc = robot if isinstance(robot, RobotDescription) else load_description(robot)
+    general = next((leg for leg in desc.legs if leg.general), None)
+    if general is not None:
+        from .errors import ModelError
+
+        raise ModelError(f"{desc.source}: leg {general.name} has "
+                         + ("spherical joints" if general.spherical else
+                            f"{len(general.q_home)} joints") + ": a robot with such legs is a "
+                         "mechanism (loopdyn.mechanism.load; every loopdyn command takes it)")
     model = ParallelRobot(desc)
     check_home(model)
     return model
@@ -60,6 +68,8 @@ def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
         return "urdf-loops"
     if suffix == ".xml":
         return "mjcf"
+    if path.is_dir() and (path / "assembly.json").is_file():  # an assembly's folder
+        path, suffix = path / "assembly.json", ".json"
     if suffix == ".json" and path.is_file():
         from .fileutil import read_json
 
@@ -69,4 +79,10 @@ def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
             return "robot"  # the assembly reader names the problem
         if isinstance(data, dict) and data.get("format") == "loopdyn-mechanism/1":
             return "mechanism"
+        legs = data.get("legs") if isinstance(data, dict) else None
+        if isinstance(legs, list) and any(
+                isinstance(leg, dict) and (leg.get("spherical") or (
+                    isinstance(leg.get("q_home"), list) and len(leg["q_home"]) != 6))
+                for leg in legs):
+            return "stewart-legs"  # legs beyond the Stewart engines: a mechanism
     return "robot"

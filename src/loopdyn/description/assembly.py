@@ -16,7 +16,9 @@ from .schema import LegDescription, PlatformInertia, RobotDescription
 
 FORMAT = "loopdyn-assembly/1"
 _TOP = {"format", "name", "gravity", "platform", "home", "legs"}
-_LEG = {"name", "urdf", "base", "end_frame", "end_in_platform", "actuated_joint", "q_home"}
+_LEG = {"name", "urdf", "base", "end_frame", "end_in_platform", "actuated_joint", "q_home",
+        "spherical"}
+_OPTIONAL = {"name", "spherical"}
 
 
 def _vec(path: Path, where: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
@@ -37,6 +39,29 @@ def _pose(path: Path, where: str, value: Any) -> Pose:
     xyz = _vec(path, f"{where}.xyz", value["xyz"], (3,))
     rpy = _vec(path, f"{where}.rpy", value.get("rpy", [0, 0, 0]), (3,))
     return Pose(xyz, rotation_from_rpy(rpy))
+
+
+def _q_home(path: Path, where: str, value: Any) -> np.ndarray:
+    """A leg's joint values at home: six for a Stewart leg, any number (at least one)
+    for a leg that loads as a mechanism."""
+    n = len(value) if isinstance(value, list) else 0
+    if n < 1:
+        raise InputError(path, where, "expected a list of joint values, one per joint of "
+                         "the leg's chain")
+    return _vec(path, where, value, (n,))
+
+
+def _spherical(path: Path, where: str, value: Any) -> tuple[tuple[str, str, str], ...]:
+    """``spherical``: groups of three joint names, each made one spherical joint."""
+    if not isinstance(value, list) or not all(
+            isinstance(g, list) and len(g) == 3 and all(isinstance(n, str) and n for n in g)
+            for g in value):
+        raise InputError(path, where, "expected a list of groups of three joint names, e.g. "
+                         '[["ball_x", "ball_y", "ball_z"]]')
+    names = [n for g in value for n in g]
+    if len(set(names)) != len(names):
+        raise InputError(path, where, "a joint is in two groups")
+    return tuple(tuple(g) for g in value)
 
 
 def _require(path: Path, where: str, obj: dict, keys: set[str]) -> None:
@@ -79,7 +104,7 @@ def load_assembly(path: str | Path) -> RobotDescription:
         where = f"legs[{i}]"
         if not isinstance(raw, dict):
             raise InputError(path, where, "expected an object")
-        _require(path, where, raw, _LEG - {"name"})
+        _require(path, where, raw, _LEG - _OPTIONAL)
         unknown = sorted(set(raw) - _LEG)
         if unknown:
             raise InputError(path, where, f"unknown key(s) {', '.join(unknown)}")
@@ -105,8 +130,9 @@ def load_assembly(path: str | Path) -> RobotDescription:
                 end_frame=raw["end_frame"],
                 end_in_platform=_pose(path, f"{where}.end_in_platform", raw["end_in_platform"]),
                 actuated_joint=raw["actuated_joint"],
-                q_home=_vec(path, f"{where}.q_home", raw["q_home"], (6,)),
+                q_home=_q_home(path, f"{where}.q_home", raw["q_home"]),
                 urdf_path=urdf_path,
+                spherical=_spherical(path, f"{where}.spherical", raw.get("spherical", [])),
             )
         )
     return RobotDescription(
@@ -144,6 +170,7 @@ def assembly_json(desc: RobotDescription, urdf_dir: str = "legs") -> dict[str, A
                 "end_in_platform": _pose_json(leg.end_in_platform),
                 "actuated_joint": leg.actuated_joint,
                 "q_home": [float(v) for v in leg.q_home],
+                **({"spherical": [list(g) for g in leg.spherical]} if leg.spherical else {}),
             }
             for k, leg in enumerate(desc.legs)
         ],

@@ -36,6 +36,15 @@ class LegDescription:
     actuated_joint: str
     q_home: np.ndarray
     urdf_path: Path | None = None
+    # groups of three revolute joints about one point to be one spherical joint (legs
+    # with such groups, or not six one-dof joints, load as mechanisms only)
+    spherical: tuple[tuple[str, str, str], ...] = ()
+
+    @property
+    def general(self) -> bool:
+        """Whether the leg is beyond the Stewart engines (six one-dof joints): it has
+        spherical groups or another number of joints."""
+        return bool(self.spherical) or len(self.q_home) != 6
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,11 @@ def mechanism_spec(model: str | Path, *, loops: str | Path | None = None) -> Mec
         from .files import read_mechanism_file
 
         return read_mechanism_file(Path(str(model)))
+    if kind == "stewart-legs":
+        from ..loading import load_description
+        from .stewart import description_spec
+
+        return description_spec(load_description(model))
     from ..loading import load
     from .stewart import stewart_spec
 
