@@ -17,6 +17,8 @@ from ._version import __version__
 # public name -> the module that defines it (relative to this package)
 _WHERE = {
     "InverseStream": ".dynamics.combined",
+    "ForwardSample": ".dynamics.parallel",
+    "InverseSample": ".dynamics.parallel",
     "PlatformState": ".dynamics.parallel",
     "SampleDynamics": ".dynamics.parallel",
     "forward_dynamics": ".dynamics.parallel",
@@ -70,6 +72,8 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     # ruff: noqa: F401  (names for type checkers; __all__ is built from _WHERE)
     from .dynamics.combined import InverseStream
     from .dynamics.parallel import (
+        ForwardSample,
+        InverseSample,
         PlatformState,
         SampleDynamics,
         forward_dynamics,

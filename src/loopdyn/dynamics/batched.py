@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -161,12 +162,24 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     return theta
 
 
+class BatchEfforts(NamedTuple):
+    """Efforts of n samples (unpacks as ``phi, q, qd, theta, condition``): φ (n, 6), the
+    actuated joints q, q̇ (n, 6), all leg joints θ (n, 6, 6), and the scaled condition
+    number of T (n,) (NaN unless asked)."""
+
+    phi: Array
+    q: Array
+    qd: Array
+    theta: Array
+    condition: Array
+
+
 def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega: Array,
                   v: Array, domega: Array, a: Array, *, wrench: Array | None = None,
                   max_condition: float | None = None,
                   previous: tuple[Pose, Array] | None = None, first_index: int = 0,
                   condition: bool = True, run_length: int | None = None
-                  ) -> tuple[Array, Array, Array, Array, Array]:
+                  ) -> BatchEfforts:
     """Efforts for n samples at once (see the module docstring).
 
     Args:
@@ -175,8 +188,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
         run_length: The samples of the whole run these are part of (these n by
             default): short runs use the kernels built ahead of time.
     Returns:
-        (φ (n, 6), q (n, 6), q̇ (n, 6), θ (n, 6, 6), scaled condition number of T (n,),
-        NaN unless ``condition``).
+        :class:`BatchEfforts`.
     Raises:
         WorkspaceError, JointLimitError, BranchLostError, SingularConfigurationError
         naming the sample (``first_index`` is added to the indices).
@@ -190,8 +202,8 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     b = batched_robot(robot)
     idx = np.arange(6)
     cond = core["cond_T"] if core["cond_T"] is not None else np.full(len(t), np.nan)
-    return (core["phi"], core["theta"][:, idx, b.ks], core["theta_d"][:, idx, b.ks],
-            core["theta"], cond)
+    return BatchEfforts(core["phi"], core["theta"][:, idx, b.ks],
+                        core["theta_d"][:, idx, b.ks], core["theta"], cond)
 
 
 def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,

@@ -22,6 +22,7 @@ which needs no mass matrix. Both are kept; they agree to round-off (tested).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -170,6 +171,23 @@ class SampleDynamics:
     phi: Vec6
 
 
+class InverseSample(NamedTuple):
+    """One sample's inverse dynamics (unpacks as ``phi, motion, jac``)."""
+
+    phi: Vec6
+    motion: LegMotion
+    jac: Jacobians
+
+
+class ForwardSample(NamedTuple):
+    """One state's forward dynamics (unpacks as ``tdot, motion, jac, M``)."""
+
+    tdot: Vec6
+    motion: LegMotion | None
+    jac: Jacobians
+    M: Mat6
+
+
 def _jacobians_checked(robot: ParallelRobot, theta: Array, t_s: float,
                        max_condition: float | None) -> Jacobians:
     try:
@@ -197,7 +215,7 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
                      wrench: Array | None = None, method: str = "textbook",
                      t_s: float = 0.0, max_condition: float | None = None,
                      jac: Jacobians | None = None,
-                     ) -> tuple[Vec6, LegMotion, Jacobians]:
+                     ) -> InverseSample:
     """Actuator efforts φ (leg order) for this platform motion (Eq. 12.31).
 
     Args:
@@ -224,8 +242,8 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
         from .combined import combined_dynamics
 
         phi = combined_dynamics(robot).inverse(state.pose, t, tdot, theta, wW)[0]
-        return phi, motion, jac
-    return _textbook(robot, state, jac, motion, wW, wG).phi, motion, jac
+        return InverseSample(phi, motion, jac)
+    return InverseSample(_textbook(robot, state, jac, motion, wW, wG).phi, motion, jac)
 
 
 def _textbook(robot: ParallelRobot, state: PlatformState, jac: Jacobians, motion: LegMotion,
@@ -256,7 +274,7 @@ def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array
                      wrench: Array | None = None, t_s: float = 0.0,
                      max_condition: float | None = None, with_motion: bool = True,
                      jac: Jacobians | None = None,
-                     ) -> tuple[Vec6, LegMotion | None, Jacobians, Mat6]:
+                     ) -> ForwardSample:
     """Platform acceleration ṫ_M = [ω̇; c̈_M] produced by efforts φ (Eq. 12.32).
 
     Inverse dynamics is affine in the platform acceleration: with q̈ = T⁻¹(ṫ_M − Ṫ q̇)
@@ -279,4 +297,4 @@ def forward_dynamics(robot: ParallelRobot, pose: Pose, twist: Vec6, theta: Array
     qdd_free = np.linalg.solve(M, np.asarray(phi, dtype=float) - c)
     tdot = jac.T @ qdd_free
     motion = leg_motion(robot, theta, jac, twist, tdot) if with_motion else None
-    return tdot, motion, jac, M
+    return ForwardSample(tdot, motion, jac, M)
