@@ -344,6 +344,8 @@ def test_inverse_says_what_it_wrote_and_the_peak_efforts(
     assert line.startswith(f"loopdyn: wrote {out} ({len(data)} rows, t 0 to "
                            f"{data[-1, 0]:g} s); peak |effort|: f1 ")
     assert line.count(" N m") == 6  # rotary actuators
+    assert "; worst margin: " in line  # servo-rus has ratings: the closing line says
+    line = line.split("; worst margin: ")[0]  # how close the motion came to them
     peaks = _numbers_after(line, "peak |effort|:")[1::2]  # f1, 1.234, f2 ... -> values
     np.testing.assert_allclose(peaks, np.abs(data[:, 1:7]).max(axis=0), rtol=5e-4)
 

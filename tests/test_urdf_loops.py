@@ -354,8 +354,11 @@ FIVE = DATA / "5bar_linkage" / "robot.urdf"
     ("closed_loop: [['closedloop1_A', 'closedloop1_B']]\ntype: ['6d']\nname_mots: [mot1]\n",
      r"name_mot: missing.*did you mean 'name_mots'"),
     (("closed_loop: [['closedloop1_A', 'closedloop1_B']]\ntype: ['6d']\n"
-      "name_mot: [mot1, mot2]\njoint_name: [free1]\njoint_type: [SPHERICAL]\n"),
-     r"rebuilding joints \('free1' as SPHERICAL\) is not supported"),
+      "name_mot: [mot1, mot2]\njoint_name: [freee1]\njoint_type: [SPHERICAL]\n"),
+     r"joint_name 'freee1': no such joint in the URDF.*did you mean 'free1'"),
+    (("closed_loop: [['closedloop1_A', 'closedloop1_B']]\ntype: ['6d']\n"
+      "name_mot: [mot1, mot2]\njoint_name: [free1]\njoint_type: [SPHERE]\n"),
+     r"joint_type of 'free1': 'SPHERE' is not one of SPHERICAL, CARDAN, UJOINT_XY, FIXED"),
     ("- just\n- a list\n", r"expected a mapping"),
     # aliases make a small file a huge tree: the message shows a bounded piece of it
     ("a: &a [x, x, x, x, x, x, x, x]\n" + "".join(

@@ -28,6 +28,7 @@ from .cli_util import (
     Progress,
     catch_stop_signals,
     check_output,
+    check_output_folder,
     condition_bound,
     ignore_stop_signals,
     interrupted_status,
@@ -55,34 +56,57 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
         return cli_mechanism.inverse(args)
     import numpy as np
 
-    from .cli_preview import plot_target, save_inverse_plot  # viz: --plot
+    from .cli_preview import save_inverse_plot  # viz: --plot
+    from .cli_util import plot_target
+    from .fileutil import write_atomic
     from .inverse import inverse_trajectory
     from .io.csvfiles import read_trajectory, write_efforts
+    from .limits import stewart_friction, stewart_has_friction, stewart_sizing
     from .loading import load
 
     out = Path(args.output)
     check_output(out, [args.trajectory, args.robot])
     plot = plot_target(args)  # viz: --plot
+    report = cli_mechanism.report_target(args, [args.trajectory, args.robot])
     traj = read_trajectory(args.trajectory)
     robot = load(args.robot)
     check_output(out, robot.description.files())  # not a leg URDF the robot is built from
+    if report is not None:
+        check_output(report, robot.description.files())
+    names = [f"f{i + 1}" for i in range(len(robot.legs))]
+    gear = cli_mechanism.gear_option(getattr(args, "gear", None), names,
+                                     [leg.joint_names[leg.k] for leg in robot.legs])
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     _say_if_compiling(args, len(traj))
+    passive = stewart_has_friction(robot)[1]  # needs every leg joint's values
     result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
                                 max_condition=args.max_condition,
                                 progress=Progress("inverse", args.quiet),
-                                keep_theta=plot is not None,
+                                keep_theta=plot is not None or passive,
                                 condition=args.report_condition or plot is not None)
     extra = {"cond": result.condition} if args.report_condition else None
-    _check_limits(args, robot, result.t, result.efforts, result.qd, traj.source)
-    with write_together():  # the efforts and the figure, or neither
+    friction = stewart_friction(robot, result.qd, result.theta if passive else None)
+    total = result.efforts  # what the actuators supply: rigid-body efforts + friction
+    if friction is not None:
+        total = result.efforts + friction
+        extra = (extra or {}) | {f"{n}.friction": friction[:, i] for i, n in enumerate(names)}
+    _check_limits(args, robot, result.t, total, result.qd, traj.source)
+    sizing = stewart_sizing(robot, result.t, result.efforts, result.qd, friction, gear=gear,
+                            trajectory=str(traj.source))  # for the closing line too
+    with write_together():  # the efforts, the report and the figure, or none of them
         write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
-        save_inverse_plot(plot, result, robot, traj)  # viz: --plot
-    peak = np.abs(result.efforts).max(axis=0)
+        if report is not None:
+            write_atomic(report, sizing.to_json())
+        save_inverse_plot(plot, result, robot, traj, sizing=sizing,
+                          efforts=total)  # viz: --plot
+    peak = np.abs(total).max(axis=0)
     units = ["N" if leg.prismatic[leg.k] else "N m" for leg in robot.legs]
+    also = [str(p) for p in (plot, report) if p is not None]
     say(args, f"wrote {shown(out)} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
-        + ("" if plot is None else f" and {plot}") + "; peak |effort|: "
-        + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units))))
+        + "".join(f" and {shown(p)}" for p in also)
+        + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
+        + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units)))
+        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
     return 0
 
 
@@ -102,7 +126,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     check_output(out, [args.efforts, args.robot])
-    from .cli_preview import plot_target, save_simulation_plot  # viz: --plot
+    from .cli_preview import save_simulation_plot  # viz: --plot
+    from .cli_util import plot_target
     plot = plot_target(args)  # viz: --plot
     efforts = read_efforts(args.efforts)
     robot = load(args.robot)
@@ -168,11 +193,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     from .loading import load
 
     out = Path(args.output)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():  # DIR itself is made, as an output file would be, not its folder
-        raise InputError(out, None, f"output folder {parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise InputError(out, None, "exists and is not a folder")
+    check_output_folder(out)
     robot = load(args.robot)  # validates everything before anything is written
     files = [args.robot] + robot.description.files()
     targets = [out / "assembly.json"] + [out / "legs" / n for n in leg_file_names(
@@ -281,6 +302,15 @@ def build_parser() -> argparse.ArgumentParser:
                      "warning")
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
+    inv.add_argument("--report", metavar="FILE.json", help="also write the actuators' "
+                     "sizing figures (peak and RMS effort, peak rate, power, energy, motor "
+                     "side, margins to the ratings, first exceedance; docs/REPORT.md) and "
+                     "name the worst margin in the closing line")
+    inv.add_argument("--gear", metavar="RATIO|NAME=RATIO,...", help="version-1 robots: the "
+                     "gear or screw ratio of the actuators for the report's motor side "
+                     "(motor torque = effort / ratio, motor speed = rate x ratio; a screw "
+                     "of lead l m: 2*pi/l; default: the URDF <transmission> "
+                     "mechanicalReduction, else 1); a mechanism's is its model's")
     inv.add_argument("--quiet", action="store_true", help="no progress or closing line on "
                      "stderr (errors still)")
     inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli_util import check_output, number, report_limits, say, shown
+from .cli_util import check_output, check_output_folder, number, report_limits, say, shown
 from .errors import InputError
 
 MODEL_HELP = ("an MJCF file (.xml), a URDF with loop closures (robot.yaml beside it, or "
@@ -114,19 +114,102 @@ def _samples(path: str, mech):
     return use, s
 
 
-def inverse(args: argparse.Namespace) -> int:
-    """``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv`` for a mechanism."""
+def report_target(args: argparse.Namespace, inputs: list) -> Path | None:
+    """The ``--report`` file of ``args``, checked before the run (None without it): not
+    an input, not the efforts file or the figure, in an existing folder.
+
+    Raises:
+        InputError: A missing folder, a folder, an input, the same file as another output.
+    """
+    name = getattr(args, "report", None)
+    if name is None:
+        return None
+    if str(name) == "-" and str(args.output) == "-":
+        raise InputError(None, "--report", "the efforts go to stdout (-o -): write the "
+                         "report to a file")
+    check_output(name, inputs)
+    path = Path(name)
+    if str(name) != "-":
+        for option, other in (("-o", args.output), ("--plot", getattr(args, "plot", None))):
+            if other is not None and str(other) != "-" and \
+                    Path(other).resolve() == path.resolve():
+                raise InputError(path, None, f"--report names the same file as {option}")
+    return path
+
+
+def gear_option(text: str | None, names: list[str], joints: list[str]):
+    """``--gear``: one ratio for every actuator, or ``NAME=RATIO,...`` (NAME an efforts
+    column such as ``f3`` or the actuated joint's name; the others keep theirs); None
+    without the option.
+
+    Raises:
+        InputError: Not a number, zero or not finite, an unknown name.
+    """
+    if text is None:
+        return None
+    import math
+
     import numpy as np
 
-    from .io.csvfiles import write_joint_efforts
+    from .errors import did_you_mean
+
+    def ratio(part: str) -> float:
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError(None, "--gear", f"{part!r}: expected a ratio or "
+                             "NAME=RATIO,...") from None
+        if not math.isfinite(value) or value == 0.0:
+            raise InputError(None, "--gear", f"{part!r}: a ratio is finite and non-zero")
+        return value
+
+    if "=" not in text:
+        return np.full(len(names), ratio(text.strip()))
+    out = np.full(len(names), np.nan)
+    for part in text.split(","):
+        name, _, value = part.partition("=")
+        name = name.strip()
+        if name in names:
+            k = names.index(name)
+        elif name in joints and joints.count(name) == 1:
+            k = joints.index(name)
+        else:
+            raise InputError(None, "--gear", f"'{name}' is not an actuator ("
+                             f"{', '.join(names)})" + did_you_mean(name, names + joints))
+        out[k] = ratio(value.strip())
+    return out  # NaN: that actuator's own ratio
+
+
+def inverse(args: argparse.Namespace) -> int:
+    """``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv`` for a mechanism.
+
+    EFFORTS.csv: ``t``, the actuators' efforts φ (actuator side: MJCF joint effort =
+    gear × φ), ``<name>.q``, ``<name>.qd``, and when the model has Coulomb friction the
+    term apart that overcomes it, ``<name>.friction`` (:func:`loopdyn.limits.
+    mechanism_friction`). ``--report`` and ``--plot`` are of φ + friction.
+    """
+    import numpy as np
+
+    from .cli_util import plot_target
+    from .fileutil import write_atomic, write_together
+    from .io.csvfiles import _write_table, write_joint_efforts
+    from .limits import mechanism_friction, mechanism_sizing, violations
     from .mechanism.dynamics import inverse_trajectory
     from .mechanism.kinematics import joint_values
 
     out = Path(args.output)
-    check_output(out, [args.trajectory, args.robot, getattr(args, "loops", None)])
+    inputs = [args.trajectory, args.robot, getattr(args, "loops", None)]
+    check_output(out, inputs)
+    plot = plot_target(args)
+    report = report_target(args, inputs)
+    if getattr(args, "gear", None) is not None:
+        raise InputError(None, "--gear", "applies to a version-1 robot: a mechanism's gear "
+                         "is its model's (MJCF actuator gear, the mechanism file's gear)")
     asm = _load(args)
     mech = asm.mech
     check_output(out, [mech.source])
+    if report is not None:
+        check_output(report, [mech.source])
     weights = _weights(getattr(args, "weights", None), mech.actuated)
     use, s = _samples(args.trajectory, mech)
     res = inverse_trajectory(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
@@ -134,21 +217,42 @@ def inverse(args: argparse.Namespace) -> int:
     q = np.array([joint_values(mech, qq) for qq in res.q])
     qd = res.v[:, mech.act_v]
     units = [_unit(mech, j) for j in mech.act_j]
-    from .limits import violations
+    friction = mechanism_friction(use, res.q, res.v, weights=weights)
+    total = res.phi if friction is None else res.phi + friction
 
-    # the joints' ratings (URDF <limit effort velocity>) against the joint efforts
-    # (gear × actuator effort) and rates
+    # the joints' ratings (URDF <limit effort velocity>, MJCF forcerange x gear) against
+    # the joint efforts (gear x actuator effort, friction included) and rates
     report_limits(args, violations(list(mech.actuated), [u == "N" for u in units], res.t,
-                                   res.phi * mech.gear, qd,
+                                   total * mech.gear, qd,
                                    np.asarray(mech.model.effortLimit)[mech.act_v],
                                    np.asarray(mech.model.velocityLimit)[mech.act_v]),
                   s.source)
-    write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
-    peak = np.abs(res.phi).max(axis=0)
+    sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
+                              prismatic=[u == "N" for u in units],
+                              trajectory=str(s.source))  # for the closing line too
+    with write_together():  # the efforts, the report and the figure, or none of them
+        if friction is None:
+            write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
+        else:
+            names = mech.actuated
+            _write_table(out, ["t", *names, *(f"{n}.q" for n in names),
+                               *(f"{n}.qd" for n in names), *(f"{n}.friction" for n in names)],
+                         [res.t[:, None], res.phi, q, qd, friction])
+        if report is not None:
+            write_atomic(report, sizing.to_json())
+        if plot is not None:
+            from .viz.plots import figure_actuators, save_png
+
+            save_png(figure_actuators(sizing, res.t, total * mech.gear, qd, q,
+                                      title=f"{mech.name}: inverse dynamics"), plot)
+    peak = np.abs(total).max(axis=0)
+    also = [str(p) for p in (plot, report) if p is not None]
     say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
+        + "".join(f" and {shown(p)}" for p in also)
         + ("; redundant actuation: the least-norm efforts" if res.redundant else "")
-        + "; peak |effort|: " + ", ".join(f"{n} {number(f)} {u}" for n, f, u in
-                                         zip(mech.actuated, peak, units)))
+        + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
+        + ", ".join(f"{n} {number(f)} {u}" for n, f, u in zip(mech.actuated, peak, units))
+        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
     return 0
 
 
@@ -336,11 +440,7 @@ def export_mjcf(args: argparse.Namespace) -> int:
     from .mechanism.mjcf_out import file_name, mjcf_model, write_export
 
     out = Path(args.output)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():  # DIR itself is made, as an output file would be, not its folder
-        raise InputError(out, None, f"output folder {parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise InputError(out, None, "exists and is not a folder")
+    check_output_folder(out)
     asm = _load(args)  # validates everything before anything is written
     mech = asm.mech
     export = mjcf_model(mech, asm.q_home)  # refuses what MJCF cannot hold, named

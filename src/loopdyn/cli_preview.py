@@ -1,8 +1,8 @@
 """``loopdyn preview`` and the ``--plot FILE.png`` option of ``inverse`` and ``simulate``.
 
 ``register(sub)`` adds the ``preview`` subcommand to the parser of :mod:`loopdyn.cli`;
-``plot_target`` / ``save_inverse_plot`` / ``save_simulation_plot`` are what those
-commands call for ``--plot``. Every bad input raises a :class:`~loopdyn.LoopdynError`
+``save_inverse_plot`` / ``save_simulation_plot`` (and ``cli_util.plot_target``) are what
+those commands call for ``--plot``. Every bad input raises a :class:`~loopdyn.LoopdynError`
 before anything is drawn or written (the CLI turns it into exit status 2, one line).
 """
 
@@ -173,31 +173,15 @@ def legend_lines(scene) -> list[str]:
 
 
 # --- --plot for inverse and simulate -------------------------------------------------------
-def plot_target(args: argparse.Namespace) -> Path | None:
-    """The ``--plot`` file of ``args``, checked before the run (``None`` without it).
-
-    Raises:
-        InputError: Not a .png, a missing folder, or the same file as an input or output.
-    """
-    if getattr(args, "plot", None) is None:
-        return None
-    from .viz.plots import check_png_target
-
-    path = check_png_target(args.plot)
-    for name in ("output", "trajectory", "efforts", "robot"):
-        other = getattr(args, name, None)
-        if other and Path(other).resolve() == path.resolve():
-            raise InputError(path, None, f"--plot names the same file as {name}")
-    return path
-
-
-def save_inverse_plot(path: Path | None, result, robot, traj=None) -> None:
-    """Write the figure of an ``inverse`` run to ``path`` (nothing when ``None``)."""
+def save_inverse_plot(path: Path | None, result, robot, traj=None, *, sizing=None,
+                      efforts=None) -> None:
+    """Write the figure of an ``inverse`` run to ``path`` (nothing when ``None``); with
+    the run's sizing figures, its ratings and margins (efforts: those drawn)."""
     if path is None:
         return
     from .viz.plots import figure_inverse, save_png
 
-    save_png(figure_inverse(result, robot, traj), path)
+    save_png(figure_inverse(result, robot, traj, sizing=sizing, efforts=efforts), path)
 
 
 def save_simulation_plot(path: Path | None, result, robot, efforts=None) -> None:

@@ -139,6 +139,18 @@ def output_times(t: Sequence[float], rate: float | None) -> object:
     return t[0] + np.arange(n) / rate
 
 
+def check_output_folder(out: Path) -> None:
+    """Refuse an output folder DIR whose parent does not exist (DIR itself is made, as an
+    output file would be, not its folder) or that exists and is not a folder."""
+    from .errors import InputError
+
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(out, None, f"output folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InputError(out, None, "exists and is not a folder")
+
+
 def check_output(out: str | Path, inputs: Sequence[str | Path | None]) -> None:
     """Refuse an output that is one of the files the run reads (``inputs``: the files
     named on the command line, and once the robot is loaded every file its description
@@ -244,3 +256,21 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         text = " ".join(message.split())
         self.exit(2, f"{self.prog}: {text} (see {self.prog} --help)\n")
+
+
+def plot_target(args: argparse.Namespace) -> Path | None:
+    """The ``--plot`` file of ``args``, checked before the run (``None`` without it).
+
+    Raises:
+        InputError: Not a .png, a missing folder, or the same file as an input or output.
+    """
+    if getattr(args, "plot", None) is None:
+        return None
+    from .viz.plots import check_png_target
+
+    path = check_png_target(args.plot)
+    for name in ("output", "trajectory", "efforts", "robot"):
+        other = getattr(args, name, None)
+        if other and Path(other).resolve() == path.resolve():
+            raise InputError(path, None, f"--plot names the same file as {name}")
+    return path

@@ -74,6 +74,22 @@ MAX_RK4_STEPS = 200_000  # fixed steps (duration / dt), refused beyond: about a 
 MAX_SPEED = 1e4  # [rad/s, m/s] a platform beyond this has diverged: the run stops
 
 
+def step_within_budget(solver, steps: int, budget: int) -> int:
+    """One step of a scipy ODE solver; the steps taken so far, this one included.
+
+    Raises:
+        TrajectoryError: The step failed, or the run's ``budget`` of steps is spent.
+    """
+    message = solver.step()
+    steps += 1
+    if solver.status == "failed":
+        raise TrajectoryError(float(solver.t), f"integration failed: {message}")
+    if steps > budget:
+        raise TrajectoryError(float(solver.t), f"stopped after {budget} steps (the budget "
+                              "of the run): the motion is too stiff or too fast to follow")
+    return steps
+
+
 def step_budget(duration: float) -> int:
     """The most adaptive integration steps a run of ``duration`` seconds may take."""
     return max(MIN_STEPS, int(np.ceil(STEPS_PER_SECOND * max(duration, 0.0))))
@@ -400,14 +416,7 @@ def simulate(robot: ParallelRobot, efforts: Efforts | Callable[[float], Array], 
             steps = 0
             while solver.status == "running":
                 t_old = solver.t
-                message = solver.step()
-                steps += 1
-                if solver.status == "failed":
-                    raise TrajectoryError(float(solver.t), f"integration failed: {message}")
-                if steps > budget:
-                    raise TrajectoryError(float(solver.t), f"stopped after {budget} steps "
-                                          "(the budget of the run): the motion is too stiff "
-                                          "or too fast to follow")
+                steps = step_within_budget(solver, steps, budget)
                 speed = float(np.abs(solver.y[7:13]).max())
                 if not speed <= MAX_SPEED:
                     raise TrajectoryError(float(solver.t), f"the platform's speed reached "

@@ -532,6 +532,7 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
         MAX_SPEED,
         _hermite,
         step_budget,
+        step_within_budget,
     )
     from .loading import Assembled
 
@@ -664,14 +665,7 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
             first_given = None
             while solver.status == "running":
                 t_old = solver.t
-                message = solver.step()
-                steps += 1
-                if solver.status == "failed":
-                    raise TrajectoryError(float(solver.t), f"integration failed: {message}")
-                if steps > budget:
-                    raise TrajectoryError(float(solver.t), f"stopped after {budget} steps "
-                                          "(the budget of the run): the motion is too stiff "
-                                          "or too fast to follow")
+                steps = step_within_budget(solver, steps, budget)
                 check_speed(float(solver.t), solver.y)
                 dense = chart_dense(run.q_c, solver.dense_output())
                 hit = check_events(t_old, float(solver.t), dense)

@@ -35,6 +35,11 @@ The correspondence, exact for every joint type MuJoCo has:
 - armature and damping per velocity: the joints' and the actuators' own (scaled by
   gear², as MuJoCo applies them); limits of limited hinges and slides → the model's
   position limits; gravity ``opt.gravity`` (zero if the file disables gravity).
+- ``frictionloss`` per velocity → the spec's ``friction`` (Coulomb friction, which
+  ``loopdyn inverse`` reports as a term apart from the rigid-body efforts; the rigid-body
+  efforts and ``simulate`` leave it out, hence the note); an actuated joint's rating
+  (``model.effortLimit``, joint side) from the actuator's ``forcerange`` × gear, a
+  motor's ``ctrlrange`` × gain × gear, the joint's ``actuatorfrcrange``.
 - the start pose: the keyframe named ``home`` if the file has one (its actuated joint
   values become the spec's home), else ``qpos0``.
 - what no loopdyn model holds is listed in ``notes`` (friction loss, springs,
@@ -313,6 +318,11 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
         dof = int(m.jnt_dofadr[jid])
         armature[dof] += float(act_armature[a]) * g * g  # reflected, as MuJoCo applies it
         damping[dof] += float(act_damping[a]) * g * g
+        rating = _effort_rating(m, a, jid, mujoco)
+        if rating is not None:  # the joint's rating: what the actuator can put on it
+            limit = np.array(model.effortLimit, dtype=float)
+            limit[dof] = rating
+            model.effortLimit = limit
         if np.any(act_dampingpoly[a] != 0):
             notes.append(f"the nonlinear damping of actuator '{aname}' is not modelled")
 
@@ -360,7 +370,28 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     q_guess = q_from_qpos(m, qpos)
     return MechanismSpec(model_name, model, closures, actuated, gear=gear, q_guess=q_guess,
                          home=home, armature=armature, damping=damping, source=source,
-                         notes=notes)
+                         notes=notes, friction=np.array(m.dof_frictionloss, dtype=float))
+
+
+def _effort_rating(m, a: int, jid: int, mujoco) -> float | None:
+    """The largest |generalized force| actuator ``a`` can put on its joint ``jid`` (joint
+    side, N or N m): its ``forcerange`` × |gear|, a motor's ``ctrlrange`` × its gain ×
+    |gear| (a motor's force is gain × ctrl), and the joint's ``actuatorfrcrange``,
+    whichever is smallest; None when the file limits none of them."""
+    gear = abs(float(m.actuator_gear[a][0]))
+    found = []
+    if m.actuator_forcelimited[a]:
+        found.append(float(np.abs(m.actuator_forcerange[a]).max()) * gear)
+    if (m.actuator_ctrllimited[a] and int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
+            and int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+            and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)):
+        found.append(float(np.abs(m.actuator_ctrlrange[a]).max())
+                     * abs(float(m.actuator_gainprm[a][0])) * gear)
+    actfrc = getattr(m, "jnt_actfrclimited", None)
+    if actfrc is not None and actfrc[jid]:
+        found.append(float(np.abs(m.jnt_actfrcrange[jid]).max()))
+    found = [x for x in found if np.isfinite(x) and x > 0]
+    return min(found) if found else None
 
 
 def q_from_qpos(m, qpos: Array) -> Array:

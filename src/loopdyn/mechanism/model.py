@@ -80,6 +80,9 @@ class MechanismSpec:
     damping: Array | None = None  # (nv,) viscous damping: a generalized force -c v
     source: str = ""
     notes: list[str] = field(default_factory=list)  # what the loader could not keep
+    # (nv,) Coulomb friction (MJCF frictionloss, URDF <dynamics friction>); None: the
+    # tree's own (Pinocchio's URDF parse fills model.friction)
+    friction: Array | None = None
 
 
 @dataclass
@@ -108,6 +111,9 @@ class Mechanism:
     home: dict[str, float] | None
     source: str = ""
     notes: tuple[str, ...] = ()
+    # (nv,) Coulomb friction per velocity [N or N m]: not in the rigid-body efforts nor in
+    # the simulation; :func:`loopdyn.limits.mechanism_friction` gives it as a term apart
+    friction: Array | None = None
 
     @property
     def nv(self) -> int:
@@ -198,7 +204,9 @@ def build(spec: MechanismSpec) -> Mechanism:
                                                                           dtype=float)
     damping = np.zeros(model.nv) if spec.damping is None else np.asarray(spec.damping,
                                                                         dtype=float)
-    for label, arr in (("armature", armature), ("damping", damping)):
+    friction = np.array(model.friction if spec.friction is None else spec.friction,
+                        dtype=float)
+    for label, arr in (("armature", armature), ("damping", damping), ("friction", friction)):
         if arr.shape != (model.nv,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ModelError(f"{source}: {label}: one finite, non-negative value per "
                              "velocity of the tree")
@@ -214,4 +222,5 @@ def build(spec: MechanismSpec) -> Mechanism:
                              + did_you_mean(unknown[0], spec.actuated))
     return Mechanism(spec.name, model, tuple(spec.closures), tuple(spec.actuated), spec.task,
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
-                     armature, damping, q_guess, spec.home, source, tuple(spec.notes))
+                     armature, damping, q_guess, spec.home, source, tuple(spec.notes),
+                     friction)

@@ -5,14 +5,17 @@ command line's ``--loops FILE.yaml``) naming
 - ``closed_loop``: pairs of frame names ``[A, B]`` held together, with ``type`` per pair:
   ``3d`` (the origins coincide: a point closure) or ``6d`` (the whole frames: a weld);
 - ``name_mot``: the actuated joints (one-dof joints, in any order);
-- ``joint_name`` / ``joint_type``: joints to rebuild (``SPHERICAL``, ``FIXED``,
-  ``UJOINT_XY``). Present but empty is accepted; the shipped robots need none, and a
-  non-empty list is refused (the joints can be written into the URDF instead).
+- ``joint_name`` / ``joint_type``: joints to rebuild once the URDF is read
+  (``SPHERICAL``, ``CARDAN`` or ``UJOINT_XY``, ``FIXED``: see
+  :mod:`loopdyn.mechanism.overrides`). Present but empty is accepted.
 
 The tree is Pinocchio's URDF parse (root fixed to the world; meshes are never loaded,
 so absent mesh files do not matter). A frame is the first one of that name, of any type
 (a link, a joint or a fixed joint's frame), as ``Model.getFrameId``. Joint damping
-(``<dynamics damping>``) is kept; friction is reported in ``notes``, not modelled.
+(``<dynamics damping>``) is kept; friction (``<dynamics friction>``, onshape-to-robot's
+``<joint_properties friction>``) is kept as the spec's ``friction``, which ``loopdyn
+inverse`` reports as a term apart from the rigid-body efforts (those and ``simulate``
+leave it out: the note says so).
 
 The description's zero pose is not assembled (closure frames centimetres to a metre
 apart, up to 180 degrees off). A least-norm Newton from it closes the loops but lands on
@@ -52,7 +55,6 @@ from .model import Closure, Mechanism, MechanismSpec, build
 YAML_NAME = "robot.yaml"
 KNOWN_KEYS = ("closed_loop", "type", "name_mot", "joint_name", "joint_type")
 CLOSURE_KIND = {"3d": "point", "6d": "weld"}
-OVERRIDES = ("SPHERICAL", "FIXED", "UJOINT_XY")
 
 
 def _nearest(word: str, choices: list[str], n: int = 3) -> str:
@@ -135,22 +137,22 @@ def _did_you_mean_key(data: dict, key: str) -> str:
     return f" (did you mean '{near[0]}'?)" if near else ""
 
 
-def _refuse_overrides(path: Path, data: dict) -> None:
+def _overrides(path: Path, data: dict, model: pin.Model) -> pin.Model:
+    """The model with the YAML's ``joint_name`` / ``joint_type`` joints rebuilt
+    (:mod:`loopdyn.mechanism.overrides`); the model itself when there are none."""
+    from .overrides import rebuild_joints
+
     names, types = data.get("joint_name"), data.get("joint_type")
     if names in (None, []) and types in (None, []):
-        return
+        return model
     names = _names(path, "joint_name", names or [])
     types = _names(path, "joint_type", types or [])
     if len(names) != len(types):
         raise InputError(path, "joint_type", f"{len(types)} types for {len(names)} joint_name "
                          "entries")
-    for name, kind in zip(names, types):
-        if kind not in OVERRIDES:
-            raise InputError(path, f"joint_type of '{name}'", f"'{kind}' is not one of "
-                             + ", ".join(OVERRIDES))
-    raise InputError(path, "joint_name", f"rebuilding joints ('{names[0]}' as {types[0]}"
-                     + (f" and {len(names) - 1} more" if len(names) > 1 else "")
-                     + ") is not supported yet: write those joints into the URDF instead")
+    if len(set(names)) != len(names):
+        raise InputError(path, "joint_name", "a joint is named twice")
+    return rebuild_joints(model, dict(zip(names, types)), path)
 
 
 def _check_names(path: Path, model: pin.Model, closures: list[Closure],
@@ -200,6 +202,35 @@ def _friction_notes(text: str, model: pin.Model) -> list[str]:
     listed = ", ".join(f"{n} {v:g}" for n, v in list(found.items())[:4])
     more = f" and {len(found) - 4} more" if len(found) > 4 else ""
     return [f"joint friction is not modelled (Coulomb friction in the URDF: {listed}{more})"]
+
+
+def _friction(path: Path, text: str, model: pin.Model) -> Array:
+    """Coulomb friction per velocity: Pinocchio's (``<dynamics friction>``), and on a
+    one-dof joint without it the ``<joint_properties friction>`` of onshape-to-robot
+    exports (the same number; a negative or unreadable one is refused)."""
+    friction = np.array(model.friction, dtype=float)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return friction
+    for joint in root.iter("joint"):
+        name = joint.get("name")
+        for prop in joint.iter("joint_properties"):
+            if prop.get("friction") is None or not name or not model.existJointName(name):
+                continue
+            try:
+                value = float(prop.get("friction", "0"))
+            except ValueError:
+                value = np.nan
+            if not (np.isfinite(value) and value >= 0):
+                raise InputError(path, f"joint '{name}'", f"joint_properties friction "
+                                 f"{prop.get('friction')!r}: expected a finite, "
+                                 "non-negative number")
+            j = model.getJointId(name)
+            i = model.idx_vs[j]
+            if model.nvs[j] == 1 and friction[i] == 0:
+                friction[i] = value
+    return friction
 
 
 def _damping(path: Path, model: pin.Model) -> Array:
@@ -315,7 +346,8 @@ def load_urdf_loops(urdf_path: str | Path, yaml_path: str | Path | None = None
 
     Raises:
         InputError: A file missing or malformed; a frame or joint the YAML names that
-            the URDF lacks (the nearest names given); joint overrides (not supported).
+            the URDF lacks (the nearest names given), or a joint override of an unknown
+            joint or kind.
     """
     urdf_path = Path(urdf_path)
     if yaml_path is None:
@@ -334,7 +366,7 @@ def load_urdf_loops(urdf_path: str | Path, yaml_path: str | Path | None = None
         raise InputError(yaml_path, "name_mot", "missing (the actuated joints)"
                          + _did_you_mean_key(data, "name_mot"))
     motors = _names(yaml_path, "name_mot", data["name_mot"])
-    _refuse_overrides(yaml_path, data)
+    model = _overrides(yaml_path, data, model)
     unused = [str(k) for k in data if k not in KNOWN_KEYS]
     if unused:
         notes.append(f"{yaml_path.name}: keys not used: {', '.join(sorted(unused))}")
@@ -346,7 +378,8 @@ def load_urdf_loops(urdf_path: str | Path, yaml_path: str | Path | None = None
     damping = _damping(urdf_path, model)
     zero = pin.neutral(model)
     spec = MechanismSpec(name, model, closures, motors, damping=damping, q_guess=zero,
-                         source=str(urdf_path), notes=notes)
+                         source=str(urdf_path), notes=notes,
+                         friction=_friction(urdf_path, text, model))
     mech = build(spec)
     q, how = staged_start(mech, zero)
     if q is None:

@@ -42,6 +42,13 @@ class LegModel:
         k: Index (0-based) of the actuated joint.
         lower, upper: Joint limits [rad or m] (infinite where the URDF sets none).
         damping: Viscous damping of the six joints [N·m·s/rad or N·s/m].
+        friction: Coulomb friction of the six joints (URDF ``<dynamics friction>``) [N·m
+            or N]; not in the rigid-body efforts: :mod:`loopdyn.limits` gives it as a
+            separate term. A URDF has no armature (rotor inertia) attribute: leg joints
+            have none.
+        reduction: Gear or screw ratio of the six joints (ROS ``<transmission>``
+            ``mechanicalReduction``; 1 without one): motor torque = effort / reduction,
+            motor speed = rate × reduction.
         prismatic: True where a joint is prismatic.
         platform_inertia: pin.Inertia of the links fixed to ``end_frame``, platform frame.
         tip_in_joint6: Pose of ``end_frame`` in the last joint's frame (pin.SE3).
@@ -84,6 +91,8 @@ class LegModel:
         self.lower = np.array([j.lower for j in chain.joints])
         self.upper = np.array([j.upper for j in chain.joints])
         self.damping = np.array([j.damping for j in chain.joints])
+        self.friction = np.array([j.friction for j in chain.joints])
+        self.reduction = np.array([j.reduction for j in chain.joints])
         self.effort_limit = np.array([j.effort for j in chain.joints])  # 0: none given
         self.velocity_limit = np.array([j.velocity for j in chain.joints])  # 0: none given
         if desc.actuated_joint not in self.joint_names:

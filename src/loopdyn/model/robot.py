@@ -38,8 +38,9 @@ class ParallelRobot:
         self.gravity = np.array(desc.gravity, dtype=float)
         self.legs = tuple(LegModel.from_description(leg, self.gravity) for leg in desc.legs)
         if any(leg.chain.friction for leg in self.legs):
-            warnings.warn(f"{desc.source}: joint friction is not modelled (version 1); "
-                          "only damping is used", stacklevel=2)
+            warnings.warn(f"{desc.source}: joint friction is not in the rigid-body efforts "
+                          "or in simulate; inverse gives it as the term f<i>.friction",
+                          stacklevel=2)
         p = desc.platform
         total = pin.Inertia(p.mass, np.array(p.com, dtype=float), np.array(p.inertia, dtype=float))
         for leg in self.legs:

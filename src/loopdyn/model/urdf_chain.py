@@ -26,6 +26,8 @@ class ChainJoint:
     damping: float
     effort: float = 0.0  # <limit effort>: the largest |effort| [N or N m]; 0 when none
     velocity: float = 0.0  # <limit velocity>: the largest |rate| [m/s or rad/s]; 0 when none
+    friction: float = 0.0  # <dynamics friction>: Coulomb friction [N or N m]
+    reduction: float = 1.0  # <transmission> mechanicalReduction: joint effort / motor torque
 
 
 @dataclass(frozen=True)
@@ -149,6 +151,32 @@ def _read_urdf(text: str, source: str | Path) -> tuple[list[str], list[_Joint], 
     return links, joints, root
 
 
+def _reductions(robot, source) -> dict[str, float]:
+    """Joint name -> the ``mechanicalReduction`` of the ROS ``<transmission>`` that drives
+    it (``<actuator><mechanicalReduction>``, or the older form directly under
+    ``<transmission>``): joint effort = reduction × motor torque, motor speed =
+    reduction × joint rate. Joints without one are left out (a reduction of 1)."""
+    out: dict[str, float] = {}
+    for tr in robot.findall("transmission"):
+        element = tr.find("actuator/mechanicalReduction")
+        if element is None:
+            element = tr.find("mechanicalReduction")
+        if element is None:
+            continue
+        where = f"transmission '{tr.get('name', '')}'"
+        try:
+            value = float((element.text or "").strip())
+        except ValueError:
+            value = np.nan
+        if not np.isfinite(value) or value == 0.0:
+            raise InputError(source, where, f"mechanicalReduction {element.text!r}: expected "
+                             "a finite, non-zero number")
+        for joint in tr.findall("joint"):
+            if joint.get("name"):
+                out[str(joint.get("name"))] = value
+    return out
+
+
 def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain:
     """Parse and validate a leg URDF.
 
@@ -204,6 +232,7 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
                          f"{len(movable)} movable joints, expected 6")
     joints = []
     friction = False
+    reductions = _reductions(robot, source)
     for j in movable:
         where = f"joint '{j.name}'"
         axis_element = j.element.find("axis")
@@ -232,15 +261,20 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
                 lower, upper = values["lower"], values["upper"]
                 if lower > upper:
                     raise InputError(source, where, f"limit lower {lower} > upper {upper}")
-        damping = 0.0
+        damping, coulomb = 0.0, 0.0
         dynamics = j.element.find("dynamics")
         if dynamics is not None:
             damping = _number(dynamics, "damping", 0.0, source, where)
-            friction = friction or _number(dynamics, "friction", 0.0, source, where) != 0.0
+            coulomb = _number(dynamics, "friction", 0.0, source, where)
+            friction = friction or coulomb != 0.0
             if damping < 0.0 or not np.isfinite(damping):
                 raise InputError(source, where, f"damping {damping} is negative")
+            if coulomb < 0.0 or not np.isfinite(coulomb):
+                raise InputError(source, where, f"friction {coulomb} is not a finite, "
+                                 "non-negative number")
         joints.append(ChainJoint(j.name, j.type, j.parent, j.child, j.origin, axis / norm,
-                                 lower, upper, damping, effort, velocity))
+                                 lower, upper, damping, effort, velocity, coulomb,
+                                 reductions.get(j.name, 1.0)))
     # bodies: walk the tree from the root
     children: dict[str, list[_Joint]] = {l: [] for l in links}
     for j in robot_joints:

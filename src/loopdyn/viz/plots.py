@@ -9,6 +9,12 @@ One panel a question, each with its units:
 3. Where does the platform go? Position x, y, z [m].
 4. How does it turn? roll, pitch, yaw [deg].
 
+Given the sizing figures of the run (:class:`loopdyn.sizing.SizingReport`, as ``loopdyn
+inverse --plot`` does), the efforts panel shows the ±rating lines and each actuator's
+margin (peak / rating) in the legend, and a panel of the actuated joint rates with the
+rate ratings follows it; :func:`figure_actuators` is that pair (and the travel) for any
+mechanism.
+
 Figures are built on the Agg canvas (no pyplot, no GUI, no global state): they show in
 notebooks as they are and :func:`save_png` writes them atomically.
 """
@@ -121,21 +127,111 @@ def _plot_runs(fig, axes, robot: ParallelRobot, t: Array, efforts: Array | None,
         ax.grid(True, alpha=0.3)
 
 
-def figure_inverse(result, robot: ParallelRobot, traj=None):
+def figure_inverse(result, robot: ParallelRobot, traj=None, sizing=None, efforts=None):
     """The figure of an ``inverse`` run (:class:`loopdyn.InverseResult`): efforts, travel
-    and pose; the pose comes from ``traj`` when given, else from the leg joints.
+    and pose; the pose comes from ``traj`` when given, else from the leg joints. With
+    ``sizing`` (:class:`loopdyn.sizing.SizingReport` of the run) the efforts panel has
+    the ±rating lines and the margins, and the rates panel follows it; ``efforts`` the
+    efforts drawn (default ``result.efforts``; with friction, the efforts + friction).
 
     Returns:
-        A ``matplotlib.figure.Figure`` with four axes.
+        A ``matplotlib.figure.Figure`` with four axes (five with ``sizing``).
     """
     if traj is not None:
         xyz = np.asarray(traj.xyz, dtype=float)
         rpy = np.unwrap(np.asarray(traj.rpy, dtype=float), axis=0)
     else:
         xyz, rpy = platform_poses(robot, result.theta)
-    fig, axes = _figure(4, f"{robot.name}: inverse dynamics")
-    _plot_runs(fig, axes, robot, np.asarray(result.t), np.asarray(result.efforts),
-               np.asarray(result.q), xyz, rpy, "actuator efforts (Eq. 12.31)")
+    f = np.asarray(result.efforts if efforts is None else efforts)
+    t = np.asarray(result.t)
+    if sizing is None:
+        fig, axes = _figure(4, f"{robot.name}: inverse dynamics")
+        _plot_runs(fig, axes, robot, t, f, np.asarray(result.q), xyz, rpy,
+                   "actuator efforts (Eq. 12.31)")
+        return fig
+    fig, axes = _figure(5, f"{robot.name}: inverse dynamics; {sizing.summary()}")
+    _plot_runs(fig, [axes[0]] + axes[2:], robot, t, f, np.asarray(result.q), xyz, rpy,
+               "actuator efforts (Eq. 12.31)")
+    f_unit, q_unit = _units(robot)
+    _rated_panel(axes[0], t, f, sizing, "effort", f"effort [{f_unit}]",
+                 "actuator efforts (Eq. 12.31)" + _friction_label(sizing))
+    _rated_panel(axes[1], t, np.asarray(result.qd), sizing, "rate",
+                 f"actuated joint rate [{q_unit}/s]", "actuated joint rates")
+    return fig
+
+
+def _friction_label(sizing) -> str:
+    return " + friction" if any(a.friction for a in sizing.actuators) else ""
+
+
+def _rated_panel(ax, t: Array, values: Array, sizing, quantity: str, ylabel: str,
+                 title: str) -> None:
+    """One quantity of every actuator against time, its ratings as dashed ±lines (in the
+    actuator's colour when the ratings differ) and the margins in the legend."""
+    ax.clear()
+    figures = sizing.actuators
+    for j, a in enumerate(figures):
+        r = getattr(a, quantity)
+        label = a.name if r.fraction is None else f"{a.name} {100 * r.fraction:.0f}%"
+        ax.plot(t, values[:, j], color=LEG_COLORS[j % 6], lw=1.2, label=label)
+    ratings = [getattr(a, quantity).rating for a in figures]
+    shown = sorted({r for r in ratings if r is not None})
+    peak = float(np.abs(values).max()) if values.size else 0.0
+    drawn, far = [], []
+    for j, r in enumerate(ratings):
+        if r is None:
+            continue
+        if r >= 4 * max(peak, 1e-300):  # far-off ratings would flatten the curves
+            far.append(r)
+            continue
+        if r in drawn and len(shown) == 1:
+            continue
+        color = "k" if len(shown) == 1 else LEG_COLORS[j % 6]
+        for sign in (1, -1):
+            ax.axhline(sign * r, color=color, ls="--", lw=0.8)
+        drawn.append(r)
+    note = ""
+    if drawn:
+        note = "; dashed: ±rating"
+    if far:
+        note += f"; rating ±{min(far):.6g} off scale"
+    if shown:
+        note += "; legend: peak / rating"
+    else:
+        note += "; no rating given"
+    ax.set_title(title + note, fontsize=10, loc="left")
+    ax.set_ylabel(ylabel)
+    ax.legend(ncol=min(6, len(figures)), fontsize=8, loc="upper right")
+    ax.grid(True, alpha=0.3)
+
+
+def figure_actuators(sizing, t: Array, efforts: Array, rates: Array, q: Array | None = None,
+                     *, title: str = "inverse dynamics"):
+    """The actuators of any mechanism along a run: joint-side efforts and rates with
+    their ratings and margins (``sizing``: :class:`loopdyn.sizing.SizingReport` of the
+    run), then the actuated joints' travel ``q`` when given.
+
+    Returns:
+        A ``matplotlib.figure.Figure`` with two axes (three with ``q``).
+    """
+    t = np.asarray(t, dtype=float)
+    fig, axes = _figure(2 if q is None else 3, f"{title}; {sizing.summary()}")
+    kinds = {a.prismatic for a in sizing.actuators}
+    f_unit = "N" if kinds == {True} else "N·m" if kinds == {False} else "N or N·m"
+    q_unit = "m" if kinds == {True} else "rad" if kinds == {False} else "m or rad"
+    _rated_panel(axes[0], t, np.asarray(efforts), sizing, "effort", f"effort [{f_unit}]",
+                 "actuator efforts" + _friction_label(sizing) + " (joint side)")
+    _rated_panel(axes[1], t, np.asarray(rates), sizing, "rate",
+                 f"joint rate [{q_unit}/s]", "actuated joint rates")
+    if q is not None:
+        for j, a in enumerate(sizing.actuators):
+            axes[2].plot(t, np.asarray(q)[:, j], color=LEG_COLORS[j % 6], lw=1.2,
+                         label=a.name)
+        axes[2].set_ylabel(f"actuated joint [{q_unit}]")
+        axes[2].set_title("actuated joint travel", fontsize=10, loc="left")
+        axes[2].legend(ncol=min(6, len(sizing.actuators)), fontsize=8, loc="upper right")
+        axes[2].grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time t [s]")
     return fig
 
 
