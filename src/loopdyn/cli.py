@@ -382,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     register_preview(sub)
     from .cli_rolling import register as register_rolling  # loopdyn rolling
     register_rolling(sub)
+    from .cli_envelope import register as register_envelope  # loopdyn envelope
+    register_envelope(sub)
     _add_debug(p)
     return p
 

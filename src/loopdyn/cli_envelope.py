@@ -1,0 +1,121 @@
+"""``loopdyn envelope ROBOT SPEC.toml -o DIR``: actuator requirements and dynamic
+capability over a motion envelope (docs/ENVELOPE.md).
+
+``register(sub)`` adds the subcommand to the main parser. Parsing imports nothing heavy;
+errors are ``LoopdynError`` and reach ``loopdyn.cli.main`` (one line, exit 2). Nothing
+is written unless the whole run succeeds: the inputs are checked first, the folder is
+made only then (and removed again if the run fails), and the files are written together.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from pathlib import Path
+
+from .cli_util import Progress, say
+from .defaults import SHIPPED
+from .errors import InputError
+
+
+def _jobs(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if not 1 <= n <= 256:
+        raise argparse.ArgumentTypeError(f"must be from 1 to 256, got {text}")
+    return n
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``envelope`` to the subparsers ``sub``."""
+    env = sub.add_parser(
+        "envelope", help="actuator requirements and capability over a motion envelope",
+        description="Over every pose of a datasheet motion envelope (excursions about "
+        "home) and every velocity and acceleration within its ± bounds: the worst-case "
+        "effort and rate of each actuator (exact at the sampled poses), the poses past a "
+        "limit, the margin map, and the accelerations the effort ratings allow at each "
+        "pose (dynamic capability, always computed). Writes DIR/requirements.csv, "
+        "requirements.json, violations.csv, margins.csv, capability.csv, four PNG "
+        "figures and report.html (self-contained).")
+    env.add_argument("robot", metavar="ROBOT", help=f"a shipped robot ({', '.join(SHIPPED)}),"
+                     " a parametric .toml file or an assembly .json file")
+    env.add_argument("spec", metavar="SPEC.toml", help="the envelope (docs/ENVELOPE.md), or "
+                     "a shipped example by name: flight-simulator-envelope")
+    env.add_argument("-o", "--output", required=True, metavar="DIR", help="the folder to "
+                     "write (made if missing; the folder that holds it must exist)")
+    env.add_argument("--jobs", type=_jobs, default=None, metavar="N", help="worker "
+                     "processes on this machine (default: the cores; 1: this process only)")
+    env.add_argument("--dask", metavar="ADDRESS", help="run the tasks on the Dask cluster "
+                     "whose scheduler is at ADDRESS (tcp://host:8786); needs "
+                     "pip install 'loopdyn[dask]' here and on the workers")
+    env.add_argument("--quiet", action="store_true", help="no progress or closing line on "
+                     "stderr (errors still)")
+    env.set_defaults(func=_cmd_envelope)
+
+
+def _cmd_envelope(args: argparse.Namespace) -> int:
+    from .envelope import default_jobs, read_spec, run_envelope, write_report
+    from .envelope.report import FILES
+
+    out = Path(args.output)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(out, None, f"output folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise InputError(out, None, "exists and is not a folder")
+    if args.dask is not None and args.jobs is not None:
+        raise InputError(None, "--jobs", "does not apply with --dask (the cluster's workers "
+                         "run the tasks)")
+    spec = read_spec(args.spec)
+    for name in FILES:  # never overwrite an input
+        target = out / name
+        for given in (args.spec, args.robot):
+            with contextlib.suppress(OSError):
+                if target.exists() and Path(given).exists() and target.samefile(given):
+                    raise InputError(target, None, f"is also an input ({given}); refusing "
+                                     "to overwrite it")
+    jobs = default_jobs() if args.jobs is None else args.jobs
+    result = run_envelope(args.robot, spec, jobs=jobs, dask=args.dask,
+                          progress=Progress("envelope", args.quiet, unit="poses"))
+    made = not out.exists()
+    if made:
+        out.mkdir()
+    try:
+        write_report(result, out)
+    except BaseException:
+        if made:
+            with contextlib.suppress(OSError):
+                out.rmdir()
+        raise
+    n, ok = len(result.status), int(result.reachable.sum())
+    worst_f = _worst(result.actuators, "effort")
+    worst_r = _worst(result.actuators, "rate")
+    fu, ru = worst_f.units[0], worst_r.units[1]
+    word = "force" if worst_f.prismatic else "torque"
+    say(args, f"wrote {out}/ (report.html, requirements, margins, capability, violations): "
+        f"{n} poses, {ok} reachable; worst actuator {word} {worst_f.effort:.5g} {fu} "
+        f"({worst_f.name}{_margin(worst_f.effort_margin)}), speed {worst_r.rate:.4g} {ru} "
+        f"({worst_r.name}{_margin(worst_r.rate_margin)}); {result.seconds:.3g} s on "
+        f"{result.workers}")
+    return 0
+
+
+def _worst(actuators, what: str):
+    """The actuator with the smallest margin (the largest value when unrated)."""
+    import math
+
+    def key(a):
+        m = a.effort_margin if what == "effort" else a.rate_margin
+        v = a.effort if what == "effort" else a.rate
+        return (0, m) if math.isfinite(m) else (1, -v)
+    return min(actuators, key=key)
+
+
+def _margin(m: float) -> str:
+    import math
+
+    if not math.isfinite(m):
+        return ", no rating"
+    return f", {100 * m:.1f} % margin" if m >= 0 else f", {-100 * m:.1f} % over its rating"

@@ -1,0 +1,447 @@
+"""The poses of an envelope, split into tasks, and the tasks run: here, on the cores of
+this machine (processes), or on a Dask cluster.
+
+A task (:class:`Task`) is a chunk of poses and everything needed to evaluate them: the
+ROBOT argument (each worker loads the robot once and keeps it), the payload, the
+envelope's half-ranges and the actuators' ratings. :func:`run_task` evaluates one chunk,
+34 batched inverse-dynamics samples per pose (:data:`loopdyn.envelope.bounds.SAMPLES`),
+and returns plain NumPy arrays. The chunks, and so the results, are the same however
+they are run: one process, several, or a cluster.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import (
+    BranchLostError,
+    InputError,
+    JointLimitError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
+from . import bounds
+from .spec import EnvelopeSpec, Payload
+
+Array = np.ndarray
+
+STATUS = ("ok", "workspace", "joint-limit", "singular", "other")
+"""Status of a pose: reachable, or why not (outside the workspace: a leg cannot reach;
+a leg joint past its limit; singular or near-singular, or past a singularity from home;
+anything else the dynamics refused)."""
+
+
+# --- the poses ------------------------------------------------------------------------
+
+def pose_offsets(spec: EnvelopeSpec) -> Array:
+    """The poses of the sweep (n, 6) as offsets from home, DOFS order.
+
+    ``grid``: ``points[k]`` evenly spaced values over each moving degree of freedom's
+    excursion (its ends included; one point: the middle), every combination, the last
+    degree of freedom varying fastest. ``sobol``: the home offset 0 (when inside the
+    box) then ``samples`` points of a scrambled Sobol sequence (scipy.stats.qmc, seeded)
+    over the box of the moving degrees of freedom."""
+    lo, hi = spec.excursion[:, 0], spec.excursion[:, 1]
+    moving = spec.moving
+    fixed = np.where(moving, 0.0, lo)
+    if spec.method == "grid":
+        axes = []
+        for k in range(6):
+            if not moving[k]:
+                axes.append(np.array([lo[k]]))
+            elif spec.points[k] == 1:
+                axes.append(np.array([(lo[k] + hi[k]) / 2]))
+            else:
+                axes.append(np.linspace(lo[k], hi[k], spec.points[k]))
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1)
+    from scipy.stats import qmc
+
+    d = int(moving.sum())
+    out = np.tile(fixed, (spec.samples, 1))
+    if d:
+        engine = qmc.Sobol(d, scramble=True, seed=spec.seed)
+        m = int(np.ceil(np.log2(spec.samples)))
+        u = engine.random_base2(m)[: spec.samples]  # the first n of 2^m: balanced prefix
+        out[:, moving] = lo[moving] + u * (hi - lo)[moving]
+    if np.all((lo <= 0) & (hi >= 0)):
+        out = np.vstack([np.zeros(6), out])
+    return out
+
+
+@dataclass(frozen=True)
+class Task:
+    """One chunk of poses and what evaluating them needs (picklable)."""
+
+    robot: str
+    payload: Payload | None
+    first: int  # index of the chunk's first pose in the sweep
+    offsets: Array  # (n, 6) from home
+    velocity: Array  # (6,) half-ranges
+    acceleration: Array  # (6,)
+    effort_limit: Array  # (6,) NaN: no rating
+    max_condition: float
+
+
+def robot_argument(robot: str | os.PathLike[str]) -> str:
+    """The ROBOT argument as a worker elsewhere can load it: a shipped name as it is, a
+    file by its absolute path (workers must see the same file system)."""
+    text = str(robot)
+    path = Path(text)
+    return str(path.resolve()) if path.exists() else text
+
+
+def make_tasks(robot: str, spec: EnvelopeSpec, offsets: Array, effort_limit: Array
+               ) -> list[Task]:
+    """The sweep's poses in chunks of ``spec.chunk`` (the same chunks for every way of
+    running them)."""
+    return [Task(robot, spec.payload, s, offsets[s:s + spec.chunk], spec.velocity,
+                 spec.acceleration, effort_limit, spec.max_condition)
+            for s in range(0, len(offsets), spec.chunk)]
+
+
+# --- the robot, once per worker thread ------------------------------------------------
+
+_LOCAL = threading.local()
+
+
+def with_payload(desc, payload: Payload | None):
+    """The robot description with ``payload`` added to its platform."""
+    if payload is None:
+        return desc
+    import pinocchio as pin
+
+    from ..description.schema import PlatformInertia
+
+    p = desc.platform
+    total = (pin.Inertia(p.mass, np.array(p.com, float), np.array(p.inertia, float))
+             + pin.Inertia(payload.mass, np.array(payload.com, float),
+                           np.array(payload.inertia, float)))
+    platform = PlatformInertia(float(total.mass), np.array(total.lever),
+                               np.array(total.inertia))
+    return replace(desc, platform=platform)
+
+
+def load_robot(robot: str, payload: Payload | None = None):
+    """The robot of a task, loaded once per thread of each worker (the batched engine's
+    scratch space belongs to one robot object, so threads do not share one)."""
+    cache = getattr(_LOCAL, "robots", None)
+    if cache is None:
+        cache = _LOCAL.robots = {}
+    key = (robot, None if payload is None else payload.key())
+    if key not in cache:
+        from ..loading import load, load_description
+
+        cache[key] = load(with_payload(load_description(robot), payload))
+    return cache[key]
+
+
+# --- one chunk ------------------------------------------------------------------------
+
+def _screen(robot, xyz: Array, R: Array) -> tuple[Array, list[str], Array]:
+    """Status (n,) and messages of poses the legs cannot reach or that put a leg joint
+    past its limits, found for all poses at once by the closed-form leg inverse
+    kinematics (Newton's method for the legs without one), before the dynamics; and the
+    leg joints (n, 6, 6) on home's assembly branch."""
+    from ..dynamics import compiled
+    from ..dynamics.batched import batched_robot
+    from ..kinematics.ik import LIMIT_SLACK, solve_legs
+    from ..spatial import Pose
+
+    b = batched_robot(robot)
+    n = len(xyz)
+    status = np.zeros(n, dtype=np.int8)
+    messages = [""] * n
+    theta = np.zeros((n, 6, 6))
+    R = np.ascontiguousarray(R)
+    p = np.ascontiguousarray(xyz, dtype=float)
+    for j, args in enumerate(b.closed_args):
+        leg = robot.legs[j]
+        if args is not None:
+            q = np.empty((n, 6))
+            ok = np.ones(n, dtype=np.bool_)
+            solve: Any = compiled.closed_form_leg  # the leg's own arguments first
+            solve(*args, R, p, q, ok, 0, n, n=n)
+            # revolute angles come in a fixed range of width 2π: the turn nearest home's
+            rev = ~leg.prismatic
+            q0 = robot.q_home[j]
+            q[:, rev] = q0[rev] + np.mod(q[:, rev] - q0[rev] + np.pi, 2 * np.pi) - np.pi
+            theta[:, j] = q
+        else:
+            ok = np.ones(n, dtype=np.bool_)
+            for i in range(n):
+                if status[i]:
+                    continue
+                try:
+                    theta[i] = solve_legs(robot, Pose(p[i], R[i]), check=False)
+                except WorkspaceError:
+                    ok[i] = False
+        for m in np.flatnonzero(~ok & (status == 0)):
+            status[m] = 1
+            messages[m] = f"leg {j + 1} ({leg.name}) cannot reach the pose"
+    lower, upper = b.lower - LIMIT_SLACK, b.upper + LIMIT_SLACK
+    bad = ((theta < lower) | (theta > upper)) & (status == 0)[:, None, None]
+    for m in np.flatnonzero(bad.any(axis=(1, 2))):
+        j, k = (int(v) for v in np.argwhere(bad[m])[0])
+        leg = robot.legs[j]
+        status[m] = 2
+        messages[m] = (f"leg {j + 1} joint {leg.joint_names[k]} = {theta[m, j, k]:.6g} is "
+                       f"past its limits [{leg.lower[k]:.6g}, {leg.upper[k]:.6g}]")
+    return status, messages, theta
+
+
+def _dynamics(robot, xyz: Array, rpy: Array, R: Array, theta: Array, vel: Array,
+              acc: Array) -> tuple[Array, Array]:
+    """φ and q̇ (n, SAMPLES, 6) at each pose's SAMPLES states (one batched call), the
+    assembly branch followed from the first pose's leg joints ``theta`` (6, 6)."""
+    from ..dynamics.batched import inverse_batch
+    from ..spatial import Pose
+
+    n, S = len(xyz), len(vel)
+    V, Acc = np.tile(vel, (n, 1)), np.tile(acc, (n, 1))
+    out = inverse_batch(robot, np.arange(n * S, dtype=float), np.repeat(xyz, S, axis=0),
+                        np.repeat(rpy, S, axis=0), V[:, 3:], V[:, :3], Acc[:, 3:],
+                        Acc[:, :3], condition=False, previous=(Pose(xyz[0], R[0]), theta))
+    return out[0].reshape(n, S, 6), out[2].reshape(n, S, 6)
+
+
+def _status_of(err: TrajectoryError) -> int:
+    if isinstance(err, WorkspaceError):
+        return 1
+    if isinstance(err, JointLimitError):
+        return 2
+    if isinstance(err, SingularConfigurationError):
+        return 3
+    return 4
+
+
+def _evaluate(robot, xyz: Array, rpy: Array, R: Array, theta: Array, vel: Array,
+              acc: Array, status: Array, messages: list[str]) -> tuple[Array, Array]:
+    """The dynamics at the poses whose status is 0; a pose the engine refuses gets its
+    status and message, and the others are evaluated without it. Poses are evaluated
+    as one sequence (the engine follows the assembly branch along it); where two
+    successive poses are too far apart for that, the sequence is split there."""
+    n, S = len(xyz), len(vel)
+    phi = np.full((n, S, 6), np.nan)
+    qd = np.full((n, S, 6), np.nan)
+    stack = [np.flatnonzero(status == 0)]
+    while stack:
+        idx = stack.pop()
+        if not len(idx):
+            continue
+        try:
+            phi[idx], qd[idx] = _dynamics(robot, xyz[idx], rpy[idx], R[idx], theta[idx[0]],
+                                          vel, acc)
+        except BranchLostError as err:
+            j = max(1, (err.index or 0) // S)
+            if len(idx) == 1:
+                status[idx[0]], messages[idx[0]] = 4, err.message
+                continue
+            stack += [idx[:j], idx[j:]]
+        except TrajectoryError as err:
+            j = (err.index or 0) // S
+            status[idx[j]], messages[idx[j]] = _status_of(err), err.message
+            stack += [idx[:j], idx[j + 1:]]
+    return phi, qd
+
+
+def _conditioning(robot, rpy: Array, R_rate: Array) -> tuple[Array, Array]:
+    """Scaled condition number of T (n,) and the sign of det T (n,) from the rate map
+    q̇ = R_v v + R_ω ω: at the mass center C_M (r = R c from the platform origin),
+    q̇ = R_v ċ + (R_ω + R_v [r]×) ω, so T⁻¹ = [R_ω + R_v [r]×, R_v]."""
+    from ..kinematics.jacobians import scaled_condition_T
+    from ..spatial import rotation_from_rpy, skew
+
+    r = rotation_from_rpy(rpy) @ robot.com
+    Rv, Rw = R_rate[:, :, :3], R_rate[:, :, 3:]
+    T_inv = np.concatenate([Rw + Rv @ np.array([skew(x) for x in r]), Rv], axis=2)
+    sign = np.sign(np.linalg.det(T_inv))
+    cond = np.full(len(rpy), np.inf)
+    ok = np.abs(np.linalg.det(T_inv)) > 0
+    if ok.any():
+        cond[ok] = scaled_condition_T(robot, np.linalg.inv(T_inv[ok]))
+    return cond, sign
+
+
+def run_task(task: Task) -> dict[str, object]:
+    """Evaluate one chunk: per pose its status, the worst-case efforts and rates over
+    the envelope (:func:`loopdyn.envelope.bounds.requirements`) and what the effort
+    limits allow (:func:`loopdyn.envelope.bounds.capability`, at rest and over the
+    velocity envelope). Arrays of unreachable poses hold NaN."""
+    from ..kinematics.crossing import orientation
+    from ..spatial import rotation_from_rpy
+
+    start = time.perf_counter()
+    _one_thread_in_dask_workers()
+    robot = load_robot(task.robot, task.payload)
+    n = len(task.offsets)
+    xyz = robot.home.p + task.offsets[:, :3]
+    rpy = robot.home.rpy + task.offsets[:, 3:]
+    R = rotation_from_rpy(rpy)
+    status, messages, theta = _screen(robot, xyz, R)
+    vel_step = np.where(task.velocity > 0, task.velocity, 1.0)
+    acc_step = np.where(task.acceleration > 0, task.acceleration, 1.0)
+    vel, acc = bounds.design(vel_step, acc_step)
+    phi, qd = _evaluate(robot, xyz, rpy, R, theta, vel, acc, status, messages)
+    ok = np.flatnonzero(status == 0)
+    out: dict[str, object] = {"first": task.first, "n": n}
+    parts = bounds.split(phi[ok], qd[ok], vel_step, acc_step)
+    cond = np.full(n, np.nan)
+    if len(ok):
+        c, sign = _conditioning(robot, rpy[ok], parts["R"])
+        cond[ok] = c
+        home_sign = orientation(robot, robot.q_home)
+        for i, ci, si in zip(ok, c, sign):
+            if si != home_sign:
+                status[i], messages[i] = 3, ("past a singular configuration from home (det T "
+                                             "has the other sign)")
+            elif not ci <= task.max_condition:
+                status[i], messages[i] = 3, (f"near-singular: condition number of T {ci:.3g}"
+                                             f" exceeds {task.max_condition:.3g}")
+        keep = status[ok] == 0
+        parts = {k: v[keep] for k, v in parts.items()}
+        ok = ok[keep]
+    req = bounds.requirements(parts, task.velocity, task.acceleration, vel_step)
+    scale = np.where(task.acceleration > 0, task.acceleration, 1.0)
+    limit = task.effort_limit[None, :]
+    rest = bounds.capability(parts["A"], parts["g"], parts["g"], limit, scale)
+    moving = bounds.capability(parts["A"], req["b_max"], req["b_min"], limit, scale)
+    fields = {"g": parts["g"], "A": parts["A"], **req}
+    fields |= {f"rest_{k}": v for k, v in rest.items()}
+    fields |= {f"cap_{k}": v for k, v in moving.items()}
+    for name, value in fields.items():
+        full = np.full((n,) + value.shape[1:], np.nan)
+        full[ok] = value
+        out[name] = full
+    out["cond"] = cond
+    out["status"] = status
+    out["messages"] = messages
+    out["seconds"] = time.perf_counter() - start
+    out["samples"] = len(ok) * bounds.SAMPLES
+    out["pid"] = os.getpid()
+    return out
+
+
+# --- running the tasks ----------------------------------------------------------------
+
+def _start_method() -> str:
+    import multiprocessing
+
+    wanted = os.environ.get("LOOPDYN_START_METHOD", "")
+    methods = multiprocessing.get_all_start_methods()
+    if wanted:
+        if wanted not in methods:
+            raise InputError(None, "LOOPDYN_START_METHOD", f"'{wanted}' is not one of "
+                             + ", ".join(methods))
+        return wanted
+    return "fork" if "fork" in methods else "spawn"
+
+
+def _worker_init() -> None:
+    """One thread per worker process: the processes are the parallelism (a forked
+    worker already runs the engine on one thread; a spawned one would take them all)."""
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+    os.environ["OMP_NUM_THREADS"] = "1"
+
+
+def _one_thread_in_dask_workers() -> None:
+    """In a Dask worker, the engine runs each task on one thread (the cluster's workers
+    and their threads are the parallelism; Pinocchio's OpenMP threads would otherwise
+    compete with them for the cores). Unless the worker's environment says otherwise."""
+    import sys
+
+    if "distributed" not in sys.modules or "NUMBA_NUM_THREADS" in os.environ:
+        return
+    try:
+        sys.modules["distributed"].get_worker()
+    except (ValueError, AttributeError):
+        return  # not in a worker
+    os.environ["NUMBA_NUM_THREADS"] = "1"
+
+
+def run_tasks(tasks: Sequence[Task], *, jobs: int = 1, dask: str | None = None,
+              client: object | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """Every task's result, in task order.
+
+    Args:
+        jobs: Worker processes on this machine (1: in this process, one chunk after the
+            other). The processes are forked where the system can (``spawn``
+            otherwise, or as ``LOOPDYN_START_METHOD`` says).
+        dask: The address of a Dask scheduler (``tcp://host:8786``) to run the tasks
+            on; ``client``: a ``distributed.Client`` already made (for an in-process
+            cluster).
+        progress: Called with (poses done, poses) after each task.
+    Raises:
+        InputError: Dask asked for but not installed, or the scheduler unreachable.
+    """
+    total = sum(len(t.offsets) for t in tasks)
+    done = 0
+    results: list[dict | None] = [None] * len(tasks)
+
+    def finished(k: int, res: dict) -> None:
+        nonlocal done
+        results[k] = res
+        done += res["n"]
+        if progress is not None:
+            progress(done, total)
+
+    if dask is not None or client is not None:
+        _run_dask(tasks, dask, client, finished)
+    elif jobs <= 1 or len(tasks) <= 1:
+        for k, task in enumerate(tasks):
+            finished(k, run_task(task))
+    else:
+        import multiprocessing
+        from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+
+        context = multiprocessing.get_context(_start_method())
+        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=context,
+                                 initializer=_worker_init) as pool:
+            futures = {pool.submit(run_task, task): k for k, task in enumerate(tasks)}
+            pending = set(futures)
+            try:
+                while pending:
+                    over, pending = wait(pending, return_when=FIRST_EXCEPTION)
+                    for fut in over:
+                        finished(futures[fut], fut.result())
+            except BaseException:
+                for fut in pending:
+                    fut.cancel()
+                raise
+    return results  # type: ignore[return-value]
+
+
+def _run_dask(tasks: Sequence[Task], address: str | None, client: object | None,
+              finished: Callable[[int, dict], None]) -> None:
+    try:
+        import distributed
+    except ImportError:
+        raise InputError(None, "--dask", "needs Dask's distributed scheduler, which is not "
+                         "installed: pip install 'loopdyn[dask]'") from None
+    own = client is None
+    if own:
+        try:
+            client = distributed.Client(address)  # waits distributed.comm.timeouts.connect
+        except (OSError, TimeoutError, ValueError) as err:
+            raise InputError(None, "--dask", f"cannot reach the Dask scheduler at {address}: "
+                             f"{err}") from None
+    try:
+        futures = client.map(run_task, list(tasks), pure=False)  # type: ignore[union-attr]
+        index = {f.key: k for k, f in enumerate(futures)}
+        for fut in distributed.as_completed(futures):
+            finished(index[fut.key], fut.result())
+    finally:
+        if own:
+            client.close()  # type: ignore[union-attr]
+
+
