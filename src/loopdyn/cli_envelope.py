@@ -94,6 +94,10 @@ def _cmd_envelope(args: argparse.Namespace) -> int:
     worst_r = _worst(result.actuators, "rate")
     fu, ru = worst_f.units[0], worst_r.units[1]
     word = "force" if worst_f.prismatic else "torque"
+    for a in result.actuators:  # the requirement of each actuator, one line each
+        u_f, u_r = a.units
+        say(args, f"{a.name}: effort {a.effort:.5g} {u_f}{_margin(a.effort_margin)}; "
+            f"rate {a.rate:.4g} {u_r}{_margin(a.rate_margin)}")
     say(args, f"wrote {out}/ (report.html, requirements, margins, capability, violations): "
         f"{n} poses, {ok} reachable; worst actuator {word} {worst_f.effort:.5g} {fu} "
         f"({worst_f.name}{_margin(worst_f.effort_margin)}), speed {worst_r.rate:.4g} {ru} "
