@@ -317,12 +317,17 @@ def test_command_writes_every_file(report, capsys) -> None:
     spec, out = report
     assert main(["envelope", ROBOT, str(spec), "-o", str(out), "--jobs", "2"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "worst actuator force" in err[0] and "speed" in err[0], err
+    # one line per actuator (its worst effort and rate), then the closing line
+    assert len(err) == 7 and "worst actuator force" in err[-1] and "speed" in err[-1], err
     for name in FILES:
         assert (out / name).is_file(), name
     import json
 
     data = json.loads((out / "requirements.json").read_text())
+    for line, act in zip(err[:6], data["actuators"]):
+        assert line.startswith(f"loopdyn: {act['name']}: effort "), line
+        said = float(line.split(": effort ")[1].split()[0])
+        assert said == pytest.approx(act["max_effort"], rel=1e-4)
     assert data["poses"]["ok"] + data["poses"]["joint-limit"] + data["poses"]["workspace"] \
         == 3 * 3 * 3 * 8
     # heave down to -0.55 m leaves the workspace: violations, not a crash
