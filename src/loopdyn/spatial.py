@@ -73,6 +73,18 @@ def rotation_from_quaternion(q: Array) -> Array:
         -2)
 
 
+def rotation_from_wxyz(q: Array) -> Array:
+    """Rotations of quaternions in MuJoCo's order (w, x, y, z), normalised first."""
+    return rotation_from_quaternion(np.roll(np.asarray(q, dtype=float), -1, axis=-1))
+
+
+def wxyz_from_rotation(R: Mat3) -> Array:
+    """The unit quaternion of a rotation in MuJoCo's order (w, x, y, z), w ≥ 0."""
+    c = quaternion_from_rotation(R)
+    out = np.array([c[3], c[0], c[1], c[2]])
+    return out if out[0] >= 0 else -out
+
+
 def motion_at_point(r: Array, omega: Array, v: Array, domega: Array, a: Array
                     ) -> tuple[Array, Array]:
     """Velocity and acceleration of the body point at ``r`` from the body's origin

@@ -55,20 +55,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError, ModelError
-from ..spatial import Array
+from ..spatial import Array, rotation_from_wxyz
 from .model import Closure, MechanismSpec
 
 HOME_KEY = "home"
 
 
-def _rotation(quat_wxyz: Array) -> Array:
-    """Rotation matrix of a MuJoCo quaternion (w, x, y, z), normalized."""
-    w, x, y, z = np.asarray(quat_wxyz, dtype=float) / np.linalg.norm(quat_wxyz)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+_rotation = rotation_from_wxyz  # MuJoCo quaternions (w, x, y, z)
 
 
 def _axis_angle(axis: Array, angle: float) -> Array:

@@ -63,7 +63,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError, ModelError
-from ..spatial import Array
+from ..spatial import Array, rotation_from_quaternion, wxyz_from_rotation
 from .model import Mechanism
 
 HOME_KEY = "home"
@@ -162,8 +162,7 @@ def _value(step: _Step, q: Array):
     if step.kind == "slide":
         return float(s[0])
     if step.kind == "ball":
-        return pin.Quaternion(float(s[3]), float(s[0]), float(s[1]), float(s[2])
-                              ).normalized().matrix()
+        return rotation_from_quaternion(s)  # loopdyn's (x, y, z, w)
     return pin.XYZQUATToSE3(np.asarray(s, dtype=float))
 
 
@@ -177,10 +176,7 @@ def _motion(step: _Step, value) -> pin.SE3:
     return value
 
 
-def _quat_wxyz(R: Array) -> Array:
-    c = pin.Quaternion(np.asarray(R, dtype=float)).normalized().coeffs()  # x, y, z, w
-    out = np.array([c[3], c[0], c[1], c[2]])
-    return out if out[0] >= 0 else -out
+_quat_wxyz = wxyz_from_rotation  # MuJoCo quaternions (w, x, y, z)
 
 
 def _num(x: float) -> str:

@@ -54,7 +54,7 @@ import pinocchio as pin
 
 from ..defaults import DEFAULT_RATE
 from ..errors import InputError
-from ..spatial import Array
+from ..spatial import Array, rotation_from_wxyz
 from .scene import LINK_RGBA, EffortLegend, Node, Scene, Shape, effort_rgb, frame_indices
 
 ACTUATOR_RGBA = (0.25, 0.25, 0.28, 1.0)  # actuator markers without efforts (home pose)
@@ -452,9 +452,7 @@ def urdf_visuals(path: str | os.PathLike[str], text: str | None = None) -> Model
                         tuple(files), None, "URDF", tuple(notes))
 
 
-def _quat_matrix(wxyz: Array) -> Array:
-    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
-    return pin.Quaternion(w, x, y, z).matrix()
+_quat_matrix = rotation_from_wxyz  # MuJoCo quaternions (w, x, y, z)
 
 
 def mjcf_body_names(m) -> list[str]:
