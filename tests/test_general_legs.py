@@ -144,3 +144,15 @@ def test_massive_links_inside_a_spherical_group_are_refused(tmp_path, capsys) ->
     assert main(["info", str(folder / "assembly.json")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "must be massless" in err[0], err
+
+
+def test_such_a_robot_is_previewed_with_its_legs_urdf_visuals(assemblies, tmp_path) -> None:
+    from loopdyn.viz.mechanism_scene import model_visuals
+
+    visuals = model_visuals(assemblies["spin"])
+    assert visuals.kind == "urdf"
+    assert {f"leg{k}/leg{k}_rod" for k in range(1, 7)} <= set(visuals.shapes)
+    page = tmp_path / "p.html"
+    assert main(["preview", str(assemblies["spin"]), str(assemblies["traj"]), "--html",
+                 str(page), "--quiet"]) == 0
+    assert page.stat().st_size > 0

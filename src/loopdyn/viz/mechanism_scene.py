@@ -556,6 +556,18 @@ def model_visuals(model: str | os.PathLike[str], *, loops: str | os.PathLike[str
 
         data = read_json(Path(model))
         return urdf_visuals(Path(model).parent / str(data["urdf"]))
+    if kind == "stewart-legs":  # a Stewart assembly as a mechanism: its legs' URDFs
+        from ..loading import load_description
+
+        shapes: dict[str, tuple[Shape, ...]] = {}
+        missing: list[str] = []
+        files: list[str] = []
+        for leg in load_description(model).legs:
+            v = urdf_visuals(leg.urdf_path or Path(str(model)), text=leg.urdf_text)
+            shapes.update({f"{leg.name}/{link}": s for link, s in v.shapes.items()})
+            missing += [m for m in v.missing if m not in missing]
+            files += list(v.files)
+        return ModelVisuals("urdf", str(model), shapes, tuple(missing), tuple(files))
     return ModelVisuals("none", str(model), {})
 
 
