@@ -43,6 +43,23 @@ def _load(args: argparse.Namespace):
     return load_mechanism(args.robot, loops=getattr(args, "loops", None), task=task)
 
 
+def _say_if_compiling(args: argparse.Namespace, mech) -> None:
+    """Say on stderr that the compiled mechanism engine is about to be compiled (its
+    first run after installing: some 40 s here), unless ``--quiet``."""
+    if getattr(args, "quiet", False):
+        return
+    from .mechanism.fast import can_run_fast
+
+    if not can_run_fast(mech):
+        return
+    from .dynamics.kernels import not_cached
+    from .mechanism import tree_kernels
+
+    if not_cached([tree_kernels.chain, tree_kernels.efforts]):
+        say(args, "compiling the mechanism kernels (first run after installing, about a "
+            "minute; the next runs load them from the cache)")
+
+
 def _weights(text: str | None, actuated: tuple[str, ...]):
     if text is None:
         return None
@@ -194,7 +211,7 @@ def inverse(args: argparse.Namespace) -> int:
     from .fileutil import write_atomic, write_together
     from .io.csvfiles import _write_table, write_joint_efforts
     from .limits import mechanism_friction, mechanism_sizing, violations
-    from .mechanism.dynamics import inverse_trajectory
+    from .mechanism.fast import inverse_trajectory_fast
     from .mechanism.kinematics import joint_values
 
     out = Path(args.output)
@@ -212,8 +229,9 @@ def inverse(args: argparse.Namespace) -> int:
         check_output(report, [mech.source])
     weights = _weights(getattr(args, "weights", None), mech.actuated)
     use, s = _samples(args.trajectory, mech)
-    res = inverse_trajectory(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
-                             source=s.source)
+    _say_if_compiling(args, use)
+    res = inverse_trajectory_fast(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home,
+                                  weights=weights, source=s.source)
     q = np.array([joint_values(mech, qq) for qq in res.q])
     qd = res.v[:, mech.act_v]
     units = [_unit(mech, j) for j in mech.act_j]

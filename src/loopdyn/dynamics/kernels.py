@@ -963,10 +963,14 @@ def cache_missing(command: str = "inverse", *, served: tuple[str, ...] = ()) -> 
     run is not in the cache yet for this source and this machine (its first use then
     compiles it, a few seconds once); the kernels named in ``served`` (by the module
     built at install, :mod:`loopdyn.dynamics.compiled`) do not count."""
+    return not_cached([k for k in _COMMAND_KERNELS[command] if k.__name__ not in served])
+
+
+def not_cached(dispatchers) -> bool:
+    """True when one of these numba kernels has no entry in its on-disk cache for its
+    source and this machine (its first call compiles it)."""
     try:
-        for kernel in _COMMAND_KERNELS[command]:
-            if kernel.__name__ in served:
-                continue
+        for kernel in dispatchers:
             cache = kernel._cache
             # an index entry for this code and this CPU (the signature aside)
             want = cache._index_key(None, kernel.targetctx.codegen())[1:]

@@ -20,7 +20,8 @@ loaders, and ``mjcf_out`` (MJCF export).
 from __future__ import annotations
 
 from ..spatial import Array
-from .dynamics import MechanismInverse, inverse_trajectory
+from .dynamics import MechanismInverse
+from .fast import inverse_trajectory_fast
 from .forward import MechanismSimulation, simulate_mechanism
 from .kinematics import Scratch
 from .kinematics import assemble as _assemble
@@ -49,9 +50,11 @@ def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
             weights: Array | None = None) -> MechanismInverse:
     """Efforts along samples (n, k) of the independent coordinates and their rates and
     accelerations (a task's orientation rates are ω and ω̇, world axes: see
-    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), the branch followed from the
+    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`; computed by the compiled engine,
+    :mod:`loopdyn.mechanism.fast`), the branch followed from the
     assembled home."""
-    return inverse_trajectory(asm.mech, t, u, ud, udd, q_start=asm.q_home, weights=weights)
+    return inverse_trajectory_fast(asm.mech, t, u, ud, udd, q_start=asm.q_home,
+                                   weights=weights)
 
 
 def simulate(asm: Assembled, t: Array, phi: Array, **options) -> MechanismSimulation:

@@ -1,0 +1,590 @@
+"""The fast path of the mechanism inverse dynamics: any tree and closures, compiled.
+
+:func:`inverse_trajectory_fast` computes what :func:`loopdyn.mechanism.dynamics.
+inverse_trajectory` computes (the same result type, the same errors naming the same
+sample with the same message), in blocks of samples:
+
+1. the chain (:func:`loopdyn.mechanism.tree_kernels.chain`, compiled, one sample after
+   the other: each starts from the previous one's prediction): the tree's forward
+   kinematics and frame Jacobians, the damped Newton closure solve, the branch check,
+   the factorization of [K; U] at the closed configuration, v, v̇ from the drift, the
+   idle modes' own dynamics;
+2. one Pinocchio ``rneaInParallel`` over the block;
+3. the efforts (:func:`loopdyn.mechanism.tree_kernels.efforts`, compiled, the block's
+   samples shared between threads): τ += armature v̇ + damping v, T, φ of
+   Tᵀ S φ = Tᵀ τ (least-norm, weighted, for redundant actuation), the force left on the
+   idle modes.
+
+With two threads or more, the chain of the next block runs while 2 and 3 run for this
+one. Block size and thread count do not change the results, to the bit.
+
+The factorization. A square [K; U] (one coordinate per degree of freedom, no idle mode:
+a Stewart, the two arms) is LU-factorized, its columns in a static minimum-degree order
+and each row update restricted to the intervals the symbolic factorization allows, so
+that loops that do not share joints are never combined; its smallest pivot over the
+largest must exceed 1e-5 (else the QR decides). Otherwise (redundant closures, idle
+modes), a Householder QR with column pivoting of [K; U]ᵀ, the closure rows first: the
+rank of K, then of U N (N a basis of ker K), T = N (U N)⁺ as least-norm solutions, and
+the idle modes as ker [K; U]. Ranks are decided at the reference's threshold (1e-9 of
+the largest pivot); a pivot within two orders of magnitude of it hands the sample to the
+reference.
+
+The closure solve. With an LU at the previous sample (no idle modes, so the closed
+configuration at given coordinates does not depend on where the solve starts), the
+prediction is second order, q ⊕ (v + v̇ dt / 2) dt, and Newton's steps reuse the
+previous sample's LU (the chord method) while they contract the residual fourfold, the
+exact Newton matrix after that: the converged configuration is the reference's to the
+closure tolerance (1e-12). With idle modes, exactly the reference's iteration: the
+first-order prediction and the exact Newton matrix factorized at every step (least-norm
+steps of another matrix would move the idle modes, whose positions only the prediction
+carries).
+
+Handed to the reference: a sample whose closure solve does not converge to 1e-12 in 50
+steps, whose largest tree step is within 1e-9 of MAX_JUMP (bounded above for the
+quaternion joints), whose ranks are ambiguous or short, whose idle modes number more
+than at the start or have an inertia within 1e-4 of the massless threshold, or whose
+results are not finite: :func:`loopdyn.mechanism.dynamics.inverse_sample` after
+:func:`loopdyn.mechanism.kinematics.solve_positions` computes it (and raises its
+errors), and the run goes on compiled from there.
+
+Supported: Pinocchio's revolute joints (RX, RY, RZ, RevoluteUnaligned), continuous ones
+(RUBX, RUBY, RUBZ, RevoluteUnboundedUnaligned: cos, sin), prismatic ones (PX, PY, PZ,
+PrismaticUnaligned), Spherical, FreeFlyer and Translation; point, weld and hinge
+closures; joint or task coordinates; idle modes with mass, massless, or some of each.
+Another joint (planar, spherical ZYX, universal, helical, mimic, composite) makes
+:func:`can_run_fast` False, and :func:`inverse_trajectory_fast` runs the reference.
+
+Not bitwise the reference: QR and LU against its SVDs, the chord and the second-order
+prediction, so results agree to rounding and to the closure tolerance (φ within 1.4e-12
+of the largest effort on the tests' cases, most within 1e-14). ``idle_force`` is
+expressed in another orthonormal basis of the idle modes (its norm per sample is the
+reference's).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import sys
+
+import numpy as np
+import pinocchio as pin
+
+from ..dynamics import compiled
+from ..errors import (
+    BranchLostError,
+    LoopdynError,
+    SingularConfigurationError,
+    TrajectoryError,
+    WorkspaceError,
+)
+from ..spatial import Array, orthonormal_from_z
+from .dynamics import (
+    MAX_JUMP,
+    MechanismInverse,
+    SampleEfforts,
+    inverse_sample,
+    inverse_trajectory,
+)
+from .kinematics import Scratch, shaping, solve_positions
+from .model import Mechanism
+
+BLOCK = 1024  # samples per block: bounds the work buffers
+
+_KINDS = {
+    "JointModelRX": 1, "JointModelRY": 1, "JointModelRZ": 1, "JointModelRevoluteUnaligned": 1,
+    "JointModelRUBX": 2, "JointModelRUBY": 2, "JointModelRUBZ": 2,
+    "JointModelRevoluteUnboundedUnaligned": 2,
+    "JointModelPX": 3, "JointModelPY": 3, "JointModelPZ": 3,
+    "JointModelPrismaticUnaligned": 3,
+    "JointModelSpherical": 4, "JointModelFreeFlyer": 5, "JointModelTranslation": 6,
+}
+_CLOSURES = {"point": 0, "weld": 1, "hinge": 2}
+
+
+class FastModel:
+    """A mechanism as the kernels take it: C-contiguous float64 and int64 tables."""
+
+    def __init__(self, mech: Mechanism) -> None:
+        model = mech.model
+        nj = model.njoints
+        self.mech = mech
+        self.nq, self.nv = model.nq, model.nv
+        q0 = pin.neutral(model)
+        ji = np.zeros((nj, 5), dtype=np.int64)
+        jf = np.zeros((nj, 15))
+        jin = np.zeros((nj, 13))
+        dsl = np.zeros((self.nv, 6))  # each velocity coordinate's screw, joint frame
+        for j in range(1, nj):
+            joint = model.joints[j]
+            kind = _KINDS[joint.shortname()]
+            ji[j] = (kind, model.parents[j], joint.idx_q, joint.idx_v, joint.nv)
+            X = model.jointPlacements[j]
+            jf[j, :9] = X.rotation.ravel()
+            jf[j, 9:12] = X.translation
+            jd = joint.createData()
+            joint.calc(jd, q0)
+            Sj = np.asarray(jd.S).reshape(6, joint.nv)
+            dsl[joint.idx_v:joint.idx_v + joint.nv] = Sj.T
+            if kind in (1, 2):
+                jf[j, 12:] = Sj[3:, 0]
+            elif kind == 3:
+                jf[j, 12:] = Sj[:3, 0]
+            I = model.inertias[j]
+            jin[j, 0] = I.mass
+            jin[j, 1:4] = I.lever
+            jin[j, 4:] = np.asarray(I.inertia).ravel()
+        anc = np.zeros((nj, nj), dtype=np.int64)
+        for j in range(1, nj):
+            k = j
+            while k > 0:
+                anc[j, k] = 1
+                k = model.parents[k]
+        dofj = np.zeros(self.nv, dtype=np.int64)
+        for j in range(1, nj):
+            dofj[model.idx_vs[j]:model.idx_vs[j] + model.nvs[j]] = j
+        frames: list[int] = []
+
+        def slot(fid: int) -> int:
+            if fid not in frames:
+                frames.append(fid)
+            return frames.index(fid)
+
+        nc = len(mech.closures)
+        cl = np.zeros((nc, 4), dtype=np.int64)
+        clf = np.zeros((nc, 9))
+        row = 0
+        for c, (closure, (fa, fb)) in enumerate(zip(mech.closures, mech.frame_ids)):
+            cl[c] = (_CLOSURES[closure.kind], slot(fa), slot(fb), row)
+            if closure.kind == "hinge":
+                axis = np.asarray(closure.axis, dtype=float)
+                clf[c, :3] = axis / np.linalg.norm(axis)
+                normals = orthonormal_from_z(axis)[:, :2]
+                clf[c, 3:6], clf[c, 6:9] = normals[:, 0], normals[:, 1]
+            row += closure.rows
+        n_k = row
+        n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
+        tk = np.zeros(8, dtype=np.int64)
+        tk[0] = -1
+        co = np.zeros((0, 3), dtype=np.int64)
+        if mech.task is None:
+            co = np.array([(model.idx_vs[int(j)], model.idx_qs[int(j)],
+                            int(model.nqs[int(j)] == 2)) for j in mech.act_j],
+                          dtype=np.int64).reshape(-1, 3)
+        else:
+            rows = list(mech.task_rows)
+            lin = [r for r in rows if r < 3]
+            tk[0] = slot(mech.task_id)
+            tk[1] = len(lin)
+            tk[2:2 + len(lin)] = lin
+            tk[5] = int(len(lin) < len(rows))
+        tk[6], tk[7] = n_k, n_u
+        # the structure of [K; U]: which velocity coordinates each row can involve
+        pattern = np.zeros((n_k + n_u, self.nv), dtype=bool)
+        for closure, (fa, fb), r0 in zip(mech.closures, mech.frame_ids, cl[:, 3]):
+            ja, jb = model.frames[fa].parentJoint, model.frames[fb].parentJoint
+            pattern[r0:r0 + closure.rows] = (anc[ja, dofj] | anc[jb, dofj]).astype(bool)
+        if mech.task is None:
+            pattern[n_k + np.arange(n_u), co[:, 0]] = True
+        else:
+            pattern[n_k:] = anc[model.frames[mech.task_id].parentJoint, dofj].astype(bool)
+        self.colp = _elimination_order(pattern)
+        if n_k + n_u == self.nv:
+            self.segs, self.srow, self.last = _symbolic_lu(pattern, self.colp)
+        else:  # (no LU: [K; U] is not square)
+            self.segs = np.zeros((self.nv, 1), dtype=np.int64)
+            self.srow = np.arange(n_k + n_u, dtype=np.int64)
+            self.last = np.arange(self.nv, dtype=np.int64)
+        # the velocity coordinates each closure's rows and the task's can involve
+        width = max([int(pattern[r].sum()) for r in range(n_k + n_u)] + [0])
+        self.cdof = np.zeros((nc + 1, 1 + width), dtype=np.int64)
+        for c_, r0 in enumerate(list(cl[:, 3]) + [n_k]):
+            if r0 < n_k + n_u and (c_ < nc or mech.task is not None):
+                ks = np.flatnonzero(pattern[r0])
+                self.cdof[c_, 0] = len(ks)
+                self.cdof[c_, 1:1 + len(ks)] = ks
+        frj = np.array([model.frames[f].parentJoint for f in frames], dtype=np.int64)
+        frp = np.zeros((len(frames), 12))
+        for k, f in enumerate(frames):
+            P = model.frames[f].placement
+            frp[k, :9] = P.rotation.ravel()
+            frp[k, 9:] = P.translation
+        self.armature = np.ascontiguousarray(mech.armature, dtype=float)
+        self.damping = np.ascontiguousarray(mech.damping, dtype=float)
+        self.tables = (ji, jf, dsl, jin, anc, dofj, self.colp, self.segs, self.srow, self.last,
+                       self.cdof, frj, frp, cl, clf, co, tk,
+                       np.ascontiguousarray(model.gravity.linear, dtype=float),
+                       self.armature, self.damping)
+        self.n_k, self.n_u = n_k, n_u
+        self.n_a = mech.S.shape[1]
+        self.dmax = max(self.nv - n_u, 0)
+        self.act_v = np.ascontiguousarray(mech.act_v, dtype=np.int64)
+        self.gear = np.ascontiguousarray(mech.gear, dtype=float)
+        self.pool = pin.ModelPool(model, max(1, os.cpu_count() or 1))
+
+
+def _elimination_order(pattern: np.ndarray) -> np.ndarray:
+    """A column order for the LU of [K; U] (rows, columns: its nonzero pattern): the
+    greedy minimum degree (each step the column in the fewest rows, whose rows then
+    share their columns), so that the loops' own joints are eliminated before the joints
+    that several loops share."""
+    m, n = pattern.shape
+    rows = [set(np.flatnonzero(pattern[:, k])) for k in range(n)]
+    cols = [set(np.flatnonzero(pattern[r])) for r in range(m)]
+    left, order = set(range(n)), []
+    while left:
+        k = min(left, key=lambda c: (len(rows[c]), c))
+        order.append(k)
+        left.discard(k)
+        touched = rows[k]
+        merged = set().union(*(cols[r] for r in touched)) & left if touched else set()
+        if touched:
+            pivot = min(touched)
+            for r in touched:
+                cols[r] = set(merged)
+            for c in merged:
+                rows[c] = (rows[c] | touched) - {pivot}
+            cols[pivot] = set()
+    return np.array(order, dtype=np.int64)
+
+
+def _symbolic_lu(pattern: np.ndarray, order: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The symbolic LU of a square [K; U] (its nonzero pattern) with the columns in
+    ``order``, as tree_kernels._lu runs it: (segs, srow, last).
+
+    ``srow``: a static row order with a nonzero diagonal (step k's pivot candidate
+    first); ``last[k]``: the last position (in that order) of a row that can be nonzero
+    in column k at step k (the pivot search stops there; partial pivoting only swaps
+    rows the step combines, which share their pattern from then on, so the patterns by
+    position are the static ones); ``segs`` (n, 1 + 2 s): per step the intervals [a, b)
+    of column positions after k where the pivot row can be nonzero (the count, then the
+    pairs)."""
+    m, n = pattern.shape
+    position = np.empty(n, dtype=np.int64)
+    position[order] = np.arange(n)
+    rows = [set(position[np.flatnonzero(pattern[r])]) for r in range(m)]
+    active = set(range(m))
+    found: list[list[tuple[int, int]]] = []
+    pivots: list[int] = []
+    touched_at: list[list[int]] = []
+    for k in range(n):
+        touched = sorted(r for r in active if k in rows[r])
+        union = set().union(*(rows[r] for r in touched)) if touched else set()
+        if touched:
+            pivots.append(touched[0])
+            active.discard(touched[0])
+            for r in touched:
+                rows[r] = set(union)
+        touched_at.append(touched)
+        after = sorted(p for p in union if p > k)
+        spans: list[tuple[int, int]] = []
+        for p in after:
+            if spans and spans[-1][1] == p:
+                spans[-1] = (spans[-1][0], p + 1)
+            else:
+                spans.append((p, p + 1))
+        found.append(spans)
+    srow = np.array(pivots + sorted(set(range(m)) - set(pivots)), dtype=np.int64)
+    where = np.empty(m, dtype=np.int64)
+    where[srow] = np.arange(m)
+    last = np.array([max((where[r] for r in touched), default=k)
+                     for k, touched in enumerate(touched_at)], dtype=np.int64)
+    width = max((len(x) for x in found), default=0)
+    segs = np.zeros((n, 1 + 2 * width), dtype=np.int64)
+    for k, spans in enumerate(found):
+        segs[k, 0] = len(spans)
+        for i, (a, b) in enumerate(spans):
+            segs[k, 1 + 2 * i], segs[k, 2 + 2 * i] = a, b
+    return segs, srow, last
+
+
+def _unsupported(mech: Mechanism) -> str | None:
+    """Why the fast path cannot take ``mech`` (None: it can)."""
+    model = mech.model
+    for j in range(1, model.njoints):
+        name = model.joints[j].shortname()
+        if name not in _KINDS:
+            return f"joint '{model.names[j]}' is a {name}"
+        joint = model.joints[j]
+        jd = joint.createData()
+        joint.calc(jd, pin.neutral(model))
+        Sj = np.asarray(jd.S).reshape(6, joint.nv)
+        expected = {4: np.vstack([np.zeros((3, 3)), np.eye(3)]), 5: np.eye(6),
+                    6: np.vstack([np.eye(3), np.zeros((3, 3))])}.get(_KINDS[name])
+        if expected is not None and not np.array_equal(Sj, expected):
+            return f"joint '{model.names[j]}' has an unexpected motion subspace"
+    if any(c.kind not in _CLOSURES for c in mech.closures):
+        return "a closure kind the fast path does not know"
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return "numba is not installed"
+    return None
+
+
+def can_run_fast(mech: Mechanism) -> bool:
+    """Whether :func:`inverse_trajectory_fast` runs ``mech`` compiled (every joint of a
+    supported kind: see the module docstring); otherwise it runs the reference."""
+    return fast_model(mech) is not None
+
+
+def fast_model(mech: Mechanism) -> FastModel | None:
+    """The (cached) kernel tables of ``mech``, or None when the fast path cannot take it."""
+    if "_fast" not in mech.__dict__:  # (False: refused)
+        mech.__dict__["_fast"] = FastModel(mech) if _unsupported(mech) is None else False
+    cached = mech.__dict__["_fast"]
+    return cached if isinstance(cached, FastModel) else None
+
+
+def _reference_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array,
+                      udd: Array, i: int, q_prev: Array, v_prev: Array, vd_prev: Array,
+                      t_prev: float | None, weights, source) -> SampleEfforts:
+    """Sample i as :func:`loopdyn.mechanism.dynamics.inverse_trajectory` computes it from
+    the previous sample's state (its errors, its messages)."""
+    model = mech.model
+    guess = q_prev if t_prev is None else pin.integrate(model, q_prev, v_prev * (t[i] - t_prev))
+    q, err, _ = solve_positions(mech, s, guess, u[i])
+    if not err < 1e-9:
+        raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
+                             f"{err:.3g} after the closure solve)", index=i, source=source)
+    step = pin.difference(model, q_prev, q)
+    if t_prev is not None and np.abs(step).max() > MAX_JUMP:
+        raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
+                              f"{np.abs(step).max():.3g} from the previous sample: the "
+                              "assembly branch is lost (sample more finely)", index=i,
+                              source=source)
+    idle = None if t_prev is None else v_prev + vd_prev * (t[i] - t_prev)
+    try:
+        res = inverse_sample(mech, s, q, ud[i], udd[i], weights=weights, idle_rates=idle)
+    except LoopdynError as err:
+        raise SingularConfigurationError(float(t[i]), str(err), index=i,
+                                         source=source) from None
+    if not np.all(np.isfinite(res.phi)):
+        raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
+                              source=source)
+    return res
+
+
+class _Block:
+    """The work arrays of one block of samples (two alternate when the chain of the next
+    block runs while the efforts of this one are computed)."""
+
+    def __init__(self, nb: int, nv: int, n_u: int, dmax: int, m_lu: int) -> None:
+        self.VD = np.empty((nb, nv))
+        self.LB = np.empty((nb, m_lu, m_lu))  # per sample the LU of [K; U] (square)
+        self.RB = np.empty((nb, m_lu), dtype=np.int64)
+        self.KB = np.zeros(nb, dtype=np.int64)
+        self.TB = np.empty((nb, nv, n_u))
+        self.NB = np.empty((nb, nv, dmax))
+        self.nid = np.zeros(nb, dtype=np.int64)
+        self.tau = np.empty((nb, nv))
+        self.idle = np.zeros((nb, dmax))
+        self.flag = np.zeros(nb, dtype=np.int64)
+        self.skip = np.zeros(nb, dtype=np.int64)
+        self.out = np.zeros(2, dtype=np.int64)
+        self.base = self.stop = 0
+        self.before: tuple = ()
+        self.segments: list[tuple[int, int]] = []  # [a, b): samples the chain computed
+        self.refs: dict[int, Array] = {}  # idle forces of the samples the reference did
+        self.error: LoopdynError | None = None  # the reference's error, at self.stop
+
+
+def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array,
+                            *, q_start: Array, weights: Array | None = None,
+                            source: object | None = None, block: int | None = None,
+                            threads: int | None = None) -> MechanismInverse:
+    """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
+    docstring): the same arguments, result and errors. ``block``: samples per block
+    (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
+    (default: the cores; with two or more, the closure solves of a block run while the
+    efforts of the previous one are computed). Neither changes the results, to the bit.
+
+    Raises:
+        WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
+            as the reference, naming the same sample.
+    """
+    fm = fast_model(mech)
+    if fm is None:
+        return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
+                                  source=source)
+    from . import tree_kernels as tkn
+
+    c = np.ascontiguousarray
+    t = c(t, dtype=float).reshape(-1)
+    n = len(t)
+    n_u, nv, nq, n_a = fm.n_u, fm.nv, fm.nq, fm.n_a
+    u = c(np.asarray(u, dtype=float).reshape(n, n_u))
+    ud = c(np.asarray(udot, dtype=float).reshape(n, n_u))
+    udd = c(np.asarray(uddot, dtype=float).reshape(n, n_u))
+    w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
+    winv = c(1.0 / w)
+    nthreads = compiled.threads() if threads is None else max(1, int(threads))
+    if block is None:
+        block = min(BLOCK, max(256, -(-n // 4)))
+    block = max(1, int(block))
+    edges = list(range(0, n, block)) + [n]
+    blocks = list(itertools.pairwise(edges))
+    pipelined = nthreads > 1 and len(blocks) > 1
+    workers = nthreads - 1 if pipelined else nthreads  # for the RNEA and the efforts
+    Q = np.empty((n, nq))
+    V = np.empty((n, nv))
+    phi = np.empty((n, n_a))
+    idle_full: Array | None = None
+    width = 0
+    nb = min(block, max(n, 1))
+    scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
+    dmax = _idle_width(fm, mech, scratch[1], q_start)
+    m_rows = fm.n_k + n_u
+    m_lu = m_rows if m_rows == nv else 0
+    bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
+    # the chain's state: the last sample's q, v, v̇, [t, 1 if any] and the factorization
+    # of its [K; U]
+    sq = np.array(q_start, dtype=float).reshape(nq)
+    sv = np.zeros(nv)
+    svd = np.zeros(nv)
+    st = np.zeros(2)
+    FB = np.empty((m_rows, nv))
+    fperm = np.zeros(m_rows, dtype=np.int64)
+    ftau = np.zeros(m_rows)
+    FL = np.empty((m_rows, m_rows) if m_rows == nv else (0, 0))
+    frowp = np.zeros(m_rows, dtype=np.int64)
+    finfo = np.zeros(4, dtype=np.int64)
+
+    def run_chain(blk: _Block, base: int, stop: int) -> None:
+        """The chain over [base, stop), the reference for the samples it hands back; a
+        reference error ends the block there (raised once the samples before it are
+        done)."""
+        blk.base, blk.stop, blk.error = base, stop, None
+        blk.before = (sq.copy(), sv.copy(), svd.copy(), float(st[0]) if st[1] else None)
+        blk.segments, blk.refs = [], {}
+        blk.skip[:] = 0
+        i = base
+        while i < stop:
+            k = tkn.chain(*fm.tables, t, u, ud, udd, sq, sv, svd, st, FB, fperm, ftau, FL,
+                          frowp, finfo, Q, V, blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB,
+                          blk.nid, blk.out, i, stop, base)
+            blk.segments.append((i, k))
+            if k >= stop:
+                return
+            t_prev = float(st[0]) if st[1] else None
+            try:
+                res = _reference_sample(mech, scratch[0], t, u, ud, udd, k, sq.copy(),
+                                        sv.copy(), svd.copy(), t_prev, weights, source)
+            except LoopdynError as err:
+                blk.error, blk.stop = err, k
+                return
+            Q[k], V[k], blk.VD[k - base] = res.q, res.v, res.vdot
+            phi[k] = res.phi
+            blk.refs[k] = res.idle_force
+            blk.nid[k - base] = 0
+            blk.skip[k - base] = 1
+            sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
+            st[0], st[1] = t[k], 1.0
+            finfo[0] = 0  # no factorization at the reference's sample
+            i = k + 1
+
+    def finish(blk: _Block) -> None:
+        """RNEA and efforts of the block's chain samples, the reference for any the
+        efforts flag (in order: the first error raised), then the chain's own error."""
+        base = blk.base
+        for a, b in blk.segments:
+            if b <= a:
+                continue
+            lo, hi = a - base, b - base
+            pin.rneaInParallel(min(workers, fm.pool.size()), fm.pool, Q[a:b].T, V[a:b].T,
+                               blk.VD[lo:hi].T, blk.tau[lo:hi].T)
+
+            def task(x: int, y: int, a: int = a) -> None:
+                tkn.efforts(blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, fm.colp, fm.segs, fm.srow,
+                            fm.last,
+                            blk.nid, blk.tau, blk.VD, V, fm.armature,
+                            fm.damping, fm.act_v, fm.gear, winv, blk.skip, phi, blk.idle,
+                            blk.flag, a + x, a + y, base)
+
+            if workers > 1 and b - a >= 128:
+                _threads(task, b - a, workers)
+            else:
+                task(0, b - a)
+            for j in (np.flatnonzero(blk.flag[lo:hi]) + a).tolist():
+                if j == base:
+                    q_p, v_p, vd_p, t_p = blk.before
+                else:
+                    q_p, v_p, vd_p, t_p = Q[j - 1], V[j - 1], blk.VD[j - 1 - base], float(t[j - 1])
+                res = _reference_sample(mech, scratch[1], t, u, ud, udd, j, q_p, v_p, vd_p,
+                                        t_p, weights, source)
+                phi[j] = res.phi
+                blk.refs[j] = res.idle_force
+        if blk.error is not None:
+            raise blk.error
+
+    with np.errstate(all="ignore"):
+        pool = None
+        if pipelined:
+            from concurrent.futures import ThreadPoolExecutor
+
+            pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="loopdyn-chain")
+        try:
+            pending = None
+            if pool is not None:
+                pending = pool.submit(run_chain, bufs[0], *blocks[0])
+            for b, (base, stop) in enumerate(blocks):
+                blk = bufs[b % len(bufs)]
+                if pending is not None:
+                    pending.result()
+                    pending = None
+                    if pool is not None and blk.error is None and b + 1 < len(blocks):
+                        pending = pool.submit(run_chain, bufs[(b + 1) % 2], *blocks[b + 1])
+                else:
+                    run_chain(blk, base, stop)
+                try:
+                    finish(blk)
+                finally:
+                    if pending is not None and sys.exc_info()[0] is not None:
+                        pending.result()  # let the next block's chain end before raising
+                end = blk.stop - base
+                m = int(blk.nid[:end].max()) if end > 0 else 0
+                extra = max((len(f) for f in blk.refs.values()), default=0)
+                if m or extra:  # (the reference's idle modes number at most dmax too)
+                    if idle_full is None:
+                        idle_full = np.zeros((n, dmax))
+                    idle_full[base:stop] = np.where(
+                        np.arange(dmax)[None, :] < blk.nid[:stop - base, None],
+                        blk.idle[:stop - base], 0.0)
+                    for j, f in blk.refs.items():
+                        idle_full[j] = 0.0
+                        idle_full[j, :len(f)] = f
+                    width = max(width, m, extra)
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True)
+    idle_arr = np.zeros((n, 0)) if idle_full is None else idle_full[:, :width].copy()
+    return MechanismInverse(t.copy(), phi, Q, V, idle_arr, bool(n and n_a != n_u))
+
+
+def _idle_width(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array) -> int:
+    """The idle modes the work arrays make room for: as many as at the start (a sample
+    with more, a singular configuration, goes to the reference)."""
+    try:
+        return min(fm.dmax, shaping(mech, s, np.asarray(q_start, dtype=float)).idle.shape[1])
+    except (LoopdynError, np.linalg.LinAlgError, ValueError):
+        return fm.dmax
+
+
+_POOLS: dict = {}  # thread pools by size (the efforts' threads)
+os.register_at_fork(after_in_child=_POOLS.clear)  # (the parent's threads are gone)
+
+
+def _threads(task, n: int, k: int) -> None:
+    """task(start, stop) over [0, n) in k contiguous blocks, one per thread."""
+    if k == compiled.threads():
+        compiled.in_threads(task, n)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    pool = _POOLS.get(k)
+    if pool is None:
+        pool = _POOLS[k] = ThreadPoolExecutor(max_workers=k, thread_name_prefix="loopdyn")
+    edges = (np.arange(k + 1) * n) // k
+    for f in [pool.submit(task, int(edges[b]), int(edges[b + 1])) for b in range(k)]:
+        f.result()
