@@ -15,10 +15,12 @@ legs' arrays, the thread split) lives here for the same reason.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -74,11 +76,27 @@ def _after_fork_in_child() -> None:
 os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
+_LOCAL = threading.local()  # a thread's own limit (one_thread)
+
+
+@contextlib.contextmanager
+def one_thread() -> Iterator[None]:
+    """Within the block, the engines that the calling thread runs use one thread (a Dask
+    worker's task: the cluster's threads are the parallelism). Only this thread is
+    affected; the process's environment is not touched."""
+    old = getattr(_LOCAL, "threads", None)
+    _LOCAL.threads = 1
+    try:
+        yield
+    finally:
+        _LOCAL.threads = old
+
+
 def threads() -> int:
     """Threads to use: numba's thread count (``NUMBA_NUM_THREADS``, the cores by
     default); one in a forked child, where the parent's thread pools are gone (GNU
-    OpenMP hangs there)."""
-    if _FORKED:
+    OpenMP hangs there), and within :func:`one_thread`."""
+    if _FORKED or getattr(_LOCAL, "threads", None) == 1:
         return 1
     if "numba" in sys.modules:
         return int(sys.modules["numba"].get_num_threads())

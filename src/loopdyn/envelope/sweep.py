@@ -277,11 +277,19 @@ def run_task(task: Task) -> dict[str, object]:
     the envelope (:func:`loopdyn.envelope.bounds.requirements`) and what the effort
     limits allow (:func:`loopdyn.envelope.bounds.capability`, at rest and over the
     velocity envelope). Arrays of unreachable poses hold NaN."""
+    start = time.perf_counter()
+    if _in_dask_worker():
+        from ..dynamics.compiled import one_thread
+
+        with one_thread():
+            return _run_task(task, start)
+    return _run_task(task, start)
+
+
+def _run_task(task: Task, start: float) -> dict[str, object]:
     from ..kinematics.crossing import orientation
     from ..spatial import rotation_from_rpy
 
-    start = time.perf_counter()
-    _one_thread_in_dask_workers()
     robot = load_robot(task.robot, task.payload)
     n = len(task.offsets)
     xyz = robot.home.p + task.offsets[:, :3]
@@ -353,19 +361,20 @@ def _worker_init() -> None:
     os.environ["OMP_NUM_THREADS"] = "1"
 
 
-def _one_thread_in_dask_workers() -> None:
-    """In a Dask worker, the engine runs each task on one thread (the cluster's workers
-    and their threads are the parallelism; Pinocchio's OpenMP threads would otherwise
-    compete with them for the cores). Unless the worker's environment says otherwise."""
+def _in_dask_worker() -> bool:
+    """Whether this thread runs a Dask worker's task (there the engine runs each task on
+    one thread: the cluster's workers and their threads are the parallelism, and
+    Pinocchio's OpenMP threads would compete with them), unless NUMBA_NUM_THREADS says
+    otherwise."""
     import sys
 
     if "distributed" not in sys.modules or "NUMBA_NUM_THREADS" in os.environ:
-        return
+        return False
     try:
         sys.modules["distributed"].get_worker()
     except (ValueError, AttributeError):
-        return  # not in a worker
-    os.environ["NUMBA_NUM_THREADS"] = "1"
+        return False  # not in a worker
+    return True
 
 
 def run_tasks(tasks: Sequence[Task], *, jobs: int = 1, dask: str | None = None,
