@@ -53,3 +53,44 @@ def compiled_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
                                                       duration=0.05)))
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(eff), "--quiet"]) == 0
     assert main(["simulate", "flight-simulator", str(eff), "-o", str(out), "--quiet"]) == 0
+
+
+WARM_MECHANISM_KERNELS = """
+import numpy as np
+from pathlib import Path
+from loopdyn import mechanism
+from loopdyn.mechanism.kinematics import joint_values
+asm = mechanism.load(str(Path({folder!r}) / "robot.urdf"))
+u = np.tile(joint_values(asm.mech, asm.q_home), (3, 1))
+mechanism.inverse(asm, np.arange(3) * 0.01, u, 0 * u, 0 * u)
+"""
+
+
+@pytest.fixture(scope="session", autouse=True)
+def mechanism_kernels_compiled_aside():
+    """On a fresh clone the compiled mechanism engine's kernels are not in numba's cache
+    yet (some 40 s to compile): compile them in a process of their own from the start of
+    the session, on the core the tests leave idle, so that the first test to use them
+    usually finds them cached. The tests are correct either way (a test that comes
+    first compiles them itself)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from loopdyn.dynamics.kernels import not_cached
+    from loopdyn.mechanism import tree_kernels
+
+    if not not_cached([tree_kernels.chain, tree_kernels.efforts]):
+        yield
+        return
+    folder = Path(__file__).parent / "data" / "example-parallel-robots" / "5bar_linkage"
+    proc = subprocess.Popen([sys.executable, "-c", WARM_MECHANISM_KERNELS.format(
+        folder=str(folder))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        yield
+    finally:
+        try:
+            proc.wait(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
