@@ -13,19 +13,11 @@ import argparse
 import contextlib
 from pathlib import Path
 
-from .cli_util import Progress, say
+from .cli_util import Progress, say, whole
 from .defaults import SHIPPED
 from .errors import InputError
 
-
-def _jobs(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if not 1 <= n <= 256:
-        raise argparse.ArgumentTypeError(f"must be from 1 to 256, got {text}")
-    return n
+_jobs = whole(1, 256)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -229,17 +229,25 @@ def within(limit: float, unit: str):
     return check
 
 
+def whole(lo: int, hi: int, what: str = "a whole number"):
+    """An option type: a whole number from ``lo`` to ``hi``."""
+    def check(text: str) -> int:
+        try:
+            x = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not lo <= x <= hi:
+            raise argparse.ArgumentTypeError(f"must be from {lo} to {hi}, got {text}")
+        return x
+    return check
+
+
+_port_number = whole(1, 65535, "a port number")
+
+
 def port(text: str) -> int | None:
     """A TCP port, or ``auto`` (None: the first free one from 7000 up)."""
-    if text == "auto":
-        return None
-    try:
-        x = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a port number: {text!r}") from None
-    if not 1 <= x <= 65535:
-        raise argparse.ArgumentTypeError(f"must be from 1 to 65535, got {text}")
-    return x
+    return None if text == "auto" else _port_number(text)
 
 
 class Parser(argparse.ArgumentParser):

@@ -190,6 +190,22 @@ def _reason(err: BaseException) -> str:
     return getattr(err, "strerror", None) or str(err)
 
 
+def read_toml(text: str, source: str | Path) -> dict:
+    """The table of a TOML text (``source`` names the file in errors).
+
+    Raises:
+        InputError: Malformed TOML (the parser's message), or nested too deeply.
+    """
+    import tomllib
+
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise InputError(source, None, f"malformed TOML: {err}") from None
+    except RecursionError:
+        raise InputError(source, None, "malformed TOML: nested too deeply") from None
+
+
 def read_json(path: str | os.PathLike[str]) -> object:
     """A JSON input file, parsed (one line naming the file and line when malformed).
 

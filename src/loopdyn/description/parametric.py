@@ -16,7 +16,6 @@ zero at the home pose (the chain frames are aligned with the home leg):
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, did_you_mean
-from ..fileutil import read_input_text
+from ..fileutil import read_input_text, read_toml
 from ..spatial import Pose, orthonormal_from_z, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 from .urdf_out import JointSpec, LinkSpec, Visual, urdf_text
@@ -182,12 +181,7 @@ def load_parametric(path: str | Path, *, text: str | None = None) -> RobotDescri
     path = Path(path)
     if text is None:
         text = read_input_text(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(path, None, f"malformed TOML: {err}") from None
-    except RecursionError:
-        raise InputError(path, None, "malformed TOML: nested too deeply") from None
+    data = read_toml(text, path)
     top = _Table(str(path), "", data, _TOP_KEYS)
     name = top.string("name", path.stem)
     arch = top.string("architecture").upper()

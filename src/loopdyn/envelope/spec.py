@@ -12,7 +12,6 @@ Every error is an :class:`~loopdyn.errors.InputError` naming the file and the ke
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, did_you_mean
-from ..fileutil import read_input_text
+from ..fileutil import read_input_text, read_toml
 
 DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 """The platform's degrees of freedom in the order of every array of this package:
@@ -186,12 +185,7 @@ def parse_spec(text: str, source: str = "SPEC.toml") -> EnvelopeSpec:
         InputError: Malformed TOML, an unknown key (with the nearest known one), a
             negative or reversed range, a value of the wrong type or too large.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(source, None, f"malformed TOML: {err}") from None
-    except RecursionError:
-        raise InputError(source, None, "malformed TOML: nested too deeply") from None
+    data = read_toml(text, source)
     top = _Table(source, "", data, _TOP_KEYS)
     title = data.get("title", "")
     if not isinstance(title, str):

@@ -138,6 +138,45 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant)
 
 
+def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Array,
+                      uddot: Array, i: int, q_prev: Array, v_prev: Array, vdot_prev: Array,
+                      t_prev: float | None, weights: Array | None, source: object
+                      ) -> SampleEfforts:
+    """Sample i of a trajectory from the previous sample's state (its q, v, v̇ and time;
+    ``t_prev`` None for the first sample, ``q_prev`` then the start): the closure solve
+    from the first-order prediction, the branch check, the inverse dynamics with the
+    idle modes' rates carried on (explicit Euler).
+
+    Raises:
+        WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
+            naming the sample.
+    """
+    model = mech.model
+    guess = q_prev if t_prev is None else pin.integrate(model, q_prev,
+                                                         v_prev * (t[i] - t_prev))
+    q, err, _ = solve_positions(mech, s, guess, u[i])
+    if not err < 1e-9:
+        raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
+                             f"{err:.3g} after the closure solve)", index=i, source=source)
+    step = pin.difference(model, q_prev, q)
+    if t_prev is not None and np.abs(step).max() > MAX_JUMP:
+        raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
+                              f"{np.abs(step).max():.3g} from the previous sample: the "
+                              "assembly branch is lost (sample more finely)", index=i,
+                              source=source)
+    idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
+    try:
+        res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
+                             idle_rates=idle)
+    except LoopdynError as err:
+        raise SingularConfigurationError(float(t[i]), str(err), index=i,
+                                         source=source) from None
+    if not np.all(np.isfinite(res.phi)):
+        raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
+                              source=source)
+    return res
+
+
 @dataclass(frozen=True)
 class MechanismInverse:
     """Inverse dynamics along a trajectory: per sample the efforts ``phi`` (n, n_a),
@@ -179,28 +218,9 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
     vdot_prev = np.zeros(model.nv)
     for i in range(n):
-        guess = q_prev if t_prev is None else pin.integrate(model, q_prev,
-                                                             v_prev * (t[i] - t_prev))
-        q, err, _ = solve_positions(mech, s, guess, u[i])
-        if not err < 1e-9:
-            raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
-                                 f"{err:.3g} after the closure solve)", index=i, source=source)
-        step = pin.difference(model, q_prev, q)
-        if t_prev is not None and np.abs(step).max() > MAX_JUMP:
-            raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
-                                  f"{np.abs(step).max():.3g} from the previous sample: the "
-                                  "assembly branch is lost (sample more finely)", index=i,
-                                  source=source)
-        idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
-        try:
-            res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
-                                 idle_rates=idle)
-        except LoopdynError as err:
-            raise SingularConfigurationError(float(t[i]), str(err), index=i,
-                                             source=source) from None
-        if not np.all(np.isfinite(res.phi)):
-            raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
-                                  source=source)
+        res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
+                                t_prev, weights, source)
+        q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
         idle_left.append(res.idle_force)
         redundant = res.redundant

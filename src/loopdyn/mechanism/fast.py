@@ -72,21 +72,15 @@ import pinocchio as pin
 
 from ..dynamics import compiled
 from ..errors import (
-    BranchLostError,
     LoopdynError,
-    SingularConfigurationError,
-    TrajectoryError,
-    WorkspaceError,
 )
 from ..spatial import Array, orthonormal_from_z
 from .dynamics import (
-    MAX_JUMP,
     MechanismInverse,
-    SampleEfforts,
-    inverse_sample,
     inverse_trajectory,
+    trajectory_sample,
 )
-from .kinematics import Scratch, shaping, solve_positions
+from .kinematics import Scratch, shaping
 from .model import Mechanism
 
 BLOCK = 1024  # samples per block: bounds the work buffers
@@ -337,35 +331,6 @@ def fast_model(mech: Mechanism) -> FastModel | None:
     return cached if isinstance(cached, FastModel) else None
 
 
-def _reference_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array,
-                      udd: Array, i: int, q_prev: Array, v_prev: Array, vd_prev: Array,
-                      t_prev: float | None, weights, source) -> SampleEfforts:
-    """Sample i as :func:`loopdyn.mechanism.dynamics.inverse_trajectory` computes it from
-    the previous sample's state (its errors, its messages)."""
-    model = mech.model
-    guess = q_prev if t_prev is None else pin.integrate(model, q_prev, v_prev * (t[i] - t_prev))
-    q, err, _ = solve_positions(mech, s, guess, u[i])
-    if not err < 1e-9:
-        raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
-                             f"{err:.3g} after the closure solve)", index=i, source=source)
-    step = pin.difference(model, q_prev, q)
-    if t_prev is not None and np.abs(step).max() > MAX_JUMP:
-        raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
-                              f"{np.abs(step).max():.3g} from the previous sample: the "
-                              "assembly branch is lost (sample more finely)", index=i,
-                              source=source)
-    idle = None if t_prev is None else v_prev + vd_prev * (t[i] - t_prev)
-    try:
-        res = inverse_sample(mech, s, q, ud[i], udd[i], weights=weights, idle_rates=idle)
-    except LoopdynError as err:
-        raise SingularConfigurationError(float(t[i]), str(err), index=i,
-                                         source=source) from None
-    if not np.all(np.isfinite(res.phi)):
-        raise TrajectoryError(float(t[i]), "the efforts are not finite", index=i,
-                              source=source)
-    return res
-
-
 class _Block:
     """The work arrays of one block of samples (two alternate when the chain of the next
     block runs while the efforts of this one are computed)."""
@@ -469,7 +434,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 return
             t_prev = float(st[0]) if st[1] else None
             try:
-                res = _reference_sample(mech, scratch[0], t, u, ud, udd, k, sq.copy(),
+                res = trajectory_sample(mech, scratch[0], t, u, ud, udd, k, sq.copy(),
                                         sv.copy(), svd.copy(), t_prev, weights, source)
             except LoopdynError as err:
                 blk.error, blk.stop = err, k
@@ -511,7 +476,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                     q_p, v_p, vd_p, t_p = blk.before
                 else:
                     q_p, v_p, vd_p, t_p = Q[j - 1], V[j - 1], blk.VD[j - 1 - base], float(t[j - 1])
-                res = _reference_sample(mech, scratch[1], t, u, ud, udd, j, q_p, v_p, vd_p,
+                res = trajectory_sample(mech, scratch[1], t, u, ud, udd, j, q_p, v_p, vd_p,
                                         t_p, weights, source)
                 phi[j] = res.phi
                 blk.refs[j] = res.idle_force

@@ -13,7 +13,6 @@ inertias must satisfy the triangle inequality of an axisymmetric body (I ≤ 2 J
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
@@ -23,7 +22,7 @@ import numpy as np
 
 from ..defaults import SHIPPED_ROLLING  # noqa: F401  (re-exported)
 from ..errors import InputError, did_you_mean
-from ..fileutil import read_input_text
+from ..fileutil import read_input_text, read_toml
 
 KINDS = ("omni", "diff-drive")
 MAX_MAGNITUDE = 1e6  # as for the parallel robots: no SI value of a robot is larger
@@ -176,12 +175,7 @@ def rolling_from_toml(text: str, source: str | Path) -> RollingRobot:
     Raises:
         InputError: Malformed TOML, unknown ``kind``, a missing, unknown or invalid key.
     """
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(source, None, f"malformed TOML: {err}") from None
-    except RecursionError:
-        raise InputError(source, None, "malformed TOML: nested too deeply") from None
+    data = read_toml(text, source)
     if "kind" not in data:
         raise InputError(source, "key kind", f"missing (one of {', '.join(KINDS)})")
     kind = data.pop("kind")
