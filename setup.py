@@ -1,9 +1,10 @@
-"""Install-time hook: compile the inverse dynamics' kernels ahead of time.
+"""Install-time hook: compile the kernels ahead of time.
 
-Everything else about the package is in pyproject.toml. The one extension module is
-built by numba from loopdyn's own kernels (see src/loopdyn/dynamics/aot.py for why);
-if that cannot be done here (no C compiler, a numba without numba.pycc), the install
-goes on without it and loopdyn compiles the kernels just in time, as it always can.
+Everything else about the package is in pyproject.toml. The two extension modules (the
+Stewart inverse kernels, the mechanism engine's) are built by numba from loopdyn's own
+kernels (see src/loopdyn/dynamics/aot.py for why); where that cannot be done here (no
+C compiler, a numba without numba.pycc), the install goes on without them and loopdyn
+compiles the kernels just in time, as it always can.
 """
 
 import sys
@@ -28,8 +29,10 @@ class KernelsAheadOfTime(build_ext):
     def build_extension(self, ext: Extension) -> None:
         target = Path(self.get_ext_fullpath(ext.name)).parent
         target.mkdir(parents=True, exist_ok=True)
+        aot = _aot()
+        unit = next(u for u in aot.UNITS if ext.name.startswith(u.package + "."))
         try:
-            out = _aot().build(target)
+            out = aot.build(target, unit)
             print(f"loopdyn: kernels compiled ahead of time: {out}")
         except Exception as err:  # noqa: BLE001 (any failure: the JIT does the work)
             print(f"loopdyn: warning: kernels not compiled ahead of time ({err}); the "
@@ -37,6 +40,7 @@ class KernelsAheadOfTime(build_ext):
 
 
 setup(
-    ext_modules=[Extension(f"loopdyn.dynamics.{_aot().module_name()}", sources=[])],
+    ext_modules=[Extension(f"{u.package}.{_aot().unit_module_name(u)}", sources=[])
+                 for u in _aot().UNITS],
     cmdclass={"build_ext": KernelsAheadOfTime},
 )

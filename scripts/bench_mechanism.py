@@ -19,7 +19,10 @@ Per model, in µs per sample:
   (kinematics.solve_positions), v and v̇ from [K; U] by least squares, Pinocchio's RNEA,
   and [S Kᵀ] [φ; λ] = τ by least squares (the textbook multiplier method, Python and
   Pinocchio), on the first ``--subset`` samples;
-- ratio: Lagrange over fast.
+- ratio: Lagrange over fast;
+- stream: :class:`loopdyn.mechanism.MechanismStream`, one ``step`` per sample on the
+  calling thread (a control loop's latency): the median and the 99th percentile over
+  the first ``--stream`` samples (after the stream's first 10).
 
 Then, for the Stewart, the fast path at 1k, 10k and 100k samples (``--linearity``) of
 its sample motion at 25 kHz (the same sampling: the runs differ in length only) with
@@ -28,6 +31,7 @@ of the Python and NumPy allocations, and the process's peak resident set).
 
     python scripts/bench_mechanism.py [--samples 5000] [--subset 100]
         [--linearity 1000,10000,100000] [--models stewart,delta] [--threads N]
+        [--stream 2000]
 """
 
 from __future__ import annotations
@@ -51,9 +55,10 @@ import loopdyn
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_trajectory
 from loopdyn.mechanism.fast import can_run_fast, inverse_trajectory_fast
-from loopdyn.mechanism.loading import load_mechanism
+from loopdyn.mechanism.loading import Assembled, load_mechanism
 from loopdyn.mechanism.model import Task, build
 from loopdyn.mechanism.stewart import stewart_spec
+from loopdyn.mechanism.stream import MechanismStream
 
 DURATION = 4.0
 RATE = 25_000.0  # [Hz] the Stewart's linearity runs: one sampling, longer runs
@@ -150,6 +155,20 @@ def per_sample(fn, n: int, *args, **kwargs) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+def stream_latency(mech, t, u, ud, udd, q0) -> tuple[float, float]:
+    """(median, 99th percentile) of a stream's step [µs] over these samples, the first
+    ten (the stream settling in) left out."""
+    stream = MechanismStream(Assembled(mech, q0, np.zeros(0)))
+    clock = time.perf_counter
+    took = np.empty(len(t))
+    for i in range(len(t)):
+        start = clock()
+        stream.step(t[i], u[i], ud[i], udd[i])
+        took[i] = clock() - start
+    took = took[10:] * 1e6
+    return float(np.median(took)), float(np.percentile(took, 99))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=5000, help="samples per model (fast)")
@@ -160,6 +179,8 @@ def main(argv=None) -> int:
     ap.add_argument("--models", default=",".join(MODELS))
     ap.add_argument("--threads", type=int, default=None,
                     help="threads of the fast path (default: the cores)")
+    ap.add_argument("--stream", type=int, default=2000,
+                    help="samples timed one at a time by the stream")
     args = ap.parse_args(argv)
     print(f"machine: {os.cpu_count()} cores, load average "
           f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} at the start")
@@ -179,16 +200,18 @@ def main(argv=None) -> int:
         ref = per_sample(inverse_trajectory, k, mech, t[:k], u[:k], ud[:k], udd[:k],
                          q_start=q0)
         lag = per_sample(lagrange, k, mech, t[:k], u[:k], ud[:k], udd[:k], q0)
-        rows.append((name, mech.nv, mech.n_rows, fast, ref, lag, warm))
+        m = min(args.stream, len(t))
+        latency = stream_latency(mech, t[:m], u[:m], ud[:m], udd[:m], q0)
+        rows.append((name, mech.nv, mech.n_rows, fast, ref, lag, warm, latency))
         print(f"  {name}: done", file=sys.stderr)
     print(f"\n{args.samples} samples per model (fast); reference and Lagrange on the first "
           f"{args.subset}; µs per sample\n")
     print("| model | nv | closure rows | fast | reference | Lagrange | Lagrange / fast | "
-          "reference / fast |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
-    for name, nv, rows_k, fast, ref, lag, _ in rows:
+          "reference / fast | stream step, median | stream step, 99 % |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, nv, rows_k, fast, ref, lag, _, (med, p99) in rows:
         print(f"| {name} | {nv} | {rows_k} | {fast:.1f} | {ref:.0f} | {lag:.0f} | "
-              f"{lag / fast:.0f}× | {ref / fast:.0f}× |")
+              f"{lag / fast:.0f}× | {ref / fast:.0f}× | {med:.0f} | {p99:.0f} |")
     print(f"\nfirst call of the session (numba's import and the kernels' cache, or their "
           f"compilation): {rows[0][6]:.2f} s; whole run so far {time.perf_counter() - t0:.1f} s")
     sizes = [int(x) for x in args.linearity.split(",") if x.strip()]

@@ -68,11 +68,13 @@ mechanism.inverse(asm, np.arange(3) * 0.01, u, 0 * u, 0 * u)
 
 @pytest.fixture(scope="session", autouse=True)
 def mechanism_kernels_compiled_aside():
-    """On a fresh clone the compiled mechanism engine's kernels are not in numba's cache
-    yet (some 40 s to compile): compile them in a process of their own from the start of
-    the session, on the core the tests leave idle, so that the first test to use them
-    usually finds them cached. The tests are correct either way (a test that comes
-    first compiles them itself)."""
+    """On a fresh clone numba's JIT build of the mechanism engine's kernels is not in
+    its cache yet (some 40 s to compile). Short runs and the stream use the build made
+    at install, but the tests that compare the two builds, and the threaded pipeline's
+    (which only the JIT build runs in parallel), need the JIT: compile it in a process
+    of its own from the start of the session, on the core the tests leave idle, so that
+    those tests usually find it cached. The tests are correct either way (a test that
+    comes first compiles it itself)."""
     import subprocess
     import sys
     from pathlib import Path

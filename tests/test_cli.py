@@ -382,7 +382,7 @@ def test_compiling_is_said_when_stderr_is_not_a_terminal(
     log (stderr not a terminal), and not with --quiet."""
     from loopdyn.dynamics import compiled, kernels
 
-    monkeypatch.setattr(compiled, "aot_module", lambda: None)  # no build from install
+    monkeypatch.setattr(compiled, "aot_module", lambda *unit: None)  # no build from install
     monkeypatch.setattr(kernels, "cache_missing",
                         lambda command, served=(): command == "inverse")
     traj = _short_trajectory(tmp_path, n=5)

@@ -223,10 +223,52 @@ def test_the_ahead_of_time_build_exists_where_it_can_be_made() -> None:
         pytest.skip("this numba has no numba.pycc: every run uses the JIT")
     if shutil.which("cc") is None and shutil.which("gcc") is None:
         pytest.skip("no C compiler: every run uses the JIT")
-    assert compiled.aot_module() is not None, (
-        f"no loopdyn.dynamics.{aot.module_name()} module: reinstall loopdyn (pip install "
-        "-e .) to build it for this kernels.py")
-    assert all(hasattr(compiled.aot_module(), name) for name in aot.EXPORTED)
+    for unit in aot.UNITS:  # the Stewart inverse kernels, the mechanism engine's
+        module = compiled.aot_module(unit)
+        assert module is not None, (
+            f"no {unit.package}.{aot.unit_module_name(unit)} module: reinstall loopdyn "
+            f"(pip install -e .) to build it for this {unit.source.name}")
+        assert all(hasattr(module, name) for name in unit.exported)
+
+
+def test_the_mechanism_build_takes_the_arguments_the_engine_passes(monkeypatch) -> None:
+    """The signatures the mechanism kernels are built with ahead of time
+    (aot.TREE_ARGUMENTS) are the numba types of what the batched engine and the stream
+    pass them (recorded, not compiled)."""
+    from types import SimpleNamespace
+
+    from test_mechanism import fourbar
+
+    from loopdyn.dynamics import aot
+    from loopdyn.mechanism import fast
+    from loopdyn.mechanism import kinematics as kin
+    from loopdyn.mechanism.loading import Assembled
+    from loopdyn.mechanism.model import build
+    from loopdyn.mechanism.stream import MechanismStream
+
+    seen: dict[str, set] = {"chain": set(), "efforts": set()}
+
+    def chain(*args):
+        seen["chain"].add(tuple(numba.typeof(x) for x in args))
+        return args[-2]  # every sample done
+
+    def efforts(*args):
+        seen["efforts"].add(tuple(numba.typeof(x) for x in args))
+
+    monkeypatch.setattr(fast, "kernels", lambda n=None: SimpleNamespace(
+        chain=chain, efforts=efforts))
+    mech = build(fourbar())
+    q0, _ = kin.assemble(mech, u=np.array([0.5]))
+    u = np.full((3, 1), 0.5)
+    with np.errstate(all="ignore"):
+        fast.inverse_trajectory_fast(mech, np.linspace(0.0, 0.1, 3), u, 0 * u, 0 * u,
+                                     q_start=q0)
+    stream = MechanismStream(Assembled(mech, q0, np.zeros(0)))
+    for name, args in (("chain", stream._chain_args), ("efforts", stream._effort_args)):
+        seen[name].add(tuple(numba.typeof(x) for x in args))
+    built = aot.tree_signatures()
+    for name in aot.TREE_ARGUMENTS:
+        assert seen[name] == {tuple(built[name].args)}, name
 
 
 def test_ahead_of_time_and_jit_builds_give_the_same_efforts(monkeypatch, rng) -> None:

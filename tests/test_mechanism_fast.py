@@ -244,19 +244,46 @@ def test_errors_name_the_same_sample_as_the_reference(bad, kind, index, block) -
 
 
 @pytest.mark.parametrize("name", ["stewart", "delta", "two_arms"])
-def test_results_do_not_depend_on_threads_or_blocks(name: str) -> None:
+def test_results_do_not_depend_on_threads_or_blocks(name: str, monkeypatch) -> None:
+    """On numba's JIT build (the one that releases the GIL: the chain of the next block
+    really runs while the efforts of this one are computed), and on the build made at
+    install (which serves short runs)."""
     mech, t, u, ud, udd, q0, options = case(name)
-    runs = [inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, threads=threads,
-                                    block=block, **options)
-            for threads, block in ((1, None), (2, 5), (2, 16), (3, 1000))]
-    for other in runs[1:]:
-        for field in ("phi", "q", "v", "idle_force"):
-            np.testing.assert_array_equal(getattr(other, field), getattr(runs[0], field))
+    for jit in ("1", "0"):
+        monkeypatch.setenv("LOOPDYN_JIT", jit)
+        runs = [inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, threads=threads,
+                                        block=block, **options)
+                for threads, block in ((1, None), (2, 5), (2, 16), (3, 1000))]
+        for other in runs[1:]:
+            for field in ("phi", "q", "v", "idle_force"):
+                np.testing.assert_array_equal(getattr(other, field), getattr(runs[0], field))
 
 
-def test_an_unknown_joint_falls_back_to_the_reference() -> None:
-    """A planar joint (Pinocchio's JointModelPlanar, q = x, y, cos, sin): no fast path,
-    and the reference's results unchanged."""
+def test_ahead_of_time_and_jit_builds_agree(monkeypatch) -> None:
+    """One source (tree_kernels.py), two builds: the module compiled at install (short
+    runs, the stream) and numba's JIT (long runs) give the same efforts and states to
+    round-off on every case."""
+    from loopdyn.dynamics import aot, compiled
+    from loopdyn.mechanism.fast import kernels
+
+    monkeypatch.delenv("LOOPDYN_JIT", raising=False)
+    if compiled.aot_module(aot.MECHANISM) is None:
+        pytest.skip("no ahead-of-time build here (test_kernels says whether there should be)")
+    for name in CASES:
+        mech, t, u, ud, udd, q0, options = case(name)
+        monkeypatch.delenv("LOOPDYN_JIT", raising=False)
+        assert not compiled.is_jit(kernels(len(t)).chain)
+        a = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, **options)
+        monkeypatch.setenv("LOOPDYN_JIT", "1")
+        assert compiled.is_jit(kernels(len(t)).chain)
+        b = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, **options)
+        assert rel(a.phi, b.phi) < 1e-12, (name, rel(a.phi, b.phi))
+        assert np.abs(a.q - b.q).max() < 1e-9, name
+
+
+def plate_on_a_planar_joint():
+    """A crank pinned to a plate on a planar joint (Pinocchio's JointModelPlanar, q = x,
+    y, cos, sin): a joint the fast path does not know."""
     model = pin.Model()
     crank = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "crank")
     model.appendBodyToJoint(crank, pin.Inertia.FromCylinder(0.5, 0.01, 0.3),
@@ -269,8 +296,13 @@ def test_an_unknown_joint_falls_back_to_the_reference() -> None:
                              pin.FrameType.OP_FRAME))
     q_guess = pin.neutral(model)
     q_guess[1] = 0.2  # the plate's pin at (0.3, 0): the tip's
-    mech = build(MechanismSpec("plate", model, [Closure("point", "tip", "pin")], ["crank"],
+    return build(MechanismSpec("plate", model, [Closure("point", "tip", "pin")], ["crank"],
                                q_guess=q_guess, source="plate"))
+
+
+def test_an_unknown_joint_falls_back_to_the_reference() -> None:
+    """The reference's results unchanged."""
+    mech = plate_on_a_planar_joint()
     assert not can_run_fast(mech)
     q0, _ = kin.assemble(mech)
     t, u, ud, udd = _smooth(0.0, 0.3, 12)

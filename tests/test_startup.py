@@ -70,3 +70,18 @@ def test_inverse_imports_only_what_it_computes_with(tmp_path: Path, quiet: bool)
         assert "numba" not in loaded, loaded
     else:
         assert "numba" in loaded
+
+
+def test_a_short_mechanism_inverse_starts_no_numba(tmp_path: Path) -> None:
+    """The mechanism engine's kernels built at install serve a short run: numba is not
+    imported (nor compiled: its first compile takes some 40 s)."""
+    from loopdyn.dynamics import aot, compiled
+
+    status, loaded = _imports(["inverse", str(REPO / "urdf" / "two-arms" / "two-arms.json"),
+                               str(REPO / "urdf" / "two-arms" / "trajectory.csv"),
+                               "-o", str(tmp_path / "e.csv")])
+    assert status == 0
+    if compiled.aot_module(aot.MECHANISM) is not None:
+        assert "numba" not in loaded, loaded
+    else:
+        assert "numba" in loaded

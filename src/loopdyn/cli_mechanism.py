@@ -43,14 +43,16 @@ def _load(args: argparse.Namespace):
     return load_mechanism(args.robot, loops=getattr(args, "loops", None), task=task)
 
 
-def _say_if_compiling(args: argparse.Namespace, mech) -> None:
-    """Say on stderr that the compiled mechanism engine is about to be compiled (its
-    first run after installing: some 40 s here), unless ``--quiet``."""
+def _say_if_compiling(args: argparse.Namespace, mech, samples: int) -> None:
+    """Say on stderr that the compiled mechanism engine is about to be compiled (a first
+    run after installing that the kernels built at install do not serve: some 40 s
+    here), unless ``--quiet``."""
     if getattr(args, "quiet", False):
         return
-    from .mechanism.fast import can_run_fast
+    from .dynamics import compiled
+    from .mechanism.fast import can_run_fast, kernels
 
-    if not can_run_fast(mech):
+    if not can_run_fast(mech) or not compiled.is_jit(kernels(samples).chain):
         return
     from .dynamics.kernels import not_cached
     from .mechanism import tree_kernels
@@ -229,7 +231,7 @@ def inverse(args: argparse.Namespace) -> int:
         check_output(report, [mech.source])
     weights = _weights(getattr(args, "weights", None), mech.actuated)
     use, s = _samples(args.trajectory, mech)
-    _say_if_compiling(args, use)
+    _say_if_compiling(args, use, len(s.t))
     res = inverse_trajectory_fast(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home,
                                   weights=weights, source=s.source)
     q = np.array([joint_values(mech, qq) for qq in res.q])

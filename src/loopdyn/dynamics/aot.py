@@ -1,26 +1,39 @@
-"""Ahead-of-time compilation of the inverse dynamics' kernels (run at install time).
+"""Ahead-of-time compilation of the compiled kernels (run at install time).
 
 A warm ``loopdyn inverse`` of a few hundred samples spends most of its time starting
 numba, not computing: importing numba (some 0.3 s here) and, at the first call of any
 cached kernel, loading numba's whole CPU target (its NumPy implementations, SciPy's
-BLAS bindings: some 0.5 s). The kernels a short inverse run calls are therefore also
-compiled ahead of time, from the same source (:mod:`loopdyn.dynamics.kernels`), into a
-small extension module that needs NumPy alone at run time.
+BLAS bindings: some 0.5 s). The mechanism engine's kernels take some 40 s to compile
+by numba's JIT at their first use, and each call of a JIT kernel with its 47 arguments
+costs some 10 µs of type dispatch, a tenth of a control loop's budget. The kernels a
+run calls are therefore also compiled ahead of time, from the same sources, into small
+extension modules that need NumPy alone at run time. Two units, each one module:
 
-``setup.py`` calls :func:`build` when loopdyn is installed (``pip install``, editable
-or not); where that cannot be done (no C compiler, a numba without ``numba.pycc``) the
-install goes on and every run uses numba's JIT, as before. The module is named
-``_aot_<hash>``, the hash that of ``kernels.py``'s bytes, so that a module built from
-another version of the kernels is never loaded (:mod:`loopdyn.dynamics.compiled` picks
-the module or the JIT).
+- :data:`INVERSE`: the Stewart inverse dynamics (:mod:`loopdyn.dynamics.kernels`:
+  the closed-form leg solutions, the batched kinematics and efforts), into
+  ``loopdyn.dynamics``;
+- :data:`MECHANISM`: the mechanism engine (:mod:`loopdyn.mechanism.tree_kernels`:
+  ``chain`` and ``efforts``), into ``loopdyn.mechanism``. Its source is read from its
+  file, not imported through its package (which needs Pinocchio: the build
+  environment has numba and NumPy only).
 
-    python -m loopdyn.dynamics.aot [DIR]   # build into DIR (default: next to this file)
+``setup.py`` calls :func:`build` for each unit when loopdyn is installed (``pip
+install``, editable or not); where that cannot be done (no C compiler, a numba without
+``numba.pycc``) the install goes on and every run uses numba's JIT, as before. A module
+is named ``_aot_<hash>``, the hash that of its source file's bytes, so that a module
+built from another version of the kernels is never loaded
+(:func:`loopdyn.dynamics.compiled.aot_module` picks the module or the JIT).
+
+    python -m loopdyn.dynamics.aot [DIR]   # build both into DIR (default: their packages)
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -67,8 +80,58 @@ def signatures() -> dict[str, object]:
     }
 
 
-def build(output_dir: Path = HERE) -> Path:
-    """Compile the exported kernels into ``output_dir/_aot_<hash>.<ext suffix>``.
+# The mechanism engine's arguments, in order (tree_kernels.chain and .efforts): "f"
+# float64 and "i" int64 arrays of that many dimensions, C-contiguous; "n" an int64 (return types likewise; None: none).
+TREE_ARGUMENTS = {
+    "chain": ("n", ("i2 f2 f2 f2 i2 i1 i1 i2 i1 i1 i2 i1 f2 i2 f2 i2 i1 f1 f1 f1 "  # tables
+                    "f1 f2 f2 f2 f1 f1 f1 f1 f2 i1 f1 f2 i1 i1 f2 f2 f2 f3 f3 f3 i2 i1 i1 "
+                    "i1 n n n")),
+    "efforts": (None, ("f3 f3 f3 i2 i1 i1 i2 i1 i1 i1 f2 f2 f2 f1 f1 i1 f1 f1 i1 f2 f2 "
+                       "i1 n n n")),
+}
+
+
+def tree_signatures() -> dict[str, object]:
+    """numba signatures of the mechanism kernels (:data:`TREE_ARGUMENTS`)."""
+    from numba import types
+    from numba.core.typing import signature
+
+    def one(code: str | None):
+        if code is None:
+            return types.none
+        if code == "n":
+            return types.int64
+        dtype = types.float64 if code[0] == "f" else types.int64
+        return types.Array(dtype, int(code[1:]), "C")
+
+    return {name: signature(one(ret), *(one(c) for c in args.split()))
+            for name, (ret, args) in TREE_ARGUMENTS.items()}
+
+
+@dataclass(frozen=True)
+class Unit:
+    """Kernels built into one module: the package it goes in, the kernels' source file,
+    the kernels exported and their signatures."""
+
+    package: str
+    source: Path
+    exported: tuple[str, ...]
+    signatures: Callable[[], dict[str, object]]
+
+
+INVERSE = Unit("loopdyn.dynamics", SOURCE, EXPORTED, signatures)
+MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
+                 tuple(TREE_ARGUMENTS), tree_signatures)
+UNITS = (INVERSE, MECHANISM)
+
+
+def unit_module_name(unit: Unit) -> str:
+    """The unit's extension module's name, in its package: ``_aot_<hash>``."""
+    return module_name(unit.source)
+
+
+def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
+    """Compile the unit's exported kernels into ``output_dir/_aot_<hash>.<ext suffix>``.
 
     Raises:
         ImportError: numba has no ``numba.pycc``.
@@ -80,13 +143,18 @@ def build(output_dir: Path = HERE) -> Path:
         warnings.simplefilter("ignore")  # numba.pycc's deprecation notice
         from numba.pycc import CC
 
-    from . import kernels
+    # the source by its path, under a name of its own (its package may need more than
+    # the build environment has)
+    spec = importlib.util.spec_from_file_location(
+        f"_loopdyn_aot_source_{unit.source.stem}", unit.source)
+    kernels = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kernels)
 
-    cc = CC(module_name())
+    cc = CC(unit_module_name(unit))
     cc.output_dir = str(output_dir)
     cc.verbose = False
-    sigs = signatures()
-    for name in EXPORTED:
+    sigs = unit.signatures()
+    for name in unit.exported:
         cc.export(name, sigs[name])(getattr(kernels, name).py_func)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -95,5 +163,5 @@ def build(output_dir: Path = HERE) -> Path:
 
 
 if __name__ == "__main__":
-    out = build(Path(sys.argv[1]) if len(sys.argv) > 1 else HERE)
-    print(out)
+    for u in UNITS:
+        print(build(Path(sys.argv[1]) if len(sys.argv) > 1 else u.source.parent, u))

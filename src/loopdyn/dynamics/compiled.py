@@ -1,6 +1,8 @@
 """The compiled kernels as the engines call them: ahead of time, or numba's JIT.
 
-The kernels have one source, :mod:`loopdyn.dynamics.kernels`. Two builds of it serve:
+The Stewart kernels have one source, :mod:`loopdyn.dynamics.kernels` (the mechanism
+engine's, :mod:`loopdyn.mechanism.tree_kernels`, are built and picked the same way, by
+:func:`loopdyn.mechanism.fast.kernels`). Two builds of each serve:
 
 - the module compiled ahead of time at install (:mod:`loopdyn.dynamics.aot`): loads in a
   millisecond with NumPy alone, but holds the GIL, so it runs on one core. Runs of up to
@@ -28,20 +30,23 @@ from . import aot
 
 AOT_SAMPLES = 20_000  # the longest run the single-core ahead-of-time build takes
 
-_AOT: list = []  # [module or None], looked up once
+_AOT: dict = {}  # unit's package -> its module or None, looked up once
 
 
-def aot_module():
-    """The ahead-of-time module built from this very source, or None (not built, built
-    from another version of ``kernels.py``, or ``LOOPDYN_JIT`` set)."""
+def aot_module(unit: aot.Unit = aot.INVERSE):
+    """The unit's module built ahead of time from this very source (by default the
+    Stewart inverse kernels'; :data:`loopdyn.dynamics.aot.MECHANISM` the mechanism
+    engine's), or None (not built, built from another version of the source, or
+    ``LOOPDYN_JIT`` set)."""
     if os.environ.get("LOOPDYN_JIT", "") not in ("", "0"):
         return None
-    if not _AOT:
+    if unit.package not in _AOT:
         try:
-            _AOT.append(importlib.import_module(f"{__package__}.{aot.module_name()}"))
+            _AOT[unit.package] = importlib.import_module(
+                f"{unit.package}.{aot.unit_module_name(unit)}")
         except (ImportError, OSError):
-            _AOT.append(None)
-    return _AOT[0]
+            _AOT[unit.package] = None
+    return _AOT[unit.package]
 
 
 def kernel(name: str, n: int | None = None) -> Callable:

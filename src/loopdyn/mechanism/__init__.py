@@ -7,6 +7,8 @@ The small API::
     asm = mechanism.load("robot.urdf")               # MJCF, URDF + robot.yaml, .json, ...
     asm = mechanism.assemble(asm.mech, q0)           # close the loops from another pose
     res = mechanism.inverse(asm, t, u, ud, udd)      # efforts along coordinate samples
+    stream = mechanism.MechanismStream(asm)          # ... or one sample at a time:
+    phi = stream.step(t_i, u_i, ud_i, udd_i)         #     control loops
     sim = mechanism.simulate(asm, t, phi)            # the motion efforts produce
     mechanism.export_mjcf(asm, "out/")               # the model for MuJoCo
 
@@ -14,7 +16,8 @@ Modules: ``model`` (the constant model and its checks), ``kinematics`` (closures
 closure solve), ``dynamics`` (inverse dynamics), ``forward`` (forward dynamics and
 simulation), ``stewart`` (version-1 descriptions as mechanisms), ``files`` (the
 mechanism file), ``loading`` (every model kind), the ``mjcf`` and ``urdf_loops``
-loaders, and ``mjcf_out`` (MJCF export).
+loaders, ``mjcf_out`` (MJCF export), ``fast`` and ``tree_kernels`` (the compiled
+engine), and ``stream`` (the compiled engine one sample at a time).
 """
 
 from __future__ import annotations
@@ -27,9 +30,10 @@ from .kinematics import Scratch
 from .kinematics import assemble as _assemble
 from .loading import Assembled, load_mechanism
 from .model import Closure, Mechanism, MechanismSpec, Task, build
+from .stream import MechanismStream
 
 __all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSimulation",
-           "MechanismSpec", "Task", "assemble", "build", "export_mjcf", "inverse", "load",
+           "MechanismSpec", "MechanismStream", "Task", "assemble", "build", "export_mjcf", "inverse", "load",
            "simulate"]
 
 

@@ -16,7 +16,10 @@ sample with the same message), in blocks of samples:
    idle modes.
 
 With two threads or more, the chain of the next block runs while 2 and 3 run for this
-one. Block size and thread count do not change the results, to the bit.
+one. Block size and thread count do not change the results, to the bit. The kernels are
+those built ahead of time at install for runs of up to ``compiled.AOT_SAMPLES`` samples
+(one thread: they hold the GIL), numba's JIT for longer ones (:func:`kernels`); the two
+builds agree to round-off.
 
 The factorization. A square [K; U] (one coordinate per degree of freedom, no idle mode:
 a Stewart, the two arms) is LU-factorized, its columns in a static minimum-degree order
@@ -70,13 +73,14 @@ import sys
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import compiled
+from ..dynamics import aot, compiled
 from ..errors import (
     LoopdynError,
 )
 from ..spatial import Array, orthonormal_from_z
 from .dynamics import (
     MechanismInverse,
+    SampleEfforts,
     inverse_trajectory,
     trajectory_sample,
 )
@@ -310,11 +314,27 @@ def _unsupported(mech: Mechanism) -> str | None:
             return f"joint '{model.names[j]}' has an unexpected motion subspace"
     if any(c.kind not in _CLOSURES for c in mech.closures):
         return "a closure kind the fast path does not know"
-    try:
-        import numba  # noqa: F401
-    except ImportError:
-        return "numba is not installed"
+    import importlib.util
+
+    if importlib.util.find_spec("numba") is None:  # (found, not imported: a short run
+        return "numba is not installed"              # may not need it)
     return None
+
+
+def kernels(n: int | None = None):
+    """The mechanism kernels (``chain``, ``efforts``) for a run of ``n`` samples: the
+    module built ahead of time at install when there is one and ``n`` ≤
+    ``compiled.AOT_SAMPLES`` (no numba import, no 40 s first compile, a cheaper call;
+    it holds the GIL: one core), numba's JIT of :mod:`loopdyn.mechanism.tree_kernels`
+    otherwise (``n=None``: the JIT), as :func:`loopdyn.dynamics.compiled.kernel` picks
+    the Stewart kernels."""
+    if n is not None and n <= compiled.AOT_SAMPLES:
+        module = compiled.aot_module(aot.MECHANISM)
+        if module is not None:
+            return module
+    from . import tree_kernels
+
+    return tree_kernels
 
 
 def can_run_fast(mech: Mechanism) -> bool:
@@ -373,18 +393,19 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     if fm is None:
         return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
                                   source=source)
-    from . import tree_kernels as tkn
-
     c = np.ascontiguousarray
     t = c(t, dtype=float).reshape(-1)
     n = len(t)
+    tkn = kernels(n)
     n_u, nv, nq, n_a = fm.n_u, fm.nv, fm.nq, fm.n_a
     u = c(np.asarray(u, dtype=float).reshape(n, n_u))
     ud = c(np.asarray(udot, dtype=float).reshape(n, n_u))
     udd = c(np.asarray(uddot, dtype=float).reshape(n, n_u))
     w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
     winv = c(1.0 / w)
-    nthreads = compiled.threads() if threads is None else max(1, int(threads))
+    if threads is None:
+        threads = compiled.threads() if compiled.is_jit(tkn.chain) else 1
+    nthreads = max(1, int(threads))
     if block is None:
         block = min(BLOCK, max(256, -(-n // 4)))
     block = max(1, int(block))
@@ -432,10 +453,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             blk.segments.append((i, k))
             if k >= stop:
                 return
-            t_prev = float(st[0]) if st[1] else None
             try:
-                res = trajectory_sample(mech, scratch[0], t, u, ud, udd, k, sq.copy(),
-                                        sv.copy(), svd.copy(), t_prev, weights, source)
+                res = hand_back(mech, scratch[0], t, u, ud, udd, k, weights, source,
+                                (sq, sv, svd, st, finfo))
             except LoopdynError as err:
                 blk.error, blk.stop = err, k
                 return
@@ -444,9 +464,6 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             blk.refs[k] = res.idle_force
             blk.nid[k - base] = 0
             blk.skip[k - base] = 1
-            sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
-            st[0], st[1] = t[k], 1.0
-            finfo[0] = 0  # no factorization at the reference's sample
             i = k + 1
 
     def finish(blk: _Block) -> None:
@@ -525,6 +542,27 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 pool.shutdown(wait=True)
     idle_arr = np.zeros((n, 0)) if idle_full is None else idle_full[:, :width].copy()
     return MechanismInverse(t.copy(), phi, Q, V, idle_arr, bool(n and n_a != n_u))
+
+
+def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: Array,
+              k: int, weights: Array | None, source: object | None,
+              state: tuple[Array, ...]) -> SampleEfforts:
+    """Sample k, which the chain handed back, by the reference from the chain's state
+    (``state``: its q, v, v̇, [t, 1 if any] and factorization info, as
+    :func:`tree_kernels.chain` carries them), and the chain's state moved on to it (no
+    factorization to reuse). An error of the reference leaves the state as it was.
+
+    Raises:
+        WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
+            as :func:`loopdyn.mechanism.dynamics.trajectory_sample`.
+    """
+    sq, sv, svd, st, finfo = state
+    res = trajectory_sample(mech, s, t, u, ud, udd, k, sq.copy(), sv.copy(), svd.copy(),
+                            float(st[0]) if st[1] else None, weights, source)
+    sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
+    st[0], st[1] = t[k], 1.0
+    finfo[0] = 0  # no factorization at the reference's sample
+    return res
 
 
 def _idle_width(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array) -> int:

@@ -26,10 +26,13 @@ the reference computes it.
 
 Compile-time rules as in :mod:`loopdyn.dynamics.kernels`: explicit loops, C-contiguous
 float64 arrays and int64 indices, no array expressions, no ``min``/``max``, helpers
-without wrappers, no literal argument that would specialise a helper twice. A first run
-compiles the two entry points (``chain`` and ``efforts``) in about 30 s on a two-core
-VM, cached next to this file from then on (numba's import and the cache's load: about
-0.7 s).
+without wrappers, no literal argument that would specialise a helper twice. The two
+entry points (``chain`` and ``efforts``) are compiled ahead of time at install
+(:mod:`loopdyn.dynamics.aot`, unit ``MECHANISM``: about 20 s of the install), and that
+build serves runs of up to ``compiled.AOT_SAMPLES`` samples and the stream
+(:func:`loopdyn.mechanism.fast.kernels`); numba's JIT serves longer runs (both cores),
+compiling them at its first use in about 40 s on a two-core VM, cached next to this
+file from then on (numba's import and the cache's load: about 0.7 s).
 
 Speed: inner loops run over row views from index 0 (an index that might be negative
 makes numba check its sign, and the loop is not vectorized); the reductions of the
