@@ -12,7 +12,9 @@ independent coordinates over 4 s (the Stewart along its sample trajectory), samp
 Per model, in µs per sample:
 
 - fast: :func:`loopdyn.mechanism.fast.inverse_trajectory_fast` on all samples (after a
-  warm-up call: the numba cache loaded or compiled);
+  warm-up call); a run of up to 20,000 samples uses the kernels built ahead of time at
+  install (one thread), a longer one numba's JIT (the cores), whose start (numba's
+  import and the cache's load) is timed apart, once;
 - reference: :func:`loopdyn.mechanism.dynamics.inverse_trajectory` on the first
   ``--subset`` samples;
 - Lagrange: per sample, the closure solve from the previous sample's prediction
@@ -26,7 +28,8 @@ Per model, in µs per sample:
 
 Then, for the Stewart, the fast path at 1k, 10k and 100k samples (``--linearity``) of
 its sample motion at 25 kHz (the same sampling: the runs differ in length only) with
-the µs per sample of each, and the peak memory of the largest run (tracemalloc's peak
+the µs per sample of each (a run short enough for the build made at install also on
+numba's JIT), and the peak memory of the largest run (tracemalloc's peak
 of the Python and NumPy allocations, and the process's peak resident set).
 
     python scripts/bench_mechanism.py [--samples 5000] [--subset 100]
@@ -52,9 +55,10 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "tests"))  # the four-bar, Delta and RSS models of the tests
 
 import loopdyn
+from loopdyn.dynamics import compiled
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_trajectory
-from loopdyn.mechanism.fast import can_run_fast, inverse_trajectory_fast
+from loopdyn.mechanism.fast import can_run_fast, inverse_trajectory_fast, kernels
 from loopdyn.mechanism.loading import Assembled, load_mechanism
 from loopdyn.mechanism.model import Task, build
 from loopdyn.mechanism.stewart import stewart_spec
@@ -155,6 +159,13 @@ def per_sample(fn, n: int, *args, **kwargs) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+def _build(n: int, threads: int | None = None) -> str:
+    """Which build of the kernels a run of n samples uses, on how many threads."""
+    if compiled.is_jit(kernels(n).chain):
+        return f"numba's JIT, {threads or compiled.threads()} threads"
+    return f"ahead of time, {threads or 1} thread{'s' * ((threads or 1) > 1)}"
+
+
 def stream_latency(mech, t, u, ud, udd, q0) -> tuple[float, float]:
     """(median, 99th percentile) of a stream's step [µs] over these samples, the first
     ten (the stream settling in) left out."""
@@ -204,35 +215,51 @@ def main(argv=None) -> int:
         latency = stream_latency(mech, t[:m], u[:m], ud[:m], udd[:m], q0)
         rows.append((name, mech.nv, mech.n_rows, fast, ref, lag, warm, latency))
         print(f"  {name}: done", file=sys.stderr)
-    print(f"\n{args.samples} samples per model (fast); reference and Lagrange on the first "
-          f"{args.subset}; µs per sample\n")
+    print(f"\n{args.samples} samples per model (fast: {_build(args.samples, args.threads)}); "
+          f"reference and Lagrange on the first {args.subset}; µs per sample\n")
     print("| model | nv | closure rows | fast | reference | Lagrange | Lagrange / fast | "
           "reference / fast | stream step, median | stream step, 99 % |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, nv, rows_k, fast, ref, lag, _, (med, p99) in rows:
         print(f"| {name} | {nv} | {rows_k} | {fast:.1f} | {ref:.0f} | {lag:.0f} | "
               f"{lag / fast:.0f}× | {ref / fast:.0f}× | {med:.0f} | {p99:.0f} |")
-    print(f"\nfirst call of the session (numba's import and the kernels' cache, or their "
-          f"compilation): {rows[0][6]:.2f} s; whole run so far {time.perf_counter() - t0:.1f} s")
+    print(f"\nfirst call of the session ({_build(3, args.threads)}): {rows[0][6]:.2f} s; whole run so "
+          f"far {time.perf_counter() - t0:.1f} s")
     sizes = [int(x) for x in args.linearity.split(",") if x.strip()]
     if sizes:
+        if any(compiled.is_jit(kernels(n).chain) for n in sizes):
+            # numba's start, once per process, apart from the per-sample figures
+            mech, t, u, ud, udd, q0 = model_case("stewart", 3, rate=RATE)
+            os.environ["LOOPDYN_JIT"] = "1"
+            start = time.perf_counter()
+            inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, threads=args.threads)
+            del os.environ["LOOPDYN_JIT"]
+            print(f"\nnumba's JIT build, first call (its import and cache load, or its "
+                  f"compilation), once per process: {time.perf_counter() - start:.2f} s")
         print(f"\nStewart (flight simulator as a mechanism), fast path, its sample motion at "
               f"{RATE / 1000:.0f} kHz (the runs differ in length only), µs per sample:\n")
-        print("| samples | µs per sample | wall [s] |")
-        print("| --- | --- | --- |")
+        print("| samples | build | µs per sample | wall [s] |")
+        print("| --- | --- | --- | --- |")
         peak = None
         for n in sizes:
             mech, t, u, ud, udd, q0 = model_case("stewart", n, rate=RATE)
-            last = n == max(sizes)
-            if last:
-                tracemalloc.start()
-            start = time.perf_counter()
-            inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, threads=args.threads)
-            wall = time.perf_counter() - start
-            if last:
-                peak = tracemalloc.get_traced_memory()[1]
-                tracemalloc.stop()
-            print(f"| {n} | {wall / n * 1e6:.1f} | {wall:.2f} |")
+            # the build a run of n samples uses, then (for a short run) numba's JIT too:
+            # each build's cost against the samples
+            for jit in ([False, True] if not compiled.is_jit(kernels(n).chain) else [False]):
+                if jit:
+                    os.environ["LOOPDYN_JIT"] = "1"
+                last = n == max(sizes) and not jit
+                if last:
+                    tracemalloc.start()
+                build = _build(n, args.threads)
+                start = time.perf_counter()
+                inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, threads=args.threads)
+                wall = time.perf_counter() - start
+                os.environ.pop("LOOPDYN_JIT", None)
+                if last:
+                    peak = tracemalloc.get_traced_memory()[1]
+                    tracemalloc.stop()
+                print(f"| {n} | {build} | {wall / n * 1e6:.1f} | {wall:.2f} |")
         rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         print(f"\npeak memory of the {max(sizes)}-sample run: {peak / 2**20:.0f} MiB traced "
               f"(Python and NumPy: the trajectory's inputs are allocated before and not "

@@ -27,7 +27,6 @@ import pinocchio as pin
 
 from ..errors import LoopdynError, TrajectoryError
 from ..spatial import Array
-from .dynamics import SampleEfforts, trajectory_sample
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
 
@@ -58,48 +57,72 @@ class MechanismStream:
         self.count = 0  # samples done
         q0 = np.array(asm.q_home if q_start is None else q_start, dtype=float)
         model = mech.model
-        if q0.shape != (model.nq,):
-            raise LoopdynError(f"q_start must have {model.nq} values, got {q0.shape}")
+        nq, nv = model.nq, model.nv
+        if q0.shape != (nq,):
+            raise LoopdynError(f"q_start must have {nq} values, got {q0.shape}")
         self._scratch = Scratch.of(mech)
         self._fm: FastModel | None = fast_model(mech)
         n_a = mech.S.shape[1]
-        self.n_u = (len(mech.act_v) if mech.task is None else len(mech.task_rows))
-        # the state: the last sample's q, v, v̇ and time (None before the first)
-        self.q, self.v, self._vd = q0, np.zeros(model.nv), np.zeros(model.nv)
-        self._t_prev: float | None = None
-        self.idle_force = np.zeros(0)
+        self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
+        # The state, the last good sample's q, v, v̇ (one buffer; as the chain carries
+        # them, in place) and time, and a copy of the one before
+        self._state = np.concatenate([q0, np.zeros(2 * nv)])
+        self._before = self._state.copy()
+        self._sq, self._sv, self._svd = (self._state[:nq], self._state[nq:nq + nv],
+                                         self._state[nq + nv:])
+        self._st = np.zeros(2)  # [t, 1 if there is a last sample]
+        self._finfo = np.zeros(4, dtype=np.int64)  # the chain's factorization: 0 none
+        self._t_last = -math.inf
+        self._idle: Array = np.zeros(0)  # the reference's idle force, or None: the kernels'
         # one-sample inputs, as the kernels take them
         self._t = np.zeros(1)
-        self._in = np.zeros((3, 1, self.n_u))  # u, u̇, ü as the kernels take them
+        self._in = np.zeros((3, 1, self.n_u))  # u, u̇, ü
         self._u, self._ud, self._udd = self._in
         fm = self._fm
         if fm is None:
             return
-        nv, nq, m = fm.nv, fm.nq, fm.n_k + fm.n_u
-        self._dmax = _idle_width(fm, mech, self._scratch, q0)
-        self._blk = _Block(1, nv, fm.n_u, self._dmax, m if m == nv else 0)
+        m = fm.n_k + fm.n_u
+        self._blk = blk = _Block(1, nv, fm.n_u, _idle_width(fm, mech, self._scratch, q0),
+                                 m if m == nv else 0)
         self._Q, self._V, self._phi = np.empty((1, nq)), np.empty((1, nv)), np.empty((1, n_a))
-        self._winv = np.ascontiguousarray(
-            1.0 / (np.ones(n_a) if weights is None else self.weights))
-        # the chain's state, as fast.inverse_trajectory_fast keeps it between samples
-        self._sq, self._sv, self._svd = q0.copy(), np.zeros(nv), np.zeros(nv)
-        self._st = np.zeros(2)
+        winv = np.ascontiguousarray(1.0 / (np.ones(n_a) if weights is None else self.weights))
         self._F = (np.empty((m, nv)), np.zeros(m, dtype=np.int64), np.zeros(m),
                    np.empty((m, m) if m == nv else (0, 0)), np.zeros(m, dtype=np.int64),
-                   np.zeros(4, dtype=np.int64))
-        self._data = model.createData()
+                   self._finfo)
+        self._data = data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
-        blk = self._blk
-        self._chain, self._efforts, self._rnea, self._model = tkn.chain, tkn.efforts, \
-            pin.rnea, model
+        self._chain, self._efforts, self._rnea, self._model = (tkn.chain, tkn.efforts,
+                                                               pin.rnea, model)
         self._chain_args = (*fm.tables, self._t, self._u, self._ud, self._udd, self._sq,
                             self._sv, self._svd, self._st, *self._F, self._Q, self._V,
                             blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, blk.nid, blk.out,
                             0, 1, 0)
+        # the efforts take τ where Pinocchio's RNEA leaves it, data.tau (a view of it:
+        # Pinocchio never reallocates it), and add armature and damping there
         self._effort_args = (blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, fm.colp, fm.segs,
-                             fm.srow, fm.last, blk.nid, blk.tau, blk.VD, self._V,
-                             fm.armature, fm.damping, fm.act_v, fm.gear, self._winv,
-                             blk.skip, self._phi, blk.idle, blk.flag, 0, 1, 0)
+                             fm.srow, fm.last, blk.nid, data.tau[None, :], blk.VD, self._V,
+                             fm.armature, fm.damping, fm.act_v, fm.gear, winv, blk.skip,
+                             self._phi, blk.idle, blk.flag, 0, 1, 0)
+        self._rnea_args = (model, data, self._Q[0], self._V[0], blk.VD[0])
+
+    @property
+    def q(self) -> Array:
+        """The tree's configuration at the last good sample (the start before any)."""
+        return self._sq.copy()
+
+    @property
+    def v(self) -> Array:
+        """The tree's velocity at the last good sample."""
+        return self._sv.copy()
+
+    @property
+    def idle_force(self) -> Array:
+        """What is left on the idle modes at the last good sample (see
+        :class:`loopdyn.mechanism.dynamics.MechanismInverse`)."""
+        if self._idle is None:
+            blk = self._blk
+            return blk.idle[0, :blk.nid[0]].copy()
+        return self._idle.copy()
 
     def step(self, t: float, u: Array, ud: Array, udd: Array) -> Array:
         """The actuator efforts of this sample (a new array, one per actuated joint).
@@ -111,72 +134,56 @@ class MechanismStream:
                 the sample cannot be followed (the stream stays at the last good one).
         """
         t = float(t)
-        if not math.isfinite(t) or (self._t_prev is not None and not t > self._t_prev):
+        if not self._t_last < t < math.inf:
             raise LoopdynError(f"sample {self.count}: time {t!r} does not come after the "
-                               f"last ({self._t_prev!r})")
-        self._t[0] = t
-        n_u = self.n_u
-        for name, x in (("u", u), ("ud", ud), ("udd", udd)):
-            if np.shape(x) != (n_u,):
-                raise LoopdynError(f"sample {self.count}: {name} must have {n_u} "
-                                   f"value{'s' * (n_u != 1)}, got shape {np.shape(x)}")
+                               f"last ({self._t_last!r})" if self.count else
+                               f"sample 0: time {t!r} is not finite")
+        n = self.n_u
         try:
+            if len(u) != n or len(ud) != n or len(udd) != n:
+                raise ValueError
             self._u[0], self._ud[0], self._udd[0] = u, ud, udd
-        except (ValueError, TypeError):
-            raise LoopdynError(f"sample {self.count}: u, ud and udd must be numbers") \
-                from None
-        if not math.isfinite(self._in.sum()):
-            raise LoopdynError(f"sample {self.count}: u, ud or udd is not finite")
+        except (TypeError, ValueError):
+            self._refuse(u, ud, udd)
+        self._t[0] = t
         if self._fm is None:
-            res = self._reference()
-            self._keep(res.q, res.v, res.vdot, t)
-            return self._done(res.phi, res.idle_force)
-        return self._compiled(t)
-
-    def _compiled(self, t: float) -> Array:
-        """One sample on the compiled kernels (the reference where they hand it back)."""
-        blk = self._blk
+            return self._by_reference(t)
+        np.copyto(self._before, self._state)
         if self._chain(*self._chain_args) < 1:  # handed back: the reference
-            self._F[5][0] = 0  # (the chain's factorization is not the last good sample's)
-            try:
-                res = hand_back(self.mech, self._scratch, self._t, self._u, self._ud,
-                                self._udd, 0, self.weights, None,
-                                (self._sq, self._sv, self._svd, self._st, self._F[5]))
-            except TrajectoryError as err:
-                raise err.at(self.count, None) from None
-            self._keep(res.q, res.v, res.vdot, t)
-            return self._done(res.phi, res.idle_force)
-        Q, V, VD = self._Q, self._V, blk.VD
-        blk.tau[0] = self._rnea(self._model, self._data, Q[0], V[0], VD[0])
+            return self._by_reference(t)
+        self._rnea(*self._rnea_args)
         self._efforts(*self._effort_args)
-        if blk.flag[0]:  # the efforts' rank is the reference's to decide
-            try:
-                res = self._reference()
-            except LoopdynError:  # back to the last good sample
-                self._sq[:], self._sv[:], self._svd[:] = self.q, self.v, self._vd
-                self._st[0], self._st[1] = (0.0, 0.0) if self._t_prev is None \
-                    else (self._t_prev, 1.0)
-                self._F[5][0] = 0
-                raise
-            self._keep(Q[0].copy(), V[0].copy(), VD[0].copy(), t)
-            return self._done(res.phi, res.idle_force)
-        self._keep(Q[0].copy(), V[0].copy(), VD[0].copy(), t)
-        return self._done(self._phi[0].copy(), blk.idle[0, :blk.nid[0]].copy())
+        if self._blk.flag[0]:  # the efforts' rank is the reference's to decide: the
+            np.copyto(self._state, self._before)  # sample again from the last good one
+            self._st[0], self._st[1] = (self._t_last, 1.0) if self.count else (0.0, 0.0)
+            return self._by_reference(t)
+        self._idle = None
+        return self._done(t, self._phi[0].copy())
 
-    def _reference(self) -> SampleEfforts:
-        """This sample by the reference, from the stream's last good sample; its errors
-        name the stream's sample count."""
+    def _refuse(self, u: object, ud: object, udd: object):
+        """Raise the error that says what is wrong with these inputs."""
+        for name, x in (("u", u), ("ud", ud), ("udd", udd)):
+            if np.shape(x) != (self.n_u,):
+                raise LoopdynError(f"sample {self.count}: {name} must have {self.n_u} "
+                                   f"value{'s' * (self.n_u != 1)}, got shape {np.shape(x)}")
+        raise LoopdynError(f"sample {self.count}: u, ud and udd must be numbers")
+
+    def _by_reference(self, t: float) -> Array:
+        """This sample by the reference from the last good one (the kernels handed it
+        back, or the model is not theirs); the stream moves on to it, or, on an error,
+        stays."""
+        if not math.isfinite(self._in.sum()):  # (why the kernels would hand it back)
+            raise LoopdynError(f"sample {self.count}: u, ud or udd is not finite")
         try:
-            return trajectory_sample(self.mech, self._scratch, self._t, self._u, self._ud,
-                                     self._udd, 0, self.q, self.v, self._vd, self._t_prev,
-                                     self.weights, None)
+            res = hand_back(self.mech, self._scratch, self._t, self._u, self._ud, self._udd,
+                            0, self.weights, None,
+                            (self._sq, self._sv, self._svd, self._st, self._finfo))
         except TrajectoryError as err:
             raise err.at(self.count, None) from None
+        self._idle = res.idle_force
+        return self._done(t, res.phi)
 
-    def _keep(self, q: Array, v: Array, vd: Array, t: float) -> None:
-        self.q, self.v, self._vd, self._t_prev = q, v, vd, t
-
-    def _done(self, phi: Array, idle: Array) -> Array:
+    def _done(self, t: float, phi: Array) -> Array:
         self.count += 1
-        self.idle_force = idle
+        self._t_last = t
         return phi
