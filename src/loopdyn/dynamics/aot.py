@@ -143,22 +143,32 @@ def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
         warnings.simplefilter("ignore")  # numba.pycc's deprecation notice
         from numba.pycc import CC
 
-    # the source by its path, under a name of its own (its package may need more than
-    # the build environment has)
-    spec = importlib.util.spec_from_file_location(
-        f"_loopdyn_aot_source_{unit.source.stem}", unit.source)
-    kernels = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(kernels)
+    import tempfile
 
-    cc = CC(unit_module_name(unit))
-    cc.output_dir = str(output_dir)
-    cc.verbose = False
-    sigs = unit.signatures()
-    for name in unit.exported:
-        cc.export(name, sigs[name])(getattr(kernels, name).py_func)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        cc.compile()
+    from numba.core import config
+
+    # The source by its path, under a name of its own (its package may need more than
+    # the build environment has). Compiling it also compiles its helpers through their
+    # dispatchers, whose on-disk cache would then hold entries for a module of that
+    # name, which no run can import: they go to a folder that is removed after.
+    with tempfile.TemporaryDirectory(prefix="loopdyn-aot-") as cache:
+        old, config.CACHE_DIR = config.CACHE_DIR, cache
+        try:
+            spec = importlib.util.spec_from_file_location(
+                f"_loopdyn_aot_source_{unit.source.stem}", unit.source)
+            kernels = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(kernels)
+            cc = CC(unit_module_name(unit))
+            cc.output_dir = str(output_dir)
+            cc.verbose = False
+            sigs = unit.signatures()
+            for name in unit.exported:
+                cc.export(name, sigs[name])(getattr(kernels, name).py_func)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                cc.compile()
+        finally:
+            config.CACHE_DIR = old
     return Path(cc.output_file)
 
 
