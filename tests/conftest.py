@@ -87,7 +87,8 @@ def mechanism_kernels_compiled_aside():
         return
     folder = Path(__file__).parent / "data" / "example-parallel-robots" / "5bar_linkage"
     proc = subprocess.Popen([sys.executable, "-c", WARM_MECHANISM_KERNELS.format(
-        folder=str(folder))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        folder=str(folder))], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        env={**os.environ, "LOOPDYN_JIT": "1"})  # (a short run: the install's build else)
     try:
         yield
     finally:
