@@ -4,7 +4,9 @@ Everything else about the package is in pyproject.toml. The two extension module
 Stewart inverse kernels, the mechanism engine's) are built by numba from loopdyn's own
 kernels (see src/loopdyn/dynamics/aot.py for why); where that cannot be done here (no
 C compiler, a numba without numba.pycc), the install goes on without them and loopdyn
-compiles the kernels just in time, as it always can.
+compiles the kernels just in time, as it always can. An install beside the sources
+(pip install -e) also fills numba's cache with the JIT build of the same kernels, which
+runs too long for the ahead-of-time build use.
 """
 
 import sys
@@ -37,6 +39,15 @@ class KernelsAheadOfTime(build_ext):
         except Exception as err:  # noqa: BLE001 (any failure: the JIT does the work)
             print(f"loopdyn: warning: kernels not compiled ahead of time ({err}); the "
                   "first run compiles them just in time", file=sys.stderr)
+        if target.resolve() == unit.source.parent.resolve():
+            # built beside the sources (pip install -e): numba's JIT build too, into
+            # its cache there, for the long runs (and the tests that compare builds)
+            try:
+                aot.warm_jit(unit)
+                print(f"loopdyn: numba's JIT build of {unit.module} cached")
+            except Exception as err:  # noqa: BLE001 (the first long run compiles it)
+                print(f"loopdyn: warning: numba's JIT build of {unit.module} not cached "
+                      f"({err}); the first long run compiles it", file=sys.stderr)
 
 
 setup(

@@ -110,18 +110,19 @@ def tree_signatures() -> dict[str, object]:
 
 @dataclass(frozen=True)
 class Unit:
-    """Kernels built into one module: the package it goes in, the kernels' source file,
-    the kernels exported and their signatures."""
+    """Kernels built into one module: the package it goes in, the kernels' source file
+    and module, the kernels exported and their signatures."""
 
     package: str
     source: Path
+    module: str
     exported: tuple[str, ...]
     signatures: Callable[[], dict[str, object]]
 
 
-INVERSE = Unit("loopdyn.dynamics", SOURCE, EXPORTED, signatures)
+INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures)
 MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
-                 tuple(TREE_ARGUMENTS), tree_signatures)
+                 "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures)
 UNITS = (INVERSE, MECHANISM)
 
 
@@ -154,10 +155,7 @@ def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
     with tempfile.TemporaryDirectory(prefix="loopdyn-aot-") as cache:
         old, config.CACHE_DIR = config.CACHE_DIR, cache
         try:
-            spec = importlib.util.spec_from_file_location(
-                f"_loopdyn_aot_source_{unit.source.stem}", unit.source)
-            kernels = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(kernels)
+            kernels = _source_module(unit, f"_loopdyn_aot_source_{unit.source.stem}")
             cc = CC(unit_module_name(unit))
             cc.output_dir = str(output_dir)
             cc.verbose = False
@@ -170,6 +168,34 @@ def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
         finally:
             config.CACHE_DIR = old
     return Path(cc.output_file)
+
+
+def _source_module(unit: Unit, name: str):
+    """The unit's kernels' source, executed from its file as a module called ``name``
+    (and registered under it), without importing its package."""
+    spec = importlib.util.spec_from_file_location(name, unit.source)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def warm_jit(unit: Unit) -> None:
+    """Compile numba's JIT build of the unit's exported kernels for their signatures,
+    into numba's on-disk cache beside the source (as their first run would): called at
+    an install that builds next to the sources (``pip install -e``), so that neither
+    the first long run nor the tests compile them later. The source runs under its own
+    module name, which the cache records (a run imports it by that name)."""
+    import warnings
+
+    module = sys.modules.get(unit.module)
+    if module is None:
+        module = _source_module(unit, unit.module)
+    sigs = unit.signatures()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name in unit.exported:
+            getattr(module, name).compile(tuple(sigs[name].args))
 
 
 if __name__ == "__main__":
