@@ -39,9 +39,10 @@ class KernelsAheadOfTime(build_ext):
         except Exception as err:  # noqa: BLE001 (any failure: the JIT does the work)
             print(f"loopdyn: warning: kernels not compiled ahead of time ({err}); the "
                   "first run compiles them just in time", file=sys.stderr)
-        if target.resolve() == unit.source.parent.resolve():
-            # built beside the sources (pip install -e): numba's JIT build too, into
-            # its cache there, for the long runs (and the tests that compare builds)
+        if getattr(self, "editable_mode", False) or self.inplace:
+            # an install that runs the sources where they are (pip install -e): numba's
+            # JIT build too, into its cache beside them, for the long runs (and the
+            # tests that compare the builds)
             try:
                 aot.warm_jit(unit)
                 print(f"loopdyn: numba's JIT build of {unit.module} cached")
