@@ -231,6 +231,24 @@ def test_the_ahead_of_time_build_exists_where_it_can_be_made() -> None:
         assert all(hasattr(module, name) for name in unit.exported)
 
 
+def test_the_jit_kernels_an_install_caches_are_those_the_runs_compile(monkeypatch) -> None:
+    """An editable install caches numba's JIT build of the Stewart kernels for the
+    argument types in aot (the simulator's included): they must be the only ones an
+    inverse and a simulate on each architecture compile, else the install's cache
+    misses and the first run compiles after all."""
+    from loopdyn.dynamics import aot
+    from loopdyn.io.csvfiles import Efforts
+
+    monkeypatch.setenv("LOOPDYN_JIT", "1")
+    for name in ("flight-simulator", "seed-sru", "servo-rus"):
+        robot = loopdyn.load(name)
+        res = loopdyn.inverse_trajectory(robot, sample_trajectory(name, robot.home,
+                                                                  duration=0.1))
+        loopdyn.simulate(robot, Efforts(res.t, res.efforts))
+    for name, args in aot.INVERSE.jit_arguments().items():
+        assert [tuple(s) for s in getattr(kernels, name).signatures] == [args], name
+
+
 def test_the_mechanism_build_takes_the_arguments_the_engine_passes(monkeypatch) -> None:
     """The signatures the mechanism kernels are built with ahead of time
     (aot.TREE_ARGUMENTS) are the numba types of what the batched engine and the stream

@@ -91,21 +91,44 @@ TREE_ARGUMENTS = {
 }
 
 
+# The simulator's kernels, which always run on numba's JIT: an editable install caches
+# their JIT build too (warm_jit), by the same codes ("b" boolean; a bare "f" a float64).
+SIMULATE_ARGUMENTS = {
+    "batch_closure": "f4 f3 f3 b2 f3 f2 f3 f4 f3",
+    "batch_forward": "f4 f3 f4 f3 f2 f f2 f2",
+    "state_bounds": "f3 f3 f2 i1 f1 f1 f1 f2",
+    "state_derivative": "f3 f2 f1 f3 f2 f2 f f1 f1 f1 f1 f1",
+    "state_follow_y": "f4 f3 f3 b2 f3 f2 i1 f1 f1 f3 f2 f2 f2 f1 f3 f n f f2 f1 f2 f3 f3 f2 "
+                      "f2 f2",
+}
+
+
+def numba_type(code: str | None):
+    """The numba type of an argument code: "f2" a C-contiguous float64 array of two
+    dimensions ("i" int64, "b" boolean), "f" a float64, "n" an int64, None none."""
+    from numba import types
+
+    if code is None:
+        return types.none
+    scalar = {"f": types.float64, "n": types.int64, "b": types.boolean}
+    if code in scalar:
+        return scalar[code]
+    dtype = {"f": types.float64, "i": types.int64, "b": types.boolean}[code[0]]
+    return types.Array(dtype, int(code[1:]), "C")
+
+
 def tree_signatures() -> dict[str, object]:
     """numba signatures of the mechanism kernels (:data:`TREE_ARGUMENTS`)."""
-    from numba import types
     from numba.core.typing import signature
 
-    def one(code: str | None):
-        if code is None:
-            return types.none
-        if code == "n":
-            return types.int64
-        dtype = types.float64 if code[0] == "f" else types.int64
-        return types.Array(dtype, int(code[1:]), "C")
-
-    return {name: signature(one(ret), *(one(c) for c in args.split()))
+    return {name: signature(numba_type(ret), *(numba_type(c) for c in args.split()))
             for name, (ret, args) in TREE_ARGUMENTS.items()}
+
+
+def simulate_arguments() -> dict[str, tuple]:
+    """numba argument types of the simulator's kernels (:data:`SIMULATE_ARGUMENTS`)."""
+    return {name: tuple(numba_type(c) for c in args.split())
+            for name, args in SIMULATE_ARGUMENTS.items()}
 
 
 @dataclass(frozen=True)
@@ -118,9 +141,16 @@ class Unit:
     module: str
     exported: tuple[str, ...]
     signatures: Callable[[], dict[str, object]]
+    jit_only: Callable[[], dict[str, tuple]] = dict  # more kernels warm_jit caches
+
+    def jit_arguments(self) -> dict[str, tuple]:
+        """The argument types of every kernel :func:`warm_jit` compiles."""
+        exported = {name: tuple(sig.args) for name, sig in self.signatures().items()}
+        return {**exported, **self.jit_only()}
 
 
-INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures)
+INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures,
+               simulate_arguments)
 MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
                  "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures)
 UNITS = (INVERSE, MECHANISM)
@@ -181,7 +211,8 @@ def _source_module(unit: Unit, name: str):
 
 
 def warm_jit(unit: Unit) -> None:
-    """Compile numba's JIT build of the unit's exported kernels for their signatures,
+    """Compile numba's JIT build of the unit's exported kernels for their signatures
+    (and of the kernels only the JIT serves, the simulator's),
     into numba's on-disk cache beside the source (as their first run would): called at
     an install that builds next to the sources (``pip install -e``), so that neither
     the first long run nor the tests compile them later. The source runs under its own
@@ -191,11 +222,10 @@ def warm_jit(unit: Unit) -> None:
     module = sys.modules.get(unit.module)
     if module is None:
         module = _source_module(unit, unit.module)
-    sigs = unit.signatures()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name in unit.exported:
-            getattr(module, name).compile(tuple(sigs[name].args))
+        for name, args in unit.jit_arguments().items():
+            getattr(module, name).compile(args)
 
 
 if __name__ == "__main__":
