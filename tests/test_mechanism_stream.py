@@ -124,6 +124,9 @@ def test_bad_input_is_refused_with_one_line_and_changes_nothing() -> None:
                                   again.step(0.01, [0.501], [0.1], [0.0]))
     with pytest.raises(LoopdynError, match="q_start must have"):
         MechanismStream(Assembled(mech, q0, np.zeros(0)), q_start=q0[:2])
+    for weights in ([1.0, 2.0], [0.0], [np.nan]):
+        with pytest.raises(LoopdynError, match="weights must be 1 positive numbers"):
+            MechanismStream(Assembled(mech, q0, np.zeros(0)), weights=weights)
 
 
 def test_a_model_the_compiled_engine_does_not_take_streams_on_the_reference() -> None:

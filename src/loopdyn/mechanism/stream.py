@@ -7,7 +7,8 @@ starts the closure solve from the previous sample's prediction and reuses its
 factorization, exactly as the batched engine does between consecutive samples, so a
 stream fed a trajectory gives the batched efforts (to rounding; on the tests' models to
 the bit). Everything the kernels need (tables, work arrays, the factorization, the
-Pinocchio data) is made once, in the constructor; a step allocates only its result.
+Pinocchio data) is made once, in the constructor; on the Python side a step allocates
+only its result.
 
 A sample the kernels hand back (a borderline rank, a slow closure solve, …) is computed
 by the reference (:func:`loopdyn.mechanism.dynamics.trajectory_sample`), as in the
@@ -53,7 +54,13 @@ class MechanismStream:
                  weights: Array | None = None) -> None:
         mech = asm.mech
         self.mech = mech
-        self.weights = None if weights is None else np.asarray(weights, dtype=float)
+        n_a = mech.S.shape[1]
+        self.weights = None if weights is None else np.array(weights, dtype=float)
+        if self.weights is not None and not (self.weights.shape == (n_a,)
+                                             and np.all(self.weights > 0)
+                                             and np.all(np.isfinite(self.weights))):
+            raise LoopdynError(f"weights must be {n_a} positive numbers, one per actuated "
+                               f"joint ({', '.join(mech.actuated)})")
         self.count = 0  # samples done
         q0 = np.array(asm.q_home if q_start is None else q_start, dtype=float)
         model = mech.model
@@ -62,7 +69,6 @@ class MechanismStream:
             raise LoopdynError(f"q_start must have {nq} values, got {q0.shape}")
         self._scratch = Scratch.of(mech)
         self._fm: FastModel | None = fast_model(mech)
-        n_a = mech.S.shape[1]
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
         # The state, the last good sample's q, v, v̇ (one buffer; as the chain carries
         # them, in place) and time, and a copy of the one before
