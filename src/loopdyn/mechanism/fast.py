@@ -316,8 +316,9 @@ def _unsupported(mech: Mechanism) -> str | None:
         return "a closure kind the fast path does not know"
     import importlib.util
 
-    if importlib.util.find_spec("numba") is None:  # (found, not imported: a short run
-        return "numba is not installed"              # may not need it)
+    # (looked for, not imported: a run the install's build serves does not need it)
+    if importlib.util.find_spec("numba") is None:
+        return "numba is not installed"
     return None
 
 
