@@ -261,8 +261,10 @@ def test_results_do_not_depend_on_threads_or_blocks(name: str, monkeypatch) -> N
 
 def test_ahead_of_time_and_jit_builds_agree(monkeypatch) -> None:
     """One source (tree_kernels.py), two builds: the module compiled at install (short
-    runs, the stream) and numba's JIT (long runs) give the same efforts and states to
-    round-off on every case."""
+    runs, the stream) and numba's JIT (long runs) give the same efforts to round-off on
+    every case (1e-12 of the largest; 6e-15 measured), and the same states to the closure
+    tolerance (the idle modes' positions, which no closure fixes, carry their rounding
+    from sample to sample: 2e-11 on the Delta)."""
     from loopdyn.dynamics import aot, compiled
     from loopdyn.mechanism.fast import kernels
 
