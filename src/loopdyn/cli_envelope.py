@@ -13,7 +13,7 @@ import argparse
 import contextlib
 from pathlib import Path
 
-from .cli_util import Progress, say, whole
+from .cli_util import Progress, check_output_folder, say, whole
 from .defaults import SHIPPED
 from .errors import InputError
 
@@ -52,11 +52,7 @@ def _cmd_envelope(args: argparse.Namespace) -> int:
     from .envelope.report import FILES
 
     out = Path(args.output)
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputError(out, None, f"output folder {parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise InputError(out, None, "exists and is not a folder")
+    check_output_folder(out)
     if args.dask is not None and args.jobs is not None:
         raise InputError(None, "--jobs", "does not apply with --dask (the cluster's workers "
                          "run the tasks)")

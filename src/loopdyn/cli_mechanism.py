@@ -211,8 +211,8 @@ def inverse(args: argparse.Namespace) -> int:
 
     from .cli_util import plot_target
     from .fileutil import write_atomic, write_together
-    from .io.csvfiles import _write_table, write_joint_efforts
-    from .limits import mechanism_friction, mechanism_sizing, violations
+    from .io.csvfiles import write_joint_efforts
+    from .limits import mechanism_friction, mechanism_ratings, mechanism_sizing, violations
     from .mechanism.fast import inverse_trajectory_fast
     from .mechanism.kinematics import joint_values
 
@@ -243,21 +243,14 @@ def inverse(args: argparse.Namespace) -> int:
     # the joints' ratings (URDF <limit effort velocity>, MJCF forcerange x gear) against
     # the joint efforts (gear x actuator effort, friction included) and rates
     report_limits(args, violations(list(mech.actuated), [u == "N" for u in units], res.t,
-                                   total * mech.gear, qd,
-                                   np.asarray(mech.model.effortLimit)[mech.act_v],
-                                   np.asarray(mech.model.velocityLimit)[mech.act_v]),
+                                   total * mech.gear, qd, *mechanism_ratings(mech)),
                   s.source)
     sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
                               prismatic=[u == "N" for u in units],
                               trajectory=str(s.source))  # for the closing line too
     with write_together():  # the efforts, the report and the figure, or none of them
-        if friction is None:
-            write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd)
-        else:
-            names = mech.actuated
-            _write_table(out, ["t", *names, *(f"{n}.q" for n in names),
-                               *(f"{n}.qd" for n in names), *(f"{n}.friction" for n in names)],
-                         [res.t[:, None], res.phi, q, qd, friction])
+        write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd,
+                            friction=friction)
         if report is not None:
             write_atomic(report, sizing.to_json())
         if plot is not None:

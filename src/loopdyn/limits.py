@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model.robot import ParallelRobot
+from .sizing import rating_or_none
 from .spatial import Array
 
 
@@ -61,7 +62,7 @@ def violations(names: list[str], prismatic: list[bool], t: Array, efforts: Array
         for quantity, values, limit, unit in (
                 ("effort", efforts[:, i], effort_limits[i], units[0]),
                 ("rate", rates[:, i], velocity_limits[i], units[1])):
-            if not (0 < limit < 1e30):  # no rating given
+            if rating_or_none(limit) is None:  # no rating given
                 continue
             over = np.abs(values) > limit
             if over.any():

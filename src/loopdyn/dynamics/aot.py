@@ -39,73 +39,49 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "kernels.py"
 
-# The kernels built ahead of time: what every inverse run calls. Anything else (the
-# simulator's kernels, the exact condition numbers of rare near-singular samples) stays
-# with the JIT.
-EXPORTED = ("closed_form_ups", "closed_form_rus", "closed_form_sru", "batch_kinematics",
-            "batch_efforts")
 
-
-def source_hash(source: Path = SOURCE) -> str:
-    """The first 16 hex digits of the SHA-256 of the kernels' source file."""
+def source_hash(source: Path) -> str:
+    """The first 16 hex digits of the SHA-256 of a kernels' source file."""
     return hashlib.sha256(source.read_bytes()).hexdigest()[:16]
 
 
-def module_name(source: Path = SOURCE) -> str:
-    """The extension module's name for this source: ``_aot_<hash>``."""
-    return f"_aot_{source_hash(source)}"
-
-
-def signatures() -> dict[str, object]:
-    """numba signatures of the exported kernels, as the Python callers call them: every
-    array C-contiguous, float64 unless said (see the kernels' module docstring)."""
-    from numba import types
-    from numba.core.typing import signature
-
-    def a(ndim: int, dtype=types.float64) -> types.Array:
-        return types.Array(dtype, ndim, "C")
-
-    f8, i8 = types.float64, types.int64
-    closed = signature(types.none, a(1), a(2), f8, a(1), a(2), a(1), a(2), a(1), a(3), a(2),
-                       a(2), a(1, types.boolean), i8, i8)
-    return {
-        "closed_form_ups": closed,
-        "closed_form_rus": closed,
-        "closed_form_sru": closed,
-        "batch_kinematics": signature(
-            i8, a(4), a(3), a(3), a(2, types.boolean), a(3), a(2), a(1, i8), a(3), a(2),
-            a(2), a(2), a(4), a(3), a(3), a(3), a(1), a(1), a(1), a(2), a(1), a(2), i8, i8),
-        "batch_efforts": signature(types.none, a(4), a(3), a(2), a(3), a(2), f8, a(1), a(2),
-                                   a(2), a(2), a(2)),
-    }
-
-
-# The mechanism engine's arguments, in order (tree_kernels.chain and .efforts): "f"
-# float64 and "i" int64 arrays of that many dimensions, C-contiguous; "n" an int64 (return types likewise; None: none).
-TREE_ARGUMENTS = {
+# The kernels' arguments, in order, as the Python callers pass them: "f2" a C-contiguous
+# float64 array of two dimensions ("i" int64, "b" boolean), "f" a float64, "n" an int64;
+# each with its return type (None: none).
+_CLOSED_FORM = (None, "f1 f2 f f1 f2 f1 f2 f1 f3 f2 f2 b1 n n")
+INVERSE_ARGUMENTS = {  # (the Stewart inverse kernels)
+    "closed_form_ups": _CLOSED_FORM,
+    "closed_form_rus": _CLOSED_FORM,
+    "closed_form_sru": _CLOSED_FORM,
+    "batch_kinematics": ("n", ("f4 f3 f3 b2 f3 f2 i1 f3 f2 f2 f2 f4 f3 f3 f3 f1 f1 f1 f2 f1 "
+                               "f2 n n")),
+    "batch_efforts": (None, "f4 f3 f2 f3 f2 f f1 f2 f2 f2 f2"),
+}
+TREE_ARGUMENTS = {  # (the mechanism engine's, tree_kernels.chain and .efforts)
     "chain": ("n", ("i2 f2 f2 f2 i2 i1 i1 i2 i1 i1 i2 i1 f2 i2 f2 i2 i1 f1 f1 f1 "  # tables
                     "f1 f2 f2 f2 f1 f1 f1 f1 f2 i1 f1 f2 i1 i1 f2 f2 f2 f3 f3 f3 i2 i1 i1 "
                     "i1 n n n")),
     "efforts": (None, ("f3 f3 f3 i2 i1 i1 i2 i1 i1 i1 f2 f2 f2 f1 f1 i1 f1 f1 i1 f2 f2 "
                        "i1 n n n")),
 }
-
-
+# The kernels built ahead of time for the Stewart engines: what every inverse run calls.
+# Anything else (the simulator's kernels, the exact condition numbers of rare
+# near-singular samples) stays with the JIT.
+EXPORTED = tuple(INVERSE_ARGUMENTS)
 # The simulator's kernels, which always run on numba's JIT: an editable install caches
-# their JIT build too (warm_jit), by the same codes ("b" boolean; a bare "f" a float64).
+# their JIT build too (warm_jit).
 SIMULATE_ARGUMENTS = {
-    "batch_closure": "f4 f3 f3 b2 f3 f2 f3 f4 f3",
-    "batch_forward": "f4 f3 f4 f3 f2 f f2 f2",
-    "state_bounds": "f3 f3 f2 i1 f1 f1 f1 f2",
-    "state_derivative": "f3 f2 f1 f3 f2 f2 f f1 f1 f1 f1 f1",
-    "state_follow_y": "f4 f3 f3 b2 f3 f2 i1 f1 f1 f3 f2 f2 f2 f1 f3 f n f f2 f1 f2 f3 f3 f2 "
-                      "f2 f2",
+    "batch_closure": (None, "f4 f3 f3 b2 f3 f2 f3 f4 f3"),
+    "batch_forward": (None, "f4 f3 f4 f3 f2 f f2 f2"),
+    "state_bounds": (None, "f3 f3 f2 i1 f1 f1 f1 f2"),
+    "state_derivative": (None, "f3 f2 f1 f3 f2 f2 f f1 f1 f1 f1 f1"),
+    "state_follow_y": (None, ("f4 f3 f3 b2 f3 f2 i1 f1 f1 f3 f2 f2 f2 f1 f3 f n f f2 f1 f2 "
+                              "f3 f3 f2 f2 f2")),
 }
 
 
 def numba_type(code: str | None):
-    """The numba type of an argument code: "f2" a C-contiguous float64 array of two
-    dimensions ("i" int64, "b" boolean), "f" a float64, "n" an int64, None none."""
+    """The numba type of an argument code (see :data:`INVERSE_ARGUMENTS`)."""
     from numba import types
 
     if code is None:
@@ -117,18 +93,27 @@ def numba_type(code: str | None):
     return types.Array(dtype, int(code[1:]), "C")
 
 
-def tree_signatures() -> dict[str, object]:
-    """numba signatures of the mechanism kernels (:data:`TREE_ARGUMENTS`)."""
+def _signatures(table: dict[str, tuple]) -> dict[str, object]:
+    """numba signatures of the kernels of an argument table."""
     from numba.core.typing import signature
 
     return {name: signature(numba_type(ret), *(numba_type(c) for c in args.split()))
-            for name, (ret, args) in TREE_ARGUMENTS.items()}
+            for name, (ret, args) in table.items()}
 
 
-def simulate_arguments() -> dict[str, tuple]:
-    """numba argument types of the simulator's kernels (:data:`SIMULATE_ARGUMENTS`)."""
-    return {name: tuple(numba_type(c) for c in args.split())
-            for name, args in SIMULATE_ARGUMENTS.items()}
+def signatures() -> dict[str, object]:
+    """numba signatures of the Stewart inverse kernels (:data:`INVERSE_ARGUMENTS`)."""
+    return _signatures(INVERSE_ARGUMENTS)
+
+
+def tree_signatures() -> dict[str, object]:
+    """numba signatures of the mechanism kernels (:data:`TREE_ARGUMENTS`)."""
+    return _signatures(TREE_ARGUMENTS)
+
+
+def simulate_signatures() -> dict[str, object]:
+    """numba signatures of the simulator's kernels (:data:`SIMULATE_ARGUMENTS`)."""
+    return _signatures(SIMULATE_ARGUMENTS)
 
 
 @dataclass(frozen=True)
@@ -141,16 +126,16 @@ class Unit:
     module: str
     exported: tuple[str, ...]
     signatures: Callable[[], dict[str, object]]
-    jit_only: Callable[[], dict[str, tuple]] = dict  # more kernels warm_jit caches
+    jit_only: Callable[[], dict[str, object]] = dict  # more kernels warm_jit caches
 
     def jit_arguments(self) -> dict[str, tuple]:
         """The argument types of every kernel :func:`warm_jit` compiles."""
-        exported = {name: tuple(sig.args) for name, sig in self.signatures().items()}
-        return {**exported, **self.jit_only()}
+        sigs = {**self.signatures(), **self.jit_only()}
+        return {name: tuple(sig.args) for name, sig in sigs.items()}
 
 
 INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures,
-               simulate_arguments)
+               simulate_signatures)
 MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
                  "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures)
 UNITS = (INVERSE, MECHANISM)
@@ -158,7 +143,7 @@ UNITS = (INVERSE, MECHANISM)
 
 def unit_module_name(unit: Unit) -> str:
     """The unit's extension module's name, in its package: ``_aot_<hash>``."""
-    return module_name(unit.source)
+    return f"_aot_{source_hash(unit.source)}"
 
 
 def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
@@ -212,9 +197,9 @@ def _source_module(unit: Unit, name: str):
 
 def warm_jit(unit: Unit) -> None:
     """Compile numba's JIT build of the unit's exported kernels for their signatures
-    (and of the kernels only the JIT serves, the simulator's),
-    into numba's on-disk cache beside the source (as their first run would): called at
-    an install that builds next to the sources (``pip install -e``), so that neither
+    (and of the kernels only the JIT serves, the simulator's) into numba's on-disk cache
+    beside the source (as their first run would): called at an install that runs the
+    sources where they are (``pip install -e``), so that neither
     the first long run nor the tests compile them later. The source runs under its own
     module name, which the cache records (a run imports it by that name)."""
     import warnings

@@ -49,13 +49,19 @@ def aot_module(unit: aot.Unit = aot.INVERSE):
     return _AOT[unit.package]
 
 
+def serving(n: int | None, unit: aot.Unit = aot.INVERSE):
+    """The unit's module built ahead of time if it serves a run of ``n`` samples (there
+    is one and ``n`` ≤ ``AOT_SAMPLES``), else None: numba's JIT serves it (``n=None``:
+    the JIT)."""
+    return aot_module(unit) if n is not None and n <= AOT_SAMPLES else None
+
+
 def kernel(name: str, n: int | None = None) -> Callable:
-    """The kernel ``name`` for a run of ``n`` samples: the ahead-of-time build when there
-    is one and ``n`` ≤ ``AOT_SAMPLES``, numba's JIT otherwise (``n=None``: the JIT)."""
-    if n is not None and n <= AOT_SAMPLES:
-        module = aot_module()
-        if module is not None and hasattr(module, name):
-            return getattr(module, name)
+    """The kernel ``name`` for a run of ``n`` samples: the ahead-of-time build when it
+    serves the run (:func:`serving`), numba's JIT otherwise."""
+    module = serving(n)
+    if module is not None and hasattr(module, name):
+        return getattr(module, name)
     from . import kernels
 
     return getattr(kernels, name)
@@ -109,11 +115,15 @@ def threads() -> int:
     return int(env) if env.isdigit() and int(env) > 0 else (os.cpu_count() or 1)
 
 
-def in_threads(task, n: int, *, parallel: bool = True) -> list:
-    """``task(start, stop)`` over [0, n) in contiguous blocks, one per thread (as many
-    threads as :func:`threads`; one for short runs, or when not ``parallel``: a kernel
-    that holds the GIL gains nothing from threads). Returns the results in block order."""
-    k = max(1, min(threads(), n // 64)) if parallel else 1
+def in_threads(task, n: int, *, parallel: bool = True, count: int | None = None) -> list:
+    """``task(start, stop)`` over [0, n) in contiguous blocks, one per thread (``count``
+    threads if given, else as many as :func:`threads`, one for short runs; one when not
+    ``parallel``: a kernel that holds the GIL gains nothing from threads). Returns the
+    results in block order."""
+    if count is not None:
+        k = max(1, min(int(count), n))
+    else:
+        k = max(1, min(threads(), n // 64)) if parallel else 1
     if k == 1:
         return [task(0, n)]
     if not _POOL or _POOL[0]._max_workers < k:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..sizing import NO_RATING
 from . import sweep
 from .spec import EnvelopeSpec
 
@@ -72,10 +73,8 @@ class EnvelopeResult:
     mass: float  # platform mass with the payload [kg]
     seconds: float  # wall time of the sweep
     task_seconds: Array  # each task's own time
-    task_poses: Array
     workers: str  # how the tasks ran: "1 process", "2 processes", "dask tcp://..."
     pids: int = 0  # distinct worker processes seen
-    extra: dict = field(default_factory=dict)
     _violations: list | None = field(default=None, repr=False)
 
     @property
@@ -150,8 +149,8 @@ def ratings(robot, spec: EnvelopeSpec) -> tuple[Array, Array]:
     URDFs' ``<limit effort velocity>`` (NaN where there is none)."""
     eff = np.array([leg.effort_limit[leg.k] for leg in robot.legs], dtype=float)
     vel = np.array([leg.velocity_limit[leg.k] for leg in robot.legs], dtype=float)
-    eff = np.where((eff > 0) & (eff < 1e30), eff, np.nan)
-    vel = np.where((vel > 0) & (vel < 1e30), vel, np.nan)
+    eff = np.where((eff > 0) & (eff < NO_RATING), eff, np.nan)
+    vel = np.where((vel > 0) & (vel < NO_RATING), vel, np.nan)
     if spec.effort_limit is not None:
         eff = spec.effort_limit.astype(float)
     if spec.velocity_limit is not None:
@@ -220,5 +219,4 @@ def run_envelope(robot: str, spec: EnvelopeSpec, *, jobs: int = 1, dask: str | N
     return EnvelopeResult(
         model.name, spec, offsets, np.concatenate([model.home.p, model.home.rpy]), status,
         messages, fields, actuators, eff_limit, vel_limit, model.mass, seconds,
-        np.array([r["seconds"] for r in results]), np.array([r["n"] for r in results]),
-        workers, len({r["pid"] for r in results}))
+        np.array([r["seconds"] for r in results]), workers, len({r["pid"] for r in results}))

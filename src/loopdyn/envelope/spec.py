@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import InputError, did_you_mean
 from ..fileutil import read_input_text, read_toml
 
@@ -87,7 +87,7 @@ class EnvelopeSpec:
     payload: Payload | None = None
     effort_limit: np.ndarray | None = None
     velocity_limit: np.ndarray | None = None
-    max_condition: float = 1e4
+    max_condition: float = DEFAULT_MAX_CONDITION
     title: str = ""
     source: str = ""
     text: str = field(default="", repr=False)
@@ -285,9 +285,9 @@ def read_spec(path: str | Path) -> EnvelopeSpec:
     """
     text_path = str(path)
     if text_path in SHIPPED_SPECS and not Path(text_path).exists():
-        text = resources.files("loopdyn").joinpath("robots", f"{text_path}.toml").read_text(
-            "utf-8")
-        return parse_spec(text, f"{text_path}.toml")
+        from ..description.shipped import shipped_text  # (the same folder of .toml files)
+
+        return parse_spec(shipped_text(text_path), f"{text_path}.toml")
     if Path(text_path).suffix.lower() != ".toml":
         raise InputError(text_path, None, "an envelope is a .toml file (or a shipped "
                          "example: " + ", ".join(SHIPPED_SPECS) + ")"

@@ -264,9 +264,10 @@ def _conditioning(robot, rpy: Array, R_rate: Array) -> tuple[Array, Array]:
     r = rotation_from_rpy(rpy) @ robot.com
     Rv, Rw = R_rate[:, :, :3], R_rate[:, :, 3:]
     T_inv = np.concatenate([Rw + Rv @ np.array([skew(x) for x in r]), Rv], axis=2)
-    sign = np.sign(np.linalg.det(T_inv))
+    det = np.linalg.det(T_inv)
+    sign = np.sign(det)
     cond = np.full(len(rpy), np.inf)
-    ok = np.abs(np.linalg.det(T_inv)) > 0
+    ok = np.abs(det) > 0
     if ok.any():
         cond[ok] = scaled_condition_T(robot, np.linalg.inv(T_inv[ok]))
     return cond, sign
@@ -319,10 +320,9 @@ def _run_task(task: Task, start: float) -> dict[str, object]:
         parts = {k: v[keep] for k, v in parts.items()}
         ok = ok[keep]
     req = bounds.requirements(parts, task.velocity, task.acceleration, vel_step)
-    scale = np.where(task.acceleration > 0, task.acceleration, 1.0)
     limit = task.effort_limit[None, :]
-    rest = bounds.capability(parts["A"], parts["g"], parts["g"], limit, scale)
-    moving = bounds.capability(parts["A"], req["b_max"], req["b_min"], limit, scale)
+    rest = bounds.capability(parts["A"], parts["g"], parts["g"], limit, acc_step)
+    moving = bounds.capability(parts["A"], req["b_max"], req["b_min"], limit, acc_step)
     fields = {"g": parts["g"], "A": parts["A"], **req}
     fields |= {f"rest_{k}": v for k, v in rest.items()}
     fields |= {f"cap_{k}": v for k, v in moving.items()}

@@ -518,12 +518,16 @@ def read_task_trajectory(path: str | Path, rows: list[int]) -> CoordinateSamples
 
 
 def write_joint_efforts(path: str | Path, t: Array, joints: tuple[str, ...], phi: Array,
-                        q: Array | None = None, qd: Array | None = None) -> None:
+                        q: Array | None = None, qd: Array | None = None, *,
+                        friction: Array | None = None) -> None:
     """``t``, one column per actuated joint (N or N·m), then ``<name>.q`` and
-    ``<name>.qd`` when given."""
+    ``<name>.qd`` when given, then ``<name>.friction`` when given."""
     header = ["t", *joints]
     cols = [np.asarray(t, dtype=float)[:, None], phi]
     if q is not None and qd is not None:
         header += [f"{n}.q" for n in joints] + [f"{n}.qd" for n in joints]
         cols += [q, qd]
+    if friction is not None:
+        header += [f"{n}.friction" for n in joints]
+        cols.append(friction)
     _write_table(path, header, cols)

@@ -106,7 +106,6 @@ class FastModel:
     def __init__(self, mech: Mechanism) -> None:
         model = mech.model
         nj = model.njoints
-        self.mech = mech
         self.nq, self.nv = model.nq, model.nv
         q0 = pin.neutral(model)
         ji = np.zeros((nj, 5), dtype=np.int64)
@@ -300,13 +299,14 @@ def _symbolic_lu(pattern: np.ndarray, order: np.ndarray
 def _unsupported(mech: Mechanism) -> str | None:
     """Why the fast path cannot take ``mech`` (None: it can)."""
     model = mech.model
+    q0 = pin.neutral(model)
     for j in range(1, model.njoints):
         name = model.joints[j].shortname()
         if name not in _KINDS:
             return f"joint '{model.names[j]}' is a {name}"
         joint = model.joints[j]
         jd = joint.createData()
-        joint.calc(jd, pin.neutral(model))
+        joint.calc(jd, q0)
         Sj = np.asarray(jd.S).reshape(6, joint.nv)
         expected = {4: np.vstack([np.zeros((3, 3)), np.eye(3)]), 5: np.eye(6),
                     6: np.vstack([np.eye(3), np.zeros((3, 3))])}.get(_KINDS[name])
@@ -329,13 +329,10 @@ def kernels(n: int | None = None):
     it holds the GIL: one core), numba's JIT of :mod:`loopdyn.mechanism.tree_kernels`
     otherwise (``n=None``: the JIT), as :func:`loopdyn.dynamics.compiled.kernel` picks
     the Stewart kernels."""
-    if n is not None and n <= compiled.AOT_SAMPLES:
-        module = compiled.aot_module(aot.MECHANISM)
-        if module is not None:
-            return module
-    from . import tree_kernels
-
-    return tree_kernels
+    module = compiled.serving(n, aot.MECHANISM)
+    if module is None:
+        from . import tree_kernels as module
+    return module
 
 
 def can_run_fast(mech: Mechanism) -> bool:
@@ -486,7 +483,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             blk.flag, a + x, a + y, base)
 
             if workers > 1 and b - a >= 128:
-                _threads(task, b - a, workers)
+                compiled.in_threads(task, b - a, count=workers)
             else:
                 task(0, b - a)
             for j in (np.flatnonzero(blk.flag[lo:hi]) + a).tolist():
@@ -573,22 +570,3 @@ def _idle_width(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array) -> i
         return min(fm.dmax, shaping(mech, s, np.asarray(q_start, dtype=float)).idle.shape[1])
     except (LoopdynError, np.linalg.LinAlgError, ValueError):
         return fm.dmax
-
-
-_POOLS: dict = {}  # thread pools by size (the efforts' threads)
-os.register_at_fork(after_in_child=_POOLS.clear)  # (the parent's threads are gone)
-
-
-def _threads(task, n: int, k: int) -> None:
-    """task(start, stop) over [0, n) in k contiguous blocks, one per thread."""
-    if k == compiled.threads():
-        compiled.in_threads(task, n)
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    pool = _POOLS.get(k)
-    if pool is None:
-        pool = _POOLS[k] = ThreadPoolExecutor(max_workers=k, thread_name_prefix="loopdyn")
-    edges = (np.arange(k + 1) * n) // k
-    for f in [pool.submit(task, int(edges[b]), int(edges[b + 1])) for b in range(k)]:
-        f.result()

@@ -70,13 +70,13 @@ class MechanismStream:
         self._scratch = Scratch.of(mech)
         self._fm: FastModel | None = fast_model(mech)
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
-        # The state, the last good sample's q, v, v̇ (one buffer; as the chain carries
-        # them, in place) and time, and a copy of the one before
-        self._state = np.concatenate([q0, np.zeros(2 * nv)])
+        # The state, the last good sample's q, v, v̇ and [t, 1 if there is one] (one
+        # buffer; as the chain carries them, in place), and a copy of the one before
+        self._state = np.concatenate([q0, np.zeros(2 * nv + 2)])
         self._before = self._state.copy()
-        self._sq, self._sv, self._svd = (self._state[:nq], self._state[nq:nq + nv],
-                                         self._state[nq + nv:])
-        self._st = np.zeros(2)  # [t, 1 if there is a last sample]
+        self._sq, self._sv, self._svd, self._st = (
+            self._state[:nq], self._state[nq:nq + nv], self._state[nq + nv:nq + 2 * nv],
+            self._state[nq + 2 * nv:])
         self._finfo = np.zeros(4, dtype=np.int64)  # the chain's factorization: 0 none
         self._t_last = -math.inf
         self._idle: Array = np.zeros(0)  # the reference's idle force, or None: the kernels'
@@ -92,15 +92,14 @@ class MechanismStream:
                                  m if m == nv else 0)
         self._Q, self._V, self._phi = np.empty((1, nq)), np.empty((1, nv)), np.empty((1, n_a))
         winv = np.ascontiguousarray(1.0 / (np.ones(n_a) if weights is None else self.weights))
-        self._F = (np.empty((m, nv)), np.zeros(m, dtype=np.int64), np.zeros(m),
+        factors = (np.empty((m, nv)), np.zeros(m, dtype=np.int64), np.zeros(m),
                    np.empty((m, m) if m == nv else (0, 0)), np.zeros(m, dtype=np.int64),
                    self._finfo)
-        self._data = data = model.createData()
+        data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
-        self._chain, self._efforts, self._rnea, self._model = (tkn.chain, tkn.efforts,
-                                                               pin.rnea, model)
+        self._chain, self._efforts, self._rnea = tkn.chain, tkn.efforts, pin.rnea
         self._chain_args = (*fm.tables, self._t, self._u, self._ud, self._udd, self._sq,
-                            self._sv, self._svd, self._st, *self._F, self._Q, self._V,
+                            self._sv, self._svd, self._st, *factors, self._Q, self._V,
                             blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, blk.nid, blk.out,
                             0, 1, 0)
         # the efforts take τ where Pinocchio's RNEA leaves it, data.tau (a view of it:
@@ -161,7 +160,6 @@ class MechanismStream:
         self._efforts(*self._effort_args)
         if self._blk.flag[0]:  # the efforts' rank is the reference's to decide: the
             np.copyto(self._state, self._before)  # sample again from the last good one
-            self._st[0], self._st[1] = (self._t_last, 1.0) if self.count else (0.0, 0.0)
             return self._by_reference(t)
         self._idle = None
         return self._done(t, self._phi[0].copy())

@@ -150,7 +150,8 @@ def figure_inverse(result, robot: ParallelRobot, traj=None, sizing=None, efforts
                    "actuator efforts (Eq. 12.31)")
         return fig
     fig, axes = _figure(5, f"{robot.name}: inverse dynamics; {sizing.summary()}")
-    _plot_runs(fig, [axes[0]] + axes[2:], robot, t, f, np.asarray(result.q), xyz, rpy,
+    # (the efforts panel is drawn with the ratings below)
+    _plot_runs(fig, [axes[0]] + axes[2:], robot, t, None, np.asarray(result.q), xyz, rpy,
                "actuator efforts (Eq. 12.31)")
     f_unit, q_unit = _units(robot)
     _rated_panel(axes[0], t, f, sizing, "effort", f"effort [{f_unit}]",
