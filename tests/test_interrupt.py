@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from loopdyn.cli import main
@@ -201,3 +202,78 @@ def test_ctrl_c_stops_a_served_preview_and_its_server(tmp_path: Path) -> None:
     assert proc.returncode == 130
     assert err.strip().splitlines() == ["loopdyn: interrupted by SIGINT; no output written"]
     assert not set(_processes_naming("ZMQWebSocketBridge")) & set(servers)
+
+
+@pytest.fixture
+def stops_raise():
+    """The command line's handler of the stop signals, in this process for one test
+    (the handler ignores the signals once it has fired: all are put back after)."""
+    from loopdyn.errors import raise_interrupted
+
+    before = [signal.getsignal(s) for s in STOP]
+    for s in STOP:
+        signal.signal(s, raise_interrupted)
+    yield
+    for s, handler in zip(STOP, before):
+        signal.signal(s, handler)
+
+
+def _stopped_right_after(function):
+    """``function``, which then has this process sent SIGTERM: the signal arrives at
+    the earliest moment after the call, before its result is used."""
+    def stopped(*args, **kwargs):
+        result = function(*args, **kwargs)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return result
+    return stopped
+
+
+@pytest.mark.parametrize("rows", [10, 300], ids=["one-process", "two-process"])
+def test_a_stop_just_after_a_temporary_file_is_made_leaves_nothing(
+        tmp_path: Path, stops_raise, monkeypatch: pytest.MonkeyPatch, rows: int) -> None:
+    """The temporary output (and, for a long table, the forked writer's part) is made
+    and the stop comes before its name is returned: it must still be removed. The split
+    is lowered to 200 rows so that the two-process writer is used."""
+    import tempfile
+
+    from loopdyn.errors import Interrupted
+    from loopdyn.io import csvfiles
+
+    monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 200)
+    monkeypatch.setattr(csvfiles.os, "cpu_count", lambda: 2)
+    t = np.arange(rows) * 1e-3
+    f = np.ones((rows, 6))
+    made = []
+    mkstemp = tempfile.mkstemp
+
+    last = {10: 1, 300: 2}[rows]  # the .tmp, then (two processes) the .part
+
+    def mkstemp_then_stop(*args, **kwargs):
+        fd, name = mkstemp(*args, **kwargs)
+        made.append(name)
+        if len(made) == last:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return fd, name
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp_then_stop)
+    with pytest.raises(Interrupted):
+        csvfiles.write_efforts(tmp_path / "e.csv", t, f)
+    assert len(made) == last and made[-1].endswith(".part" if rows == 300 else ".tmp")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stop_just_after_the_rename_counts_the_file_written(
+        tmp_path: Path, stops_raise, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The output renamed into place, then the stop: it is counted among the outputs
+    written (the CLI then says it is complete), not reported as never written."""
+    from loopdyn import fileutil
+    from loopdyn.errors import Interrupted
+
+    monkeypatch.setattr(fileutil, "written", [])
+    monkeypatch.setattr(fileutil.os, "replace", _stopped_right_after(os.replace))
+    out = tmp_path / "out.txt"
+    with pytest.raises(Interrupted):
+        fileutil.write_atomic(out, "whole\n")
+    assert out.read_text() == "whole\n"
+    assert fileutil.written == [out]
+    assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]

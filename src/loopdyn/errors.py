@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+from collections.abc import Iterable, Iterator
 
 
 class LoopdynError(Exception):
@@ -115,12 +116,39 @@ class Interrupted(KeyboardInterrupt):
 STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")  # the signals a command stops cleanly on
 
 
+_held = [0, 0]  # [depth of the open stops_held blocks, the stop signal they hold or 0]
+
+
 def raise_interrupted(signum: int, frame: object) -> None:
     """The command line's handler of the stop signals: one stop (the clean-up that
-    follows is not itself interrupted by a second Ctrl-C), as an :class:`Interrupted`."""
+    follows is not itself interrupted by a second Ctrl-C), as an :class:`Interrupted`;
+    within :func:`stops_held`, raised when the block ends."""
     import signal
 
     for name in STOP_SIGNALS:
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_IGN)
+    if _held[0]:
+        _held[1] = signum
+        return
     raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def stops_held() -> Iterator[None]:
+    """A stop signal (handled by :func:`raise_interrupted`) that arrives within the
+    block is raised when the block ends, not inside it. For the steps that must not be
+    cut in two: a temporary file made but its name not yet known to the code that
+    removes it, a file renamed into place but not yet counted as written.
+
+    Held here, in the handler, and not by blocking the signals: any thread of the
+    process (BLAS's, numba's) may receive a signal, and Python runs the handler in the
+    main thread at its next instruction, blocked there or not."""
+    _held[0] += 1
+    try:
+        yield
+    finally:
+        _held[0] -= 1
+        if not _held[0] and _held[1]:
+            signum, _held[1] = _held[1], 0
+            raise Interrupted(signum)

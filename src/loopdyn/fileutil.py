@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
-from .errors import InputError
+from .errors import InputError, stops_held
 
 _pending: list[list[tuple[str, Path]]] = []  # open write_together blocks: (temp, target)
 written: list[Path] = []  # the outputs renamed into place so far (the CLI's last words)
@@ -35,8 +35,9 @@ def write_together() -> Iterator[None]:
     done = _pending.pop()
     try:
         for k, (tmp, target) in enumerate(done):
-            os.replace(tmp, target)
-            written.append(target)
+            with stops_held():
+                os.replace(tmp, target)
+                written.append(target)
     except BaseException:
         for tmp, _ in done[k:]:
             _remove(tmp)
@@ -94,23 +95,25 @@ def write_atomic(path: str | os.PathLike[str],
         sys.stdout.buffer.flush()
         return
     path = output_target(path)
+    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as err:
-        raise InputError(path, None, f"cannot write: {_reason(err)}") from None
-    try:
+        with stops_held():  # a stop comes after the name is known, not before
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                       dir=path.parent)
         with os.fdopen(fd, "wb") as fb:
             _write_to(fb, text)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600: give the usual permissions
-        if _pending:
-            _pending[-1].append((tmp, path))
-        else:
-            os.replace(tmp, path)
-            written.append(path)
+        with stops_held():
+            if _pending:
+                _pending[-1].append((tmp, path))
+            else:
+                os.replace(tmp, path)
+                written.append(path)
     except BaseException as err:
-        _remove(tmp)
+        if tmp is not None:
+            _remove(tmp)
         if isinstance(err, OSError):  # a full disk, a file too large, ...
             raise InputError(path, None, f"cannot write: {_reason(err)}") from None
         raise

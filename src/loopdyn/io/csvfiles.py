@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, TrajectoryError
+from ..errors import STOP_SIGNALS, InputError, TrajectoryError, stops_held
 from ..fileutil import read_input, write_atomic
 from ..spatial import Array
 
@@ -353,6 +353,29 @@ def _table_pieces(header: list[str], columns: list[Array], rows: int = 8192
     yield from _rows_text(columns, 0, len(columns[0]), rows)
 
 
+def _format_rows_and_leave(part: str, columns: list[Array], start: int, stop: int,
+                           parent: int) -> None:
+    """The forked child of :func:`_write_table`: rows [start, stop) into the file
+    ``part``, then leave at once (status 0 when all were written). The stop signals are
+    the parent's to handle: ignored here (they are held when this begins, so none
+    arrives first)."""
+    code = 1
+    try:
+        for name in STOP_SIGNALS:
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+        with open(part, "wb") as fh:
+            for piece in _rows_text(columns, start, stop):
+                if os.getppid() != parent:  # the parent is gone: stop
+                    break
+                fh.write(piece.encode("ascii"))
+            else:
+                code = 0
+        if code:
+            os.unlink(part)
+    finally:
+        os._exit(code)
+
+
 TWO_PROCESS_ROWS = 40_000  # from here on, a forked process formats half of the rows
 
 
@@ -370,28 +393,18 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
 
     def write(out) -> None:
         folder = Path(path).parent if str(Path(path).parent) else Path(".")
-        fd, part = tempfile.mkstemp(prefix=f".{Path(path).name}.", suffix=".part", dir=folder)
-        os.close(fd)
-        pid = -1
-        parent = os.getpid()
+        part, pid = None, -1
         try:
-            pid = os.fork()
-            if pid == 0:  # the child: second half of the rows, then leave at once
-                code = 1
-                try:
-                    for stop in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-                        signal.signal(stop, signal.SIG_IGN)  # the parent handles them
-                    with open(part, "wb") as fh:
-                        for piece in _rows_text(columns, half, n):
-                            if os.getppid() != parent:  # the parent is gone: stop
-                                break
-                            fh.write(piece.encode("ascii"))
-                        else:
-                            code = 0
-                    if code:
-                        os.unlink(part)
-                finally:
-                    os._exit(code)
+            # held: a stop comes once the part's name and the child's pid are known,
+            # and never reaches the child before it ignores the stop signals
+            with stops_held():
+                fd, part = tempfile.mkstemp(prefix=f".{Path(path).name}.", suffix=".part",
+                                            dir=folder)
+                os.close(fd)
+                parent = os.getpid()
+                pid = os.fork()
+                if pid == 0:
+                    _format_rows_and_leave(part, columns, half, n, parent)
             out.write((",".join(header) + "\n").encode("ascii"))
             for piece in _rows_text(columns, 0, half):
                 out.write(piece.encode("ascii"))
@@ -405,10 +418,11 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
             if pid > 0:  # interrupted or failed before the child was reaped
                 os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
-            try:
-                os.unlink(part)
-            except OSError:
-                pass
+            if part is not None:
+                try:
+                    os.unlink(part)
+                except OSError:
+                    pass
 
     write_atomic(path, write)
 
