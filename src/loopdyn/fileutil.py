@@ -30,7 +30,7 @@ def write_together() -> Iterator[None]:
         yield
     except BaseException:
         for tmp, _ in _pending.pop():
-            _remove(tmp)
+            remove_if_there(tmp)
         raise
     done = _pending.pop()
     try:
@@ -40,11 +40,12 @@ def write_together() -> Iterator[None]:
                 written.append(target)
     except BaseException:
         for tmp, _ in done[k:]:
-            _remove(tmp)
+            remove_if_there(tmp)
         raise
 
 
-def _remove(path: str) -> None:
+def remove_if_there(path: str) -> None:
+    """Remove the file ``path`` if it is there (a temporary file, in a clean-up)."""
     try:
         os.unlink(path)
     except OSError:
@@ -113,7 +114,7 @@ def write_atomic(path: str | os.PathLike[str],
                 written.append(path)
     except BaseException as err:
         if tmp is not None:
-            _remove(tmp)
+            remove_if_there(tmp)
         if isinstance(err, OSError):  # a full disk, a file too large, ...
             raise InputError(path, None, f"cannot write: {_reason(err)}") from None
         raise

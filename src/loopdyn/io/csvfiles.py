@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import STOP_SIGNALS, InputError, TrajectoryError, stops_held
-from ..fileutil import read_input, write_atomic
+from ..fileutil import read_input, remove_if_there, write_atomic
 from ..spatial import Array
 
 POSE_COLUMNS = ("t", "x", "y", "z", "roll", "pitch", "yaw")
@@ -419,10 +419,7 @@ def _write_table(path: str | Path, header: list[str], columns: list[Array]) -> N
                 os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
             if part is not None:
-                try:
-                    os.unlink(part)
-                except OSError:
-                    pass
+                remove_if_there(part)
 
     write_atomic(path, write)
 
