@@ -269,11 +269,10 @@ def test_a_stop_just_after_the_rename_counts_the_file_written(
     from loopdyn import fileutil
     from loopdyn.errors import Interrupted
 
-    monkeypatch.setattr(fileutil, "written", [])
     monkeypatch.setattr(fileutil.os, "replace", _stopped_right_after(os.replace))
     out = tmp_path / "out.txt"
-    with pytest.raises(Interrupted):
+    with fileutil.command_run() as run, pytest.raises(Interrupted):
         fileutil.write_atomic(out, "whole\n")
     assert out.read_text() == "whole\n"
-    assert fileutil.written == [out]
+    assert run.written == [out]
     assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]

@@ -46,7 +46,7 @@ from .cli_util import (
 )
 from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
 from .errors import InputError, LoopdynError
-from .fileutil import write_together, written
+from .fileutil import command_run, write_together
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
@@ -428,9 +428,29 @@ def _say_if_compiling(args: argparse.Namespace, samples: int | None = None) -> N
 def main(argv: Sequence[str] | None = None, *, exiting: bool = False) -> int:
     """Run one command; return its exit status. ``exiting``: the process ends after
     this (the console script): a stop signal from now on is ignored rather than the
-    caller's handlers put back, since the outputs are complete."""
+    caller's handlers put back, since the outputs are complete.
+
+    Each call is a run of its own (:func:`loopdyn.fileutil.command_run`): the outputs it
+    names on a stop signal and what it read from stdin are its own, its warnings are
+    shown even where an earlier call showed the same one, and the stop-signal handlers
+    and warning settings of the caller are put back when it returns."""
     old_handlers = catch_stop_signals()
-    old_warning = warnings.showwarning
+    try:
+        with command_run():
+            try:
+                with warnings.catch_warnings():  # the caller's filters and showwarning
+                    return _run(argv)
+            except KeyboardInterrupt as err:  # a stop as the run ends: still this run's
+                return interrupted_status(err)
+    finally:
+        if exiting:
+            ignore_stop_signals()
+        else:
+            restore_signals(old_handlers)
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """:func:`main`'s command, with every error turned into its one line and status."""
     args = None
     try:
         try:
@@ -459,11 +479,3 @@ def main(argv: Sequence[str] | None = None, *, exiting: bool = False) -> int:
         print(f"loopdyn: internal error (a defect of loopdyn, please report it): {text}; "
               "run again with --debug for the traceback", file=sys.stderr)
         return 1
-    finally:
-        warnings.showwarning = old_warning
-        if exiting:
-            ignore_stop_signals()
-        else:
-            restore_signals(old_handlers)
-        written.clear()
-

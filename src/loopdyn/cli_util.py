@@ -63,9 +63,10 @@ def interrupted_status(err: BaseException) -> int:
 
     signum = getattr(err, "signum", signal.SIGINT)
     name = signal.Signals(signum).name
-    if written:  # the signal came once the outputs were complete: say so
+    done = written()  # this run's outputs
+    if done:  # the signal came once the outputs were complete: say so
         print(f"loopdyn: interrupted by {name} after writing "
-              f"{', '.join(map(str, written))} (complete)", file=sys.stderr)
+              f"{', '.join(map(str, done))} (complete)", file=sys.stderr)
     else:
         print(f"loopdyn: interrupted by {name}; no output written", file=sys.stderr)
     return 128 + int(signum)

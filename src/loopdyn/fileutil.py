@@ -1,10 +1,15 @@
 """File access of loopdyn: inputs only from regular files (or ``-``, stdin read once),
 within a size bound; outputs written atomically (a temporary file beside the target,
-then renamed), or to stdout for ``-o -``."""
+then renamed), or to stdout for ``-o -``.
+
+What a command of the command line must remember while it runs (the outputs it has
+completed, what stdin held) belongs to that run: :func:`command_run`, opened by
+``loopdyn.cli.main`` for each call, so that nothing of one call reaches the next."""
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import os
 import stat
 import sys
@@ -15,8 +20,54 @@ from typing import BinaryIO
 
 from .errors import InputError, stops_held
 
-_pending: list[list[tuple[str, Path]]] = []  # open write_together blocks: (temp, target)
-written: list[Path] = []  # the outputs renamed into place so far (the CLI's last words)
+_pending: list[list[tuple[str, Path]]] = []  # open write_together blocks: (temp, target);
+# each block is closed by its own with statement, so none outlives the call that opened it
+
+
+class CommandRun:
+    """What one run of a command remembers while it runs.
+
+    Attributes:
+        written: The outputs renamed into place so far, in order (the command's last
+            words on a stop signal name them as complete).
+        stdin: What stdin held, once an input named ``-`` has been read (a pipe cannot
+            be read twice, and a command may read an input twice), else ``None``.
+    """
+
+    def __init__(self) -> None:
+        self.written: list[Path] = []
+        self.stdin: bytes | None = None
+
+
+_RUN: contextvars.ContextVar[CommandRun | None] = contextvars.ContextVar("loopdyn_run",
+                                                                          default=None)
+_API_STDIN: list[bytes] = []  # stdin read by library code outside any command run
+
+
+@contextlib.contextmanager
+def command_run() -> Iterator[CommandRun]:
+    """One run of a command: within the block, the outputs written and stdin are
+    recorded in the :class:`CommandRun` it yields, and in no other (a second run in the
+    same process, even a nested one, starts with nothing written and stdin unread)."""
+    run = CommandRun()
+    token = _RUN.set(run)
+    try:
+        yield run
+    finally:
+        _RUN.reset(token)
+
+
+def written() -> list[Path]:
+    """The outputs the current command run has completed so far (none outside a run:
+    library code is not told of files it wrote before)."""
+    run = _RUN.get()
+    return list(run.written) if run is not None else []
+
+
+def _count_written(path: Path) -> None:
+    run = _RUN.get()
+    if run is not None:
+        run.written.append(path)
 
 
 @contextlib.contextmanager
@@ -37,7 +88,7 @@ def write_together() -> Iterator[None]:
         for k, (tmp, target) in enumerate(done):
             with stops_held():
                 os.replace(tmp, target)
-                written.append(target)
+                _count_written(target)
     except BaseException:
         for tmp, _ in done[k:]:
             remove_if_there(tmp)
@@ -111,7 +162,7 @@ def write_atomic(path: str | os.PathLike[str],
                 _pending[-1].append((tmp, path))
             else:
                 os.replace(tmp, path)
-                written.append(path)
+                _count_written(path)
     except BaseException as err:
         if tmp is not None:
             remove_if_there(tmp)
@@ -134,12 +185,10 @@ MAX_INPUT_BYTES = 256 * 2**20
 """The largest input file read (256 MiB: some 1.3 million trajectory rows with the
 derivative group); a larger one is refused before it is read."""
 
-_stdin: list[bytes] = []  # what stdin held, read once for "-" (an input may be read twice)
-
-
 def read_input(path: str | os.PathLike[str]) -> bytes:
-    """The bytes of an input: a regular file, or ``-`` for stdin (read once, then kept,
-    since a pipe cannot be read again). Devices, FIFOs, sockets and folders are refused
+    """The bytes of an input: a regular file, or ``-`` for stdin (read once, then kept
+    for the rest of the command run, or of the process outside one, since a pipe cannot
+    be read again). Devices, FIFOs, sockets and folders are refused
     by name before they are opened (opening a FIFO waits for a writer; a device may
     never end).
 
@@ -147,13 +196,7 @@ def read_input(path: str | os.PathLike[str]) -> bytes:
         InputError: No such file, not a regular file, too large, unreadable.
     """
     if str(path) == "-":
-        if not _stdin:
-            data = sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
-            if len(data) > MAX_INPUT_BYTES:
-                raise InputError("-", None, f"stdin holds more than {MAX_INPUT_BYTES // 2**20} "
-                                 "MiB (the input size bound)")
-            _stdin.append(data)
-        return _stdin[0]
+        return _read_stdin()
     p = Path(path)
     try:
         info = os.stat(p)
@@ -174,6 +217,22 @@ def read_input(path: str | os.PathLike[str]) -> bytes:
             return fh.read(MAX_INPUT_BYTES + 1)
     except OSError as err:
         raise InputError(p, None, f"cannot read: {_reason(err)}") from None
+
+
+def _read_stdin() -> bytes:
+    """stdin, read the first time and kept in the command run (or the process)."""
+    run = _RUN.get()
+    kept = run.stdin if run is not None else (_API_STDIN[0] if _API_STDIN else None)
+    if kept is None:
+        kept = sys.stdin.buffer.read(MAX_INPUT_BYTES + 1)
+        if len(kept) > MAX_INPUT_BYTES:
+            raise InputError("-", None, f"stdin holds more than {MAX_INPUT_BYTES // 2**20} "
+                             "MiB (the input size bound)")
+        if run is not None:
+            run.stdin = kept
+        else:
+            _API_STDIN[:] = [kept]
+    return kept
 
 
 def read_input_text(path: str | os.PathLike[str]) -> str:
