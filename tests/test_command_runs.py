@@ -139,3 +139,32 @@ def test_the_callers_signal_handlers_are_back_after_a_stop(
         assert main(["info", "servo-rus"]) == 143
         assert [signal.getsignal(s) for s in STOP] == before
     assert capsys.readouterr().err.count("interrupted by SIGTERM; no output written") == 2
+
+
+def test_a_stop_that_a_library_turns_into_its_own_error_is_still_the_stop(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    """NumPy, stopped by SIGTERM while it imports its C extensions, raises ImportError
+    ("Importing the numpy C-extensions failed"), not the stop (CI once reported that as
+    an internal error, exit 1): whatever error follows a stop signal, the run says it was
+    stopped, 143 and the one line. The next run, with no signal, reports its own error as
+    usual: the stop belongs to the run it came in."""
+    import loopdyn.cli as cli
+
+    def import_stopped(args) -> int:
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler raises before this ends
+        except BaseException as err:
+            raise ImportError("Importing the numpy C-extensions failed") from err
+        raise AssertionError("the signal was not turned into an exception")
+
+    monkeypatch.setattr(cli, "_cmd_info", import_stopped)
+    assert main(["info", "servo-rus"]) == 143
+    assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
+
+    def broken(args) -> int:
+        raise ImportError("a real one")
+
+    monkeypatch.setattr(cli, "_cmd_info", broken)
+    assert main(["info", "servo-rus"]) == 1
+    assert "internal error" in capsys.readouterr().err

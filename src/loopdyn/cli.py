@@ -45,7 +45,7 @@ from .cli_util import (
     within,
 )
 from .defaults import DEFAULT_MAX_CONDITION, SHIPPED
-from .errors import InputError, LoopdynError
+from .errors import InputError, Interrupted, LoopdynError, stop_received
 from .fileutil import command_run, write_together
 
 
@@ -459,23 +459,31 @@ def _run(argv: Sequence[str] | None) -> int:
             return done.code if isinstance(done.code, int) else 2
         warnings.showwarning = _show_warning
         return int(args.func(args))
-    except LoopdynError as err:
+    except Exception as err:
+        if stop_received():  # the error is the stop's, turned into another by a library
+            return interrupted_status(Interrupted(stop_received()))
+        return _error_status(err, args)
+    except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
+        return interrupted_status(err)
+
+
+def _error_status(err: Exception, args: argparse.Namespace | None) -> int:
+    """The one line and exit status of an error that ended a command: 2 for bad input
+    (loopdyn's own errors, a file the system would not give us), 1 for a defect."""
+    debug = getattr(args, "debug", False)
+    if isinstance(err, LoopdynError):
         text = " ".join(str(err).split())
         print(f"loopdyn: {text}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
-        return interrupted_status(err)
-    except OSError as err:  # a file named by the user that the system would not give us
-        if getattr(args, "debug", False):
-            raise
+    if isinstance(err, OSError):  # a file named by the user that the system would not give
+        if debug:
+            raise err
         name = f"{err.filename}: " if err.filename is not None else ""
         print(f"loopdyn: {name}{err.strerror or err}", file=sys.stderr)
         return 2
-    except Exception as err:  # a defect of loopdyn: one line, the traceback on request
-        if getattr(args, "debug", False) or os.environ.get("LOOPDYN_DEBUG", "") not in (
-                "", "0"):
-            raise
-        text = " ".join(f"{type(err).__name__}: {err}".split())[:500]
-        print(f"loopdyn: internal error (a defect of loopdyn, please report it): {text}; "
-              "run again with --debug for the traceback", file=sys.stderr)
-        return 1
+    if debug or os.environ.get("LOOPDYN_DEBUG", "") not in ("", "0"):
+        raise err
+    text = " ".join(f"{type(err).__name__}: {err}".split())[:500]
+    print(f"loopdyn: internal error (a defect of loopdyn, please report it): {text}; "
+          "run again with --debug for the traceback", file=sys.stderr)
+    return 1

@@ -33,9 +33,12 @@ def catch_stop_signals() -> dict[int, object]:
     main thread (so ``finally`` blocks remove temporary files and stop child processes);
     a signal that whoever started us ignores (``nohup``, a background job) stays
     ignored. Returns the handlers replaced (none outside the main thread)."""
+    from .errors import forget_stop
+
     old: dict[int, object] = {}
     if threading.current_thread() is not threading.main_thread():
         return old
+    forget_stop()
     for s in STOP_SIGNALS:
         handler = signal.getsignal(s)
         if handler is signal.SIG_IGN or handler is raise_interrupted:

@@ -117,6 +117,20 @@ STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")  # the signals a command stops cl
 
 
 _held = [0, 0]  # [depth of the open stops_held blocks, the stop signal they hold or 0]
+_received = [0]  # the stop signal received since the handlers were put in place, or 0
+
+
+def stop_received() -> int:
+    """The stop signal :func:`raise_interrupted` received since :func:`forget_stop` (the
+    start of the command), or 0. Whatever error follows it (a library may turn the
+    :class:`Interrupted` raised inside it into its own error: NumPy, stopped while it
+    imports its C extensions, raises ImportError), the command stopped on that signal."""
+    return _received[0]
+
+
+def forget_stop() -> None:
+    """A new command starts: no stop signal received yet."""
+    _received[0] = 0
 
 
 def raise_interrupted(signum: int, frame: object) -> None:
@@ -128,6 +142,7 @@ def raise_interrupted(signum: int, frame: object) -> None:
     for name in STOP_SIGNALS:
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_IGN)
+    _received[0] = _received[0] or signum
     if _held[0]:
         _held[1] = signum
         return
