@@ -93,8 +93,10 @@ def combined_urdf(ur5: str) -> str:
 
 
 def box_trajectory() -> str:
-    """4 s at 50 Hz: the box moves 6 cm along x and 4 cm up and turns 0.15 rad about z,
-    with a smooth start and stop (quintic), derivatives exact."""
+    """4 s at 50 Hz: the box moves 6 cm along x and 4 cm up and turns -0.15 rad about z,
+    with a smooth start and stop (quintic), derivatives exact. (Turned the other way,
+    +0.15 rad, the right arm's wrist 2 passes through 0, a wrist singularity: the
+    scaled condition number of T reaches 1.8e4 at t = 2.8 s, and loopdyn refuses it.)"""
     t = np.linspace(0.0, 4.0, 201)
     s = t / 4.0
     f = 10 * s**3 - 15 * s**4 + 6 * s**5
@@ -104,7 +106,7 @@ def box_trajectory() -> str:
     rows = ["t,x,y,z,roll,pitch,yaw,wx,wy,wz,vx,vy,vz,dwx,dwy,dwz,ax,ay,az"]
     for k in range(len(t)):
         xyz = BOX_HOME + amp * f[k]
-        yaw, w, dw = 0.15 * f[k], 0.15 * fd[k], 0.15 * fdd[k]
+        yaw, w, dw = -0.15 * f[k], -0.15 * fd[k], -0.15 * fdd[k]
         values = [t[k], *xyz, 0, 0, yaw, 0, 0, w, *(amp * fd[k]), 0, 0, dw, *(amp * fdd[k])]
         rows.append(",".join(repr(float(v)) for v in values))
     return "\n".join(rows) + "\n"

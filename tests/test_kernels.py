@@ -5,6 +5,8 @@ same quantity from an independent implementation."""
 
 from __future__ import annotations
 
+import contextlib
+
 import os
 from pathlib import Path
 
@@ -252,19 +254,20 @@ def test_the_jit_kernels_an_install_caches_are_those_the_runs_compile(monkeypatc
 def test_the_mechanism_build_takes_the_arguments_the_engine_passes(monkeypatch) -> None:
     """The signatures the mechanism kernels are built with ahead of time
     (aot.TREE_ARGUMENTS) are the numba types of what the batched engine and the stream
-    pass them (recorded, not compiled)."""
+    pass them (recorded, not compiled: the recorders compute nothing)."""
     from types import SimpleNamespace
 
     from test_mechanism import fourbar
 
     from loopdyn.dynamics import aot
+    from loopdyn.errors import SingularConfigurationError
     from loopdyn.mechanism import fast
     from loopdyn.mechanism import kinematics as kin
     from loopdyn.mechanism.loading import Assembled
     from loopdyn.mechanism.model import build
     from loopdyn.mechanism.stream import MechanismStream
 
-    seen: dict[str, set] = {"chain": set(), "efforts": set()}
+    seen: dict[str, set] = {"chain": set(), "efforts": set(), "modes": set()}
 
     def chain(*args):
         seen["chain"].add(tuple(numba.typeof(x) for x in args))
@@ -273,17 +276,25 @@ def test_the_mechanism_build_takes_the_arguments_the_engine_passes(monkeypatch) 
     def efforts(*args):
         seen["efforts"].add(tuple(numba.typeof(x) for x in args))
 
+    def modes(*args):
+        seen["modes"].add(tuple(numba.typeof(x) for x in args))
+        args[-2][:] = 1.0  # κ
+        args[-1][:] = 1  # the same mode
+
     monkeypatch.setattr(fast, "kernels", lambda n=None: SimpleNamespace(
-        chain=chain, efforts=efforts))
+        chain=chain, efforts=efforts, modes=modes))
     mech = build(fourbar())
     q0, _ = kin.assemble(mech, u=np.array([0.5]))
     u = np.full((3, 1), 0.5)
-    with np.errstate(all="ignore"):
+    with np.errstate(all="ignore"), contextlib.suppress(SingularConfigurationError):
+        # (the recorders compute nothing: the conditioning rule may refuse what they leave)
         fast.inverse_trajectory_fast(mech, np.linspace(0.0, 0.1, 3), u, 0 * u, 0 * u,
                                      q_start=q0)
     stream = MechanismStream(Assembled(mech, q0, np.zeros(0)))
     for name, args in (("chain", stream._chain_args), ("efforts", stream._effort_args)):
         seen[name].add(tuple(numba.typeof(x) for x in args))
+    with np.errstate(all="ignore"), contextlib.suppress(SingularConfigurationError):
+        stream.step(0.0, u[0], 0 * u[0], 0 * u[0])  # (its modes call)
     built = aot.tree_signatures()
     for name in aot.TREE_ARGUMENTS:
         assert seen[name] == {tuple(built[name].args)}, name

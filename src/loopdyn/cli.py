@@ -76,6 +76,9 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     names = [f"f{i + 1}" for i in range(len(robot.legs))]
     gear = cli_mechanism.gear_option(getattr(args, "gear", None), names,
                                      [leg.joint_names[leg.k] for leg in robot.legs])
+    if getattr(args, "wrench_frame", None) is not None:
+        raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
+                         "robot's wrench acts at its platform's mass centre")
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     _say_if_compiling(args, len(traj))
     passive = stewart_has_friction(robot)[1]  # needs every leg joint's values
@@ -290,10 +293,15 @@ def build_parser() -> argparse.ArgumentParser:
     wrench = within(MAX_WRENCH, "N or N m")
     inv.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
                      "MZ"), help="constant external wrench at the platform mass center, "
-                     "world axes [N, N m]")
+                     "world axes [N, N m]; for a mechanism at the mass centre of the body "
+                     "that carries the task frame (or --wrench-frame)")
+    inv.add_argument("--wrench-frame", metavar="FRAME", help="mechanisms: the frame (link, "
+                     "MJCF body or site) whose body --wrench acts on (default: the task "
+                     "frame)")
     inv.add_argument("--method", choices=("textbook", "recursive"), default="recursive",
-                     help="recursive (default): batched RNEA per leg; textbook: Eqs. "
-                     "12.27-12.31 sample by sample (the reference)")
+                     help="recursive (default): batched RNEA per leg, or the compiled "
+                     "mechanism engine; textbook: Eqs. 12.27-12.31 sample by sample, or "
+                     "the mechanism reference (the reference)")
     inv.add_argument("--max-condition", type=condition_bound, default=DEFAULT_MAX_CONDITION,
                      help="refuse poses whose scaled condition number exceeds this "
                      f"(default {DEFAULT_MAX_CONDITION:g})")

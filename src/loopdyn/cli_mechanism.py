@@ -213,6 +213,8 @@ def inverse(args: argparse.Namespace) -> int:
     from .fileutil import write_atomic, write_together
     from .io.csvfiles import write_joint_efforts
     from .limits import mechanism_friction, mechanism_ratings, mechanism_sizing, violations
+    from .mechanism import wrench_on
+    from .mechanism.dynamics import inverse_trajectory
     from .mechanism.fast import inverse_trajectory_fast
     from .mechanism.kinematics import joint_values
 
@@ -230,10 +232,15 @@ def inverse(args: argparse.Namespace) -> int:
     if report is not None:
         check_output(report, [mech.source])
     weights = _weights(getattr(args, "weights", None), mech.actuated)
+    wrench = wrench_on(mech, args.wrench, getattr(args, "wrench_frame", None))
     use, s = _samples(args.trajectory, mech)
-    _say_if_compiling(args, use, len(s.t))
-    res = inverse_trajectory_fast(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home,
-                                  weights=weights, source=s.source)
+    if args.method == "textbook":  # the reference, sample by sample (Sect. 12.2)
+        engine = inverse_trajectory
+    else:
+        _say_if_compiling(args, use, len(s.t))
+        engine = inverse_trajectory_fast
+    res = engine(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
+                 max_condition=args.max_condition, wrench=wrench, source=s.source)
     q = np.array([joint_values(mech, qq) for qq in res.q])
     qd = res.v[:, mech.act_v]
     units = [_unit(mech, j) for j in mech.act_j]
@@ -249,8 +256,8 @@ def inverse(args: argparse.Namespace) -> int:
                               prismatic=[u == "N" for u in units],
                               trajectory=str(s.source))  # for the closing line too
     with write_together():  # the efforts, the report and the figure, or none of them
-        write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd,
-                            friction=friction)
+        write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,
+                            extra={"cond": res.condition} if args.report_condition else None)
         if report is not None:
             write_atomic(report, sizing.to_json())
         if plot is not None:
@@ -390,10 +397,16 @@ def mechanism_summary(asm) -> str:
         from .mechanism.dynamics import _largest_coordinates
 
         lines.append(f"  {k + 1}: along {_largest_coordinates(mech, shp.idle[:, k])}")
-    if shp.rank_UN:
-        sv = np.linalg.svd(shp.UN, compute_uv=False)
-        lines.append(f"conditioning at home: U N {sv[0] / sv[shp.rank_UN - 1]:.4g} "
-                     f"(2-norm, {shp.rank_UN} of {len(shp.UN)} coordinates independent)")
+    if shp.rank_UN == len(shp.UN) and shp.rank_UN:
+        from .mechanism.conditioning import Conditioning, characteristic_length
+
+        kappa = Conditioning(mech, 1, None).condition(shp.T[None])[0]
+        lines.append(f"conditioning at home: {kappa:.4g} (the scaled condition number of "
+                     f"T, length {characteristic_length(mech):.4g} m; refused beyond "
+                     "--max-condition)")
+    else:
+        lines.append(f"conditioning at home: singular ({shp.rank_UN} of {len(shp.UN)} "
+                     "coordinates independent)")
     lines.append(f"home: closed to {np.abs(kin.residual(mech, s, q)).max(initial=0):.2g}; "
                  f"correction from the file's start pose {np.abs(asm.correction).max():.3g}")
     for note in mech.notes:

@@ -57,12 +57,13 @@ INVERSE_ARGUMENTS = {  # (the Stewart inverse kernels)
                                "f2 n n")),
     "batch_efforts": (None, "f4 f3 f2 f3 f2 f f1 f2 f2 f2 f2"),
 }
-TREE_ARGUMENTS = {  # (the mechanism engine's, tree_kernels.chain and .efforts)
+TREE_ARGUMENTS = {  # (the mechanism engine's: tree_kernels.chain, .efforts, .modes)
     "chain": ("n", ("i2 f2 f2 f2 i2 i1 i1 i2 i1 i1 i2 i1 f2 i2 f2 i2 i1 f1 f1 f1 "  # tables
                     "f1 f2 f2 f2 f1 f1 f1 f1 f2 i1 f1 f2 i1 i1 f2 f2 f2 f3 f3 f3 i2 i1 i1 "
                     "i1 n n n")),
     "efforts": (None, ("f3 f3 f3 i2 i1 i1 i2 i1 i1 i1 f2 f2 f2 f1 f1 i1 f1 f1 i1 f2 f2 "
                        "i1 n n n")),
+    "modes": (None, "f3 f2 f1 f1 i1 n n f1 i1"),
 }
 # The kernels built ahead of time for the Stewart engines: what every inverse run calls.
 # Anything else (the simulator's kernels, the exact condition numbers of rare

@@ -530,9 +530,11 @@ def read_task_trajectory(path: str | Path, rows: list[int]) -> CoordinateSamples
 
 def write_joint_efforts(path: str | Path, t: Array, joints: tuple[str, ...], phi: Array,
                         q: Array | None = None, qd: Array | None = None, *,
-                        friction: Array | None = None) -> None:
+                        friction: Array | None = None,
+                        extra: dict[str, Array] | None = None) -> None:
     """``t``, one column per actuated joint (N or N·m), then ``<name>.q`` and
-    ``<name>.qd`` when given, then ``<name>.friction`` when given."""
+    ``<name>.qd`` when given, then ``<name>.friction`` when given, then the ``extra``
+    columns (such as ``cond``)."""
     header = ["t", *joints]
     cols = [np.asarray(t, dtype=float)[:, None], phi]
     if q is not None and qd is not None:
@@ -541,4 +543,7 @@ def write_joint_efforts(path: str | Path, t: Array, joints: tuple[str, ...], phi
     if friction is not None:
         header += [f"{n}.friction" for n in joints]
         cols.append(friction)
+    for name, col in (extra or {}).items():
+        header.append(name)
+        cols.append(np.asarray(col, dtype=float)[:, None])
     _write_table(path, header, cols)

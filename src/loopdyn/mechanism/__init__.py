@@ -22,6 +22,7 @@ engine), and ``stream`` (the compiled engine one sample at a time).
 
 from __future__ import annotations
 
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..spatial import Array
 from .dynamics import MechanismInverse
 from .fast import inverse_trajectory_fast
@@ -51,14 +52,64 @@ def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -
 
 
 def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
-            weights: Array | None = None) -> MechanismInverse:
+            weights: Array | None = None, wrench: Array | None = None,
+            wrench_frame: str | None = None, max_condition: float | None = DEFAULT_MAX_CONDITION,
+            method: str = "recursive") -> MechanismInverse:
     """Efforts along samples (n, k) of the independent coordinates and their rates and
     accelerations (a task's orientation rates are ω and ω̇, world axes: see
-    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`; computed by the compiled engine,
-    :mod:`loopdyn.mechanism.fast`), the branch followed from the
-    assembled home."""
-    return inverse_trajectory_fast(asm.mech, t, u, ud, udd, q_start=asm.q_home,
-                                   weights=weights)
+    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), the branch followed from the
+    assembled home.
+
+    ``wrench``: a constant external wrench [fx fy fz mx my mz] (world axes, N and N m) at
+    the mass centre of the body carrying ``wrench_frame`` (default: the task frame);
+    ``max_condition``: the conditioning rule's bound (None: none;
+    :mod:`loopdyn.mechanism.conditioning`); ``method``: ``"recursive"`` the compiled
+    engine (:mod:`loopdyn.mechanism.fast`), ``"textbook"`` the reference, sample by
+    sample (:mod:`loopdyn.mechanism.dynamics`).
+
+    Raises:
+        InputError: A wrench without a frame, an unknown frame, a wrench not of six
+            finite numbers, an unknown method.
+    """
+    from ..errors import InputError
+    from .dynamics import inverse_trajectory
+
+    loads = wrench_on(asm.mech, wrench, wrench_frame)
+    if method not in ("recursive", "textbook"):
+        raise InputError(None, "method", f"{method!r} is not 'recursive' or 'textbook'")
+    engine = inverse_trajectory_fast if method == "recursive" else inverse_trajectory
+    return engine(asm.mech, t, u, ud, udd, q_start=asm.q_home, weights=weights,
+                  max_condition=max_condition, wrench=loads)
+
+
+def wrench_on(mech: Mechanism, wrench: Array | None, frame: str | None
+              ) -> tuple[int, Array] | None:
+    """(Pinocchio frame id, wrench) for the engines: ``frame`` (a link, frame, MJCF body
+    or site), else the task frame; None without a wrench.
+
+    Raises:
+        InputError: No frame to put the wrench on, an unknown frame, not six finite
+            numbers.
+    """
+    import numpy as np
+
+    from ..errors import InputError, did_you_mean
+
+    if wrench is None:
+        return None
+    w = np.asarray(wrench, dtype=float).reshape(-1)
+    if w.shape != (6,) or not np.all(np.isfinite(w)):
+        raise InputError(None, "--wrench", "six finite numbers FX FY FZ MX MY MZ")
+    if frame is None:
+        if mech.task is None:
+            raise InputError(None, "--wrench", "acts on the task frame, and this model has "
+                             "none: give --task FRAME (or the wrench's frame)")
+        frame = mech.task.frame
+    if not mech.model.existFrame(frame):
+        names = [f.name for f in mech.model.frames]
+        raise InputError(None, "--wrench", f"no frame or link named '{frame}'"
+                         + did_you_mean(frame, names))
+    return int(mech.model.getFrameId(frame)), w
 
 
 def simulate(asm: Assembled, t: Array, phi: Array, **options) -> MechanismSimulation:

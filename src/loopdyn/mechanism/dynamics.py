@@ -22,6 +22,7 @@ acceleration: it is held at its rate, at rest from the start. ``idle_force`` is 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +34,7 @@ from ..errors import (
     TrajectoryError,
     WorkspaceError,
 )
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..spatial import Array
 from .kinematics import (
     RANK_TOL,
@@ -43,6 +45,9 @@ from .kinematics import (
     solve_positions,
 )
 from .model import Mechanism
+
+if TYPE_CHECKING:
+    from .conditioning import Conditioning
 
 MAX_JUMP = 0.5  # [rad or m] the largest change of a tree coordinate between two samples
 MASSLESS = 1e-6  # an idle mode lighter than this, relative to the tree's heaviest, is held
@@ -60,6 +65,7 @@ class SampleEfforts:
     phi: Array
     idle_force: Array
     redundant: bool
+    T: Array  # (nv, n_u) the twist-shaping map: v = T u̇
 
 
 def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
@@ -103,8 +109,8 @@ def _largest_coordinates(mech: Mechanism, motion: Array) -> str:
 
 
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
-                   weights: Array | None = None, idle_rates: Array | None = None
-                   ) -> SampleEfforts:
+                   weights: Array | None = None, idle_rates: Array | None = None,
+                   wrench: tuple[int, Array] | None = None) -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
     accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
     modes; zero by default) is the idle modes' motion at this instant.
@@ -123,6 +129,8 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     vdot = closure_accelerations(mech, s, q, v, uddot, shp)
     model = mech.model
     tau = pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+    if wrench is not None:
+        tau = tau - external_forces(mech, s, q, wrench)
     if Ni.shape[1]:  # the idle modes' own dynamics: no force on them
         M = pin.crba(model, s.data, q)
         M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
@@ -135,13 +143,32 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
         tau = tau + M @ (Ni @ zeta_dot)
     phi, redundant = actuator_efforts(mech, shp, tau, weights)
     idle_force = Ni.T @ (tau - mech.S @ phi)
-    return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant)
+    return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant, shp.T)
+
+
+def external_forces(mech: Mechanism, s: Scratch, q: Array, wrench: tuple[int, Array]
+                    ) -> Array:
+    """The generalized forces (nv,) of a constant external wrench ``(frame, w)``: w =
+    [fx fy fz mx my mz] (world axes, N and N m) on the body that carries Pinocchio frame
+    ``frame``, at that body's mass centre (for a Stewart platform's task frame, the
+    platform's mass centre): Jᵀ w, J the body's Jacobian at its joint's origin in world
+    axes and the moment moved there."""
+    model, data = mech.model, s.data
+    frame, w = wrench
+    j = model.frames[int(frame)].parentJoint
+    pin.computeJointJacobians(model, data, q)
+    J = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    M = data.oMi[j]
+    w = np.asarray(w, dtype=float)
+    centre = M.act(model.inertias[j].lever)
+    moment = w[3:] + np.cross(centre - M.translation, w[:3])
+    return J.T @ np.concatenate([w[:3], moment])
 
 
 def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Array,
                       uddot: Array, i: int, q_prev: Array, v_prev: Array, vdot_prev: Array,
-                      t_prev: float | None, weights: Array | None, source: object
-                      ) -> SampleEfforts:
+                      t_prev: float | None, weights: Array | None, source: object,
+                      wrench: tuple[int, Array] | None = None) -> SampleEfforts:
     """Sample i of a trajectory from the previous sample's state (its q, v, v̇ and time;
     ``t_prev`` None for the first sample, ``q_prev`` then the start): the closure solve
     from the first-order prediction, the branch check, the inverse dynamics with the
@@ -167,7 +194,7 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
     idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
     try:
         res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
-                             idle_rates=idle)
+                             idle_rates=idle, wrench=wrench)
     except LoopdynError as err:
         raise SingularConfigurationError(float(t[i]), str(err), index=i,
                                          source=source) from None
@@ -180,7 +207,9 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
 @dataclass(frozen=True)
 class MechanismInverse:
     """Inverse dynamics along a trajectory: per sample the efforts ``phi`` (n, n_a),
-    the tree's ``q`` (n, nq), ``v`` (n, nv), and the idle modes' unmet force."""
+    the tree's ``q`` (n, nq), ``v`` (n, nv), the idle modes' unmet force, and the
+    scaled condition number of T at each sample (``condition`` (n,),
+    :mod:`loopdyn.mechanism.conditioning`)."""
 
     t: Array
     phi: Array
@@ -188,10 +217,13 @@ class MechanismInverse:
     v: Array
     idle_force: Array
     redundant: bool
+    condition: Array | None = None
 
 
 def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array, *,
                        q_start: Array, weights: Array | None = None,
+                       max_condition: float | None = DEFAULT_MAX_CONDITION,
+                       wrench: tuple[int, Array] | None = None,
                        source: object | None = None) -> MechanismInverse:
     """Efforts along samples of the independent coordinates (n, n_u) and their rates and
     accelerations (for a task frame: its origin's velocity and acceleration and, when the
@@ -199,16 +231,21 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     rpy angles' derivatives; as in the trajectory files' derivative group), the
     assembly branch followed from ``q_start`` (an assembled
     configuration, e.g. home): each sample's closure solve starts from the previous
-    one, moved on by its rates (first-order prediction).
+    one, moved on by its rates (first-order prediction). ``wrench``: (frame, w), a
+    constant external wrench on a frame's body (:func:`external_forces`). A sample whose scaled
+    condition number of T exceeds ``max_condition`` (None: no bound), or a singular
+    configuration crossed between two samples, is refused
+    (:mod:`loopdyn.mechanism.conditioning`).
 
     Raises:
         WorkspaceError: The loops do not close at a sample (none reachable).
         BranchLostError: A tree coordinate jumps by more than ``MAX_JUMP``.
         SingularConfigurationError: The coordinates or the actuators do not determine
-            the motion at a sample.
+            the motion at a sample, or do so only badly (the rule above).
     """
     n = len(t)
     s = Scratch.of(mech)
+    cond = conditioning_of(mech, s, t, u, q_start, max_condition, lambda i: Q[i])
     model = mech.model
     phi = np.empty((n, mech.S.shape[1]))
     Q = np.empty((n, model.nq))
@@ -219,13 +256,50 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     vdot_prev = np.zeros(model.nv)
     for i in range(n):
         res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
-                                t_prev, weights, source)
+                                t_prev, weights, source, wrench)
         q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
+        cond.check(t, res.T[None], i, source)
         idle_left.append(res.idle_force)
         redundant = res.redundant
         q_prev, v_prev, vdot_prev, t_prev = q, res.v, res.vdot, t[i]
     width = max((len(f) for f in idle_left), default=0)
     idle_arr = np.array([np.pad(f, (0, width - len(f))) for f in idle_left]) if width else \
         np.zeros((n, 0))
-    return MechanismInverse(np.asarray(t, dtype=float), phi, Q, V, idle_arr, redundant)
+    return MechanismInverse(np.asarray(t, dtype=float), phi, Q, V, idle_arr, redundant,
+                            cond.values)
+
+
+def conditioning_of(mech: Mechanism, s: Scratch, t: Array, u: Array, q_start: Array,
+                    max_condition: float | None, configuration) -> "Conditioning":
+    """The conditioning rule for a run of ``mech`` from ``q_start`` along coordinates
+    ``u`` (n, n_u); ``configuration(i)`` is sample i's solved configuration (asked for
+    only once it is). The crossings are located on the reference's closure solve."""
+    from .conditioning import shaping_between
+    from .kinematics import coordinates
+
+    q_start = np.asarray(q_start, dtype=float)
+    u = np.asarray(u, dtype=float).reshape(len(t), -1)
+
+    def locate(i: int, frac: float, q_guess):
+        if i:
+            u0, q0 = u[i - 1], configuration(i - 1)
+        else:
+            u0, q0 = coordinates(mech, s, q_start), q_start
+        return shaping_between(mech, s, q0 if q_guess is None else q_guess, u0, u[i], frac)
+
+    return start_conditioning(mech, s, q_start, max_condition, len(t), locate)
+
+
+def start_conditioning(mech: Mechanism, s: Scratch, q_start: Array,
+                       max_condition: float | None, n: int = 0, locate=None
+                       ) -> "Conditioning":
+    """The conditioning rule from ``q_start`` (its T the first mode compared with)."""
+    from .conditioning import Conditioning
+
+    try:
+        shp = shaping(mech, s, np.asarray(q_start, dtype=float))
+        T_start = shp.T if shp.rank_UN == shp.UN.shape[0] else None
+    except (LoopdynError, np.linalg.LinAlgError):
+        T_start = None
+    return Conditioning(mech, n, max_condition, locate, T_start)

@@ -73,6 +73,7 @@ import sys
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..dynamics import aot, compiled
 from ..errors import (
     LoopdynError,
@@ -81,6 +82,8 @@ from ..spatial import Array, orthonormal_from_z
 from .dynamics import (
     MechanismInverse,
     SampleEfforts,
+    conditioning_of,
+    external_forces,
     inverse_trajectory,
     trajectory_sample,
 )
@@ -370,11 +373,14 @@ class _Block:
         self.before: tuple = ()
         self.segments: list[tuple[int, int]] = []  # [a, b): samples the chain computed
         self.refs: dict[int, Array] = {}  # idle forces of the samples the reference did
+        self.Ts: dict[int, Array] = {}  # and their T
         self.error: LoopdynError | None = None  # the reference's error, at self.stop
 
 
 def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array,
                             *, q_start: Array, weights: Array | None = None,
+                            max_condition: float | None = DEFAULT_MAX_CONDITION,
+                            wrench: tuple[int, Array] | None = None,
                             source: object | None = None, block: int | None = None,
                             threads: int | None = None) -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
@@ -390,6 +396,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     fm = fast_model(mech)
     if fm is None:
         return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
+                                  max_condition=max_condition, wrench=wrench,
                                   source=source)
     c = np.ascontiguousarray
     t = c(t, dtype=float).reshape(-1)
@@ -422,6 +429,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
+    cond = conditioning_of(mech, scratch[1], t, u, q_start, max_condition, lambda i: Q[i])
     # the chain's state: the last sample's q, v, v̇, [t, 1 if any] and the factorization
     # of its [K; U]
     sq = np.array(q_start, dtype=float).reshape(nq)
@@ -441,7 +449,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         done)."""
         blk.base, blk.stop, blk.error = base, stop, None
         blk.before = (sq.copy(), sv.copy(), svd.copy(), float(st[0]) if st[1] else None)
-        blk.segments, blk.refs = [], {}
+        blk.segments, blk.refs, blk.Ts = [], {}, {}
         blk.skip[:] = 0
         i = base
         while i < stop:
@@ -453,20 +461,41 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 return
             try:
                 res = hand_back(mech, scratch[0], t, u, ud, udd, k, weights, source,
-                                (sq, sv, svd, st, finfo))
+                                (sq, sv, svd, st, finfo), wrench)
             except LoopdynError as err:
                 blk.error, blk.stop = err, k
                 return
             Q[k], V[k], blk.VD[k - base] = res.q, res.v, res.vdot
             phi[k] = res.phi
             blk.refs[k] = res.idle_force
+            blk.Ts[k] = res.T
             blk.nid[k - base] = 0
             blk.skip[k - base] = 1
             i = k + 1
 
     def finish(blk: _Block) -> None:
         """RNEA and efforts of the block's chain samples, the reference for any the
-        efforts flag (in order: the first error raised), then the chain's own error."""
+        efforts flag (in order: the first error raised), then the chain's own error; the
+        conditioning rule on the samples before any error (the first in time is
+        raised)."""
+        try:
+            _finish(blk)
+        except LoopdynError as err:
+            i = getattr(err, "index", None)
+            conditioned(blk, blk.base if i is None else max(blk.base, min(i, blk.stop)))
+            raise
+        conditioned(blk, blk.stop)
+        if blk.error is not None:
+            raise blk.error
+
+    def conditioned(blk: _Block, done: int) -> None:
+        """The conditioning rule on the block's samples [base, done)."""
+        for j, T in blk.Ts.items():
+            if j < done:
+                blk.TB[j - blk.base] = T
+        cond.check(t, blk.TB[:done - blk.base], blk.base, source, tkn.modes)
+
+    def _finish(blk: _Block) -> None:
         base = blk.base
         for a, b in blk.segments:
             if b <= a:
@@ -474,6 +503,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             lo, hi = a - base, b - base
             pin.rneaInParallel(min(workers, fm.pool.size()), fm.pool, Q[a:b].T, V[a:b].T,
                                blk.VD[lo:hi].T, blk.tau[lo:hi].T)
+            if wrench is not None:
+                for j in range(a, b):
+                    blk.tau[j - base] -= external_forces(mech, scratch[1], Q[j], wrench)
 
             def task(x: int, y: int, a: int = a) -> None:
                 tkn.efforts(blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, fm.colp, fm.segs, fm.srow,
@@ -492,11 +524,10 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 else:
                     q_p, v_p, vd_p, t_p = Q[j - 1], V[j - 1], blk.VD[j - 1 - base], float(t[j - 1])
                 res = trajectory_sample(mech, scratch[1], t, u, ud, udd, j, q_p, v_p, vd_p,
-                                        t_p, weights, source)
+                                        t_p, weights, source, wrench)
                 phi[j] = res.phi
                 blk.refs[j] = res.idle_force
-        if blk.error is not None:
-            raise blk.error
+                blk.Ts[j] = res.T
 
     with np.errstate(all="ignore"):
         pool = None
@@ -539,12 +570,13 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             if pool is not None:
                 pool.shutdown(wait=True)
     idle_arr = np.zeros((n, 0)) if idle_full is None else idle_full[:, :width].copy()
-    return MechanismInverse(t.copy(), phi, Q, V, idle_arr, bool(n and n_a != n_u))
+    return MechanismInverse(t.copy(), phi, Q, V, idle_arr, bool(n and n_a != n_u),
+                            cond.values)
 
 
 def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: Array,
               k: int, weights: Array | None, source: object | None,
-              state: tuple[Array, ...]) -> SampleEfforts:
+              state: tuple[Array, ...], wrench: tuple[int, Array] | None = None) -> SampleEfforts:
     """Sample k, which the chain handed back, by the reference from the chain's state
     (``state``: its q, v, v̇, [t, 1 if any] and factorization info, as
     :func:`tree_kernels.chain` carries them), and the chain's state moved on to it (no
@@ -556,7 +588,7 @@ def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: A
     """
     sq, sv, svd, st, finfo = state
     res = trajectory_sample(mech, s, t, u, ud, udd, k, sq.copy(), sv.copy(), svd.copy(),
-                            float(st[0]) if st[1] else None, weights, source)
+                            float(st[0]) if st[1] else None, weights, source, wrench)
     sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
     st[0], st[1] = t[k], 1.0
     finfo[0] = 0  # no factorization at the reference's sample

@@ -26,8 +26,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import LoopdynError, TrajectoryError
 from ..spatial import Array
+from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
 
@@ -51,7 +53,8 @@ class MechanismStream:
     """
 
     def __init__(self, asm: Assembled, *, q_start: Array | None = None,
-                 weights: Array | None = None) -> None:
+                 weights: Array | None = None,
+                 max_condition: float | None = DEFAULT_MAX_CONDITION) -> None:
         mech = asm.mech
         self.mech = mech
         n_a = mech.S.shape[1]
@@ -68,6 +71,8 @@ class MechanismStream:
         if q0.shape != (nq,):
             raise LoopdynError(f"q_start must have {nq} values, got {q0.shape}")
         self._scratch = Scratch.of(mech)
+        self._cond = start_conditioning(mech, self._scratch, q0, max_condition)
+        self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
         # The state, the last good sample's q, v, v̇ and [t, 1 if there is one] (one
@@ -98,6 +103,7 @@ class MechanismStream:
         data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
         self._chain, self._efforts, self._rnea = tkn.chain, tkn.efforts, pin.rnea
+        self._modes = tkn.modes
         self._chain_args = (*fm.tables, self._t, self._u, self._ud, self._udd, self._sq,
                             self._sv, self._svd, self._st, *factors, self._Q, self._V,
                             blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, blk.nid, blk.out,
@@ -151,9 +157,9 @@ class MechanismStream:
         except (TypeError, ValueError):
             self._refuse(u, ud, udd)
         self._t[0] = t
+        np.copyto(self._before, self._state)
         if self._fm is None:
             return self._by_reference(t)
-        np.copyto(self._before, self._state)
         if self._chain(*self._chain_args) < 1:  # handed back: the reference
             return self._by_reference(t)
         self._rnea(*self._rnea_args)
@@ -161,8 +167,19 @@ class MechanismStream:
         if self._blk.flag[0]:  # the efforts' rank is the reference's to decide: the
             np.copyto(self._state, self._before)  # sample again from the last good one
             return self._by_reference(t)
+        self._conditioned(t, self._blk.TB, self._modes)
         self._idle = None
         return self._done(t, self._phi[0].copy())
+
+    def _conditioned(self, t: float, T: Array, kernel=None) -> None:
+        """The conditioning rule (:mod:`loopdyn.mechanism.conditioning`) on this
+        sample (T (1, nv, n_u)); refused, the stream goes back to the last good one."""
+        try:
+            self.condition = self._cond.one(t, T, self.count, kernel)
+        except LoopdynError:
+            np.copyto(self._state, self._before)
+            self._finfo[0] = 0  # (the factorization is this sample's)
+            raise
 
     def _refuse(self, u: object, ud: object, udd: object):
         """Raise the error that says what is wrong with these inputs."""
@@ -184,6 +201,7 @@ class MechanismStream:
                             (self._sq, self._sv, self._svd, self._st, self._finfo))
         except TrajectoryError as err:
             raise err.at(self.count, None) from None
+        self._conditioned(t, res.T[None])
         self._idle = res.idle_force
         return self._done(t, res.phi)
 

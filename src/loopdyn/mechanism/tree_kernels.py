@@ -884,12 +884,13 @@ def _cholesky(L, d, a, b, C):
 
 
 @_inner
-def _jacobi(L, d, E, lam):
-    """Eigenvalues lam and orthonormal eigenvectors E (columns) of the symmetric
-    L[:d, :d] (destroyed), by cyclic Jacobi rotations."""
-    for a in range(d):
-        for b in range(d):
-            E[a, b] = 1.0 if a == b else 0.0
+def _jacobi(L, d, E, lam, vectors=True):
+    """Eigenvalues lam and orthonormal eigenvectors E (columns; left alone when not
+    ``vectors``) of the symmetric L[:d, :d] (destroyed), by cyclic Jacobi rotations."""
+    if vectors:
+        for a in range(d):
+            for b in range(d):
+                E[a, b] = 1.0 if a == b else 0.0
     for sweep in range(100):
         off = 0.0
         diag = 0.0
@@ -912,8 +913,10 @@ def _jacobi(L, d, E, lam):
                         L[k, p], L[k, r] = c * L[k, p] - s * L[k, r], s * L[k, p] + c * L[k, r]
                     for k in range(d):
                         L[p, k], L[r, k] = c * L[p, k] - s * L[r, k], s * L[p, k] + c * L[r, k]
-                    for k in range(d):
-                        E[k, p], E[k, r] = c * E[k, p] - s * E[k, r], s * E[k, p] + c * E[k, r]
+                    if vectors:
+                        for k in range(d):
+                            E[k, p], E[k, r] = (c * E[k, p] - s * E[k, r],
+                                                s * E[k, p] + c * E[k, r])
     for a in range(d):
         lam[a] = L[a, a]
 
@@ -1376,3 +1379,120 @@ def efforts(TB, NB, LB, RB, KB, colp, segs, srow, last, nid, tau, VD, V, arm, da
             for k in range(nv):
                 s += NB[ib, k, c] * res[k]
             idle[ib, c] = s
+
+
+@_inner
+def _det(A, n, W):
+    """det A[:n, :n] by Gaussian elimination with partial pivoting (W: n × n work)."""
+    for a in range(n):
+        for b in range(n):
+            W[a, b] = A[a, b]
+    det = 1.0
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(W[r, c]) > abs(W[p, c]):
+                p = r
+        if W[p, c] == 0.0:
+            return 0.0
+        if p != c:
+            det = -det
+            for k in range(n):
+                W[c, k], W[p, k] = W[p, k], W[c, k]
+        det *= W[c, c]
+        for r in range(c + 1, n):
+            f = W[r, c] / W[c, c]
+            for k in range(c, n):
+                W[r, k] -= f * W[c, k]
+    return det
+
+
+@_inner
+def _gram_condition(Th, rows, m, nU, G, lam):
+    """√(λmax / λmin) of G = T̂[rows[:m]]ᵀ T̂[rows[:m]] (inf where λmin ≤ 0)."""
+    for a in range(nU):
+        for b in range(a, nU):
+            s = 0.0
+            for k in range(m):
+                s += Th[rows[k], a] * Th[rows[k], b]
+            G[a, b] = s
+            G[b, a] = s
+    _jacobi(G, nU, G, lam, False)  # (the eigenvalues only)
+    lo, hi = lam[0], lam[0]
+    for a in range(1, nU):
+        lo = min(lo, lam[a])
+        hi = max(hi, lam[a])
+    if not lo > 0.0:
+        return np.inf
+    return np.sqrt(hi / lo)
+
+
+@jit
+def modes(TB, last, dv, du, act, start, stop, cond, same):
+    """The conditioning rule's per-sample figures (loopdyn.mechanism.conditioning, whose
+    reference this is the compiled form of) for rows [start, stop) of TB (T per sample):
+    ``cond[r]`` κ, the larger of the 2-norm condition numbers of T̂ = D_v T D_u and, when
+    ``act`` is not empty (task coordinates), of its actuated rows T̂_a, from their Gram
+    matrices' extreme eigenvalues (Jacobi); ``same[r]`` 1 when sample r is in the mode of the
+    one before (det(T̂_{r-1}ᵀ T̂_r) > 0 and, with as many actuators as coordinates,
+    det T̂_a of the same sign), row ``start`` compared with ``last`` (T̂ of the sample
+    before, scaled; not compared, same = 1, when its first entry is NaN); ``last``
+    becomes T̂ of row stop - 1."""
+    nv, nU, na = TB.shape[1], TB.shape[2], act.shape[0]
+    Th = np.empty((nv, nU))
+    prev = np.empty((nv, nU))
+    G = np.empty((nU, nU))
+    lam = np.empty(nU)
+    W = np.empty((nU, nU))
+    Ta = np.empty((nU, nU))
+    every = np.arange(nv)
+    has_prev = not np.isnan(last[0, 0]) if nv and nU else False
+    for k in range(nv):
+        for c in range(nU):
+            prev[k, c] = last[k, c]
+    square = na == nU
+    d_prev = 0.0
+    if has_prev and na and square:
+        for a in range(na):
+            for c in range(nU):
+                Ta[a, c] = prev[act[a], c]
+        d_prev = _det(Ta, nU, W)
+    for r in range(start, stop):
+        for k in range(nv):
+            for c in range(nU):
+                Th[k, c] = TB[r, k, c] * dv[k] * du[c]
+        if nU == 0:
+            cond[r] = 1.0
+            same[r] = 1
+            continue
+        kappa = _gram_condition(Th, every, nv, nU, G, lam)
+        det_a = 0.0
+        if na:
+            kappa = max(kappa, _gram_condition(Th, act, na, nU, G, lam))
+            if square:
+                for a in range(na):
+                    for c in range(nU):
+                        Ta[a, c] = Th[act[a], c]
+                det_a = _det(Ta, nU, W)
+        cond[r] = kappa
+        ok = 1
+        if has_prev:
+            for a in range(nU):
+                for b in range(nU):
+                    s = 0.0
+                    for k in range(nv):
+                        s += prev[k, a] * Th[k, b]
+                    G[a, b] = s
+            if not _det(G, nU, W) > 0.0:
+                ok = 0
+            if na and square and not det_a * d_prev > 0.0:
+                ok = 0
+        same[r] = ok
+        for k in range(nv):
+            for c in range(nU):
+                prev[k, c] = Th[k, c]
+        d_prev = det_a
+        has_prev = True
+    for k in range(nv):
+        for c in range(nU):
+            last[k, c] = prev[k, c]
