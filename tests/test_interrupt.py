@@ -128,7 +128,9 @@ def test_stop_signal_at_any_moment(tmp_path: Path, long_trajectory: Path, signum
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    lines = err.strip().splitlines()
+    # (the note that the kernels are being compiled, where numba's cache is not warm: a
+    # clone that was not installed, a numba upgrade, is not the stop's line)
+    lines = [x for x in err.strip().splitlines() if not x.startswith("loopdyn: compiling")]
     name = signal.Signals(signum).name
     if proc.returncode == 0:  # it finished first: then all of it is there
         assert out.exists() and len(out.read_text().splitlines()) == SAMPLES + 1

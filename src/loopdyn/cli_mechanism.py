@@ -86,51 +86,11 @@ def _weights(text: str | None, actuated: tuple[str, ...]):
 
 
 def _samples(path: str, mech):
-    """The trajectory's independent coordinates for ``mech``: the actuated joints'
-    columns, or the task frame's; (mechanism to use, samples with derivatives)."""
-    import dataclasses
+    """The trajectory's independent coordinates for ``mech``: (mechanism to use, samples
+    with derivatives) (:func:`loopdyn.mechanism.trajectory.read_coordinates`)."""
+    from .mechanism.trajectory import read_coordinates
 
-    import numpy as np
-
-    from .fileutil import read_input
-    from .io.csvfiles import (
-        TASK_COLUMNS,
-        CoordinateSamples,
-        read_joint_trajectory,
-        read_task_trajectory,
-        read_trajectory,
-    )
-    from .io.derivatives import spline_derivatives, with_derivatives
-
-    first = read_input(path).split(b"\n", 1)[0].decode("utf-8-sig", "replace")
-    header = [c.strip() for c in first.split(",")]
-    joints = [n for n in mech.actuated if n in header]
-    task_cols = [c for c in TASK_COLUMNS if c in header]
-    if joints and task_cols and len(joints) == len(mech.actuated):
-        raise InputError(path, "line 1", "has both actuated-joint columns and task columns "
-                         f"({', '.join(task_cols)}): give one or the other")
-    if len(joints) == len(mech.actuated):
-        use = dataclasses.replace(mech, task=None, task_id=-1)
-        s = read_joint_trajectory(path, mech.actuated)
-    elif mech.task is not None:
-        use = mech
-        rows = list(mech.task_rows)
-        if len(rows) == 6:
-            traj = with_derivatives(read_trajectory(path))
-            s = CoordinateSamples(traj.t, np.column_stack([traj.xyz, traj.rpy]),
-                                  np.column_stack([traj.v, traj.omega]),
-                                  np.column_stack([traj.a, traj.domega]), str(path),
-                                  traj.first_line)
-        else:
-            s = read_task_trajectory(path, rows)
-    else:
-        missing = [n for n in mech.actuated if n not in header]
-        raise InputError(path, "line 1", f"missing the actuated joints' column(s) "
-                         f"{', '.join(missing)} (a task trajectory needs --task FRAME[:MASK])")
-    if s.ud is None:
-        ud, udd = spline_derivatives(s.t, s.u, source=path, first_line=s.first_line)
-        s = dataclasses.replace(s, ud=ud, udd=udd)
-    return use, s
+    return read_coordinates(path, mech)
 
 
 def report_target(args: argparse.Namespace, inputs: list) -> Path | None:

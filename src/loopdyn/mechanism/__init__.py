@@ -6,7 +6,8 @@ The small API::
     from loopdyn import mechanism
     asm = mechanism.load("robot.urdf")               # MJCF, URDF + robot.yaml, .json, ...
     asm = mechanism.assemble(asm.mech, q0)           # close the loops from another pose
-    res = mechanism.inverse(asm, t, u, ud, udd)      # efforts along coordinate samples
+    traj = mechanism.read_trajectory(asm, "traj.csv")  # joints or task pose, any file
+    res = mechanism.inverse(asm, traj)               # efforts along it (or t, u, ud, udd)
     stream = mechanism.MechanismStream(asm)          # ... or one sample at a time:
     phi = stream.step(t_i, u_i, ud_i, udd_i)         #     control loops
     sim = mechanism.simulate(asm, t, phi)            # the motion efforts produce
@@ -32,10 +33,11 @@ from .kinematics import assemble as _assemble
 from .loading import Assembled, load_mechanism
 from .model import Closure, Mechanism, MechanismSpec, Task, build
 from .stream import MechanismStream
+from .trajectory import MechanismTrajectory, read_mechanism_trajectory
 
 __all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSimulation",
-           "MechanismSpec", "MechanismStream", "Task", "assemble", "build", "export_mjcf", "inverse", "load",
-           "simulate"]
+           "MechanismSpec", "MechanismStream", "MechanismTrajectory", "Task", "assemble",
+           "build", "export_mjcf", "inverse", "load", "read_trajectory", "simulate"]
 
 
 def load(model: str, *, loops: str | None = None, task: Task | None = None) -> Assembled:
@@ -51,14 +53,24 @@ def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -
     return Assembled(mech, q, correction)
 
 
-def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
+def read_trajectory(asm: Assembled, path: str) -> MechanismTrajectory:
+    """A trajectory file's samples for this mechanism: its actuated joints' columns, or
+    its task frame's pose; the rates and accelerations from a cubic spline when the file
+    has none (:func:`loopdyn.mechanism.trajectory.read_coordinates`). Pass it whole to
+    :func:`inverse`."""
+    return read_mechanism_trajectory(path, asm.mech)
+
+
+def inverse(asm: Assembled, t: Array | MechanismTrajectory, u: Array | None = None,
+            ud: Array | None = None, udd: Array | None = None, *,
             weights: Array | None = None, wrench: Array | None = None,
             wrench_frame: str | None = None, max_condition: float | None = DEFAULT_MAX_CONDITION,
             method: str = "recursive") -> MechanismInverse:
     """Efforts along samples (n, k) of the independent coordinates and their rates and
     accelerations (a task's orientation rates are ω and ω̇, world axes: see
-    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), the branch followed from the
-    assembled home.
+    :func:`loopdyn.mechanism.dynamics.inverse_trajectory`), or along a trajectory
+    :func:`read_trajectory` read (``t``; no ``u``, ``ud``, ``udd``), the branch followed
+    from the assembled home.
 
     ``wrench``: a constant external wrench [fx fy fz mx my mz] (world axes, N and N m) at
     the mass centre of the body carrying ``wrench_frame`` (default: the task frame);
@@ -78,8 +90,16 @@ def inverse(asm: Assembled, t: Array, u: Array, ud: Array, udd: Array, *,
     if method not in ("recursive", "textbook"):
         raise InputError(None, "method", f"{method!r} is not 'recursive' or 'textbook'")
     engine = inverse_trajectory_fast if method == "recursive" else inverse_trajectory
-    return engine(asm.mech, t, u, ud, udd, q_start=asm.q_home, weights=weights,
-                  max_condition=max_condition, wrench=loads)
+    mech, source = asm.mech, None
+    if isinstance(t, MechanismTrajectory):
+        if u is not None or ud is not None or udd is not None:
+            raise InputError(None, "u", "a MechanismTrajectory holds u, ud and udd: give "
+                             "it alone")
+        mech, source, t, u, ud, udd = t.mech, t.source, t.t, t.u, t.ud, t.udd
+    elif u is None or ud is None or udd is None:
+        raise InputError(None, "u", "give u, ud and udd with t (or a MechanismTrajectory)")
+    return engine(mech, t, u, ud, udd, q_start=asm.q_home, weights=weights,
+                  max_condition=max_condition, wrench=loads, source=source)
 
 
 def wrench_on(mech: Mechanism, wrench: Array | None, frame: str | None
