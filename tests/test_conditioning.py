@@ -65,10 +65,12 @@ def closed_form_T(P: np.ndarray) -> np.ndarray:
 
 
 def closed_form_condition(P: np.ndarray) -> float:
-    """κ: the larger of cond T and cond T_a (the columns are both lengths, the rows all
-    angles: the scaling changes neither)."""
+    """κ = σ_max(T) / σ_min(T_a) (the columns are both lengths, the rows all angles: the
+    scaling multiplies both by L)."""
     T = closed_form_T(P)
-    return max(np.linalg.cond(T), np.linalg.cond(T[[0, 2]]))
+    sv = np.linalg.svd(T, compute_uv=False)
+    sa = np.linalg.svd(T[[0, 2]], compute_uv=False)
+    return sv[0] / sa[-1]
 
 
 def fivebar_xml() -> str:

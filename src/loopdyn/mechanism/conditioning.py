@@ -8,12 +8,21 @@ pose; Sect. 12.2, :func:`loopdyn.mechanism.kinematics.shaping`). Its entries mix
 the rows of linear velocities (prismatic joints, the translations of free-flyer and
 translation joints) divided by the mechanism's characteristic length L, the columns of
 linear coordinates (prismatic actuated joints, the task's x y z) multiplied by it,
-T̂ = D_v T D_u. The *scaled condition number* is κ = σ_max(T̂) / σ_min(T̂), its 2-norm
-condition number (T has full column rank wherever the coordinates determine the
-motion: U T = 1). Near a singularity some tree rate grows without bound per unit
-coordinate rate, κ with it, and so do the efforts (φ solves Tᵀ S φ = Tᵀ τ). L is the
-mean length of the tree's links (the distance from a joint to its parent joint, over the
-joints where it is not zero; 1 m when there are none).
+T̂ = D_v T D_u. L is the mean length of the tree's links (the distance from a joint to
+its parent joint, over the joints where it is not zero; 1 m when there are none).
+
+    κ = σ_max(T̂) / σ_min(T̂_a),
+
+T̂_a the actuated joints' rows of T̂ (the actuators' rates per unit coordinate rate; the
+identity when the actuated joints are the coordinates, and κ = ‖T̂‖₂). κ ≥ 1 (T̂_a is
+among T̂'s rows), κ ≥ cond(T̂_a), and κ ≥ ‖T̂ T̂_a⁻¹‖₂, the norm of the map from the
+actuators' rates to the tree's motion. It grows without bound at every kind of
+singularity: where the coordinates stop determining the motion (some tree rate per unit
+coordinate rate, σ_max(T̂), grows: a dead point, a leg's serial singularity under a task)
+and where the actuators do (σ_min(T̂_a) falls: a parallel singularity, where T itself
+stays bounded); the efforts grow with it (φ solves Tᵀ S φ = Tᵀ τ). (A condition number
+σ_max/σ_min of T̂ alone would miss a one-coordinate mechanism's dead point: a single
+column's is 1.)
 
 The rule. A sample whose κ exceeds ``max_condition`` is refused, naming its time. A
 singular configuration crossed *between* two samples, where κ is large only for an
@@ -108,18 +117,19 @@ class Conditioning:
         return T * self.rows[:, None] * self.cols
 
     def condition(self, T: Array) -> Array:
-        """κ of stacked T (m, nv, n_u): of T̂, and with task coordinates the larger of
-        it and the actuated rows' T̂_a."""
+        """κ of stacked T (m, nv, n_u): σ_max(T̂), over σ_min(T̂_a) with task
+        coordinates."""
         T = np.asarray(T, dtype=float)
         return self._kappa(self.scaled(T))
 
     def _kappa(self, Th: Array) -> Array:
         if Th.shape[-1] == 0:
             return np.ones(Th.shape[0])
-        k = _cond(Th)
-        if self.act is not None:
-            k = np.maximum(k, _cond(Th[:, self.act]))
-        return k
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.linalg.svd(Th, compute_uv=False)[:, 0]
+            if self.act is not None:
+                k = k / np.linalg.svd(Th[:, self.act], compute_uv=False)[:, -1]
+        return np.where(np.isfinite(k), k, np.inf)
 
     def same_mode(self, A: Array, B: Array) -> Array:
         """Per pair of stacked T̂ (m, nv, n_u): whether no singular configuration lies
@@ -265,15 +275,6 @@ class Conditioning:
 
     def _same(self, A: Array, B: Array) -> bool:
         return bool(self.same_mode(A[None], B[None])[0])
-
-
-def _cond(A: Array) -> Array:
-    """The 2-norm condition numbers of stacked matrices (m, r, c), r ≥ c, by the SVD
-    (inf where singular)."""
-    sv = np.linalg.svd(A, compute_uv=False)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        k = sv[:, 0] / sv[:, -1]
-    return np.where(np.isfinite(k), k, np.inf)
 
 
 def shaping_between(mech: Mechanism, s, q_guess: Array, u0: Array, u1: Array, frac: float

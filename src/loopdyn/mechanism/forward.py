@@ -52,10 +52,9 @@ bisection on the step's dense output), the result kept up to there with the even
 * a one-dof joint of the tree reaches its position limit (the Pinocchio model's, where
   finite; an empty range, lower = upper, is none):
   :class:`~loopdyn.errors.JointLimitError`;
-* the actuated joints no longer determine the motion: the r-th singular value of U N
-  (U the actuated joints' selection, r = min(actuators, mobility)) falls below
-  1 / ``max_condition`` (1/σ_r is the 2-norm of the twist-shaping map T of the actuated
-  joints: the largest tree rate per unit actuated joint rate), or a step crosses a
+* the actuated joints no longer determine the motion: the scaled condition number κ
+  of their twist-shaping map T (the measure of :mod:`loopdyn.mechanism.conditioning`,
+  the one ``inverse`` refuses by) reaches ``max_condition``, or a step crosses a
   singularity (σ_r small only for an instant inside it: seen by the sign of a
   determinant that is continuous along the step, see ``_Run._rank``), or the closures
   change rank (the mobility changes): :class:`~loopdyn.errors.SingularConfigurationError`;
@@ -99,6 +98,7 @@ from .kinematics import (
     shaping,
     solve_positions,
 )
+from .conditioning import Conditioning
 from .model import Mechanism
 
 if TYPE_CHECKING:
@@ -296,6 +296,7 @@ class _Run:
         self.correction = 0.0
         self.slack = slack
         self.max_condition = 1.0 / RANK_TOL if max_condition is None else max_condition
+        self.measure = Conditioning(self.joints, 0, None)  # κ (the rule's measure)
         model = mech.model
         idx, lo, hi, names = [], [], [], []
         for j in range(1, model.njoints):
@@ -382,7 +383,8 @@ class _Run:
 
     # --- events ------------------------------------------------------------------------
     def _rank(self, q: Array, keep: bool = False) -> tuple[float, int, float, bool]:
-        """(log margin of the actuated joints' conditioning, mobility, σ_r, whether a
+        """(log margin of the actuated joints' conditioning, mobility, κ (the scaled
+        condition number of T, :mod:`loopdyn.mechanism.conditioning`), whether a
         singularity was crossed since the reference state). ``keep``: this state is
         the reference of the next step.
 
@@ -401,7 +403,9 @@ class _Run:
         if r == 0:
             return np.inf, d, 1.0, False
         W, sv, Zt = np.linalg.svd(shp.UN)
-        sigma = float(sv[r - 1])
+        kappa = np.inf  # κ = ‖T̂‖₂ (the actuated joints are the coordinates)
+        if sv[r - 1] > 0:
+            kappa = float(np.linalg.svd(self.measure.scaled(shp.T), compute_uv=False)[0])
         crossed = False
         if self.ref is not None:
             N_ref, W_r, Z_r = self.ref
@@ -409,9 +413,9 @@ class _Run:
             crossed = not np.linalg.det(W_r.T @ shp.UN @ (P @ Rt) @ Z_r) > 0
         if keep:
             self.next_ref = (shp.N, W[:, :r], Zt[:r].T)
-        if crossed or not sigma > 0:
-            return CROSSED, d, sigma, crossed
-        return float(np.log(self.max_condition) + np.log(sigma)), d, sigma, False
+        if crossed or not kappa < np.inf:
+            return CROSSED, d, kappa, crossed
+        return float(np.log(self.max_condition) - np.log(kappa)), d, kappa, False
 
     def margins(self, q: Array, keep: bool = False) -> tuple[float, float]:
         """(joint-limit margin [rad or m], log conditioning margin): negative is an event."""
@@ -433,14 +437,14 @@ class _Run:
             return JointLimitError(t, f"joint '{self.lim_names[k]}' reached its limit "
                                    f"{bound:.6g} (limits [{self.lower[k]:.6g}, "
                                    f"{self.upper[k]:.6g}])")
-        _, d, sigma, _ = self._rank(q)
+        _, d, kappa, _ = self._rank(q)
         if d != self.mobility:
             return SingularConfigurationError(t, f"the closures change rank: the mobility "
                                               f"goes from {self.mobility} to {d}")
-        norm = f"{1 / sigma:.3g}" if sigma > 0 else "infinity"
+        value = f"{kappa:.3g}" if kappa < np.inf else "infinity"
         return SingularConfigurationError(t, "the actuated joints no longer determine the "
-                                          f"motion: the norm of T reached {norm} "
-                                          f"(limit {self.max_condition:.3g})")
+                                          "motion: the scaled condition number of T "
+                                          f"reached {value} (limit {self.max_condition:.3g})")
 
 
 class _RadauJacobian:
@@ -512,8 +516,8 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
         v0: The start tree velocity (projected on ker K); at rest by default.
         integrator: ``dop853`` (default), ``rk45``, ``radau`` (adaptive: ``rtol``,
             ``atol``) or ``rk4`` (fixed step ``dt``).
-        max_condition: The largest norm of the actuated joints' T before the run stops
-            (None: only where its rank is lost).
+        max_condition: The largest scaled condition number of the actuated joints' T
+            before the run stops (None: only where its rank is lost).
     Returns:
         The motion; when an event stops the run, ``stopped`` holds it and the rows end
         before it.

@@ -1408,8 +1408,9 @@ def _det(A, n, W):
 
 
 @_inner
-def _gram_condition(Th, rows, m, nU, G, lam):
-    """√(λmax / λmin) of G = T̂[rows[:m]]ᵀ T̂[rows[:m]] (inf where λmin ≤ 0)."""
+def _gram_extremes(Th, rows, m, nU, G, lam):
+    """(λmin, λmax) of G = T̂[rows[:m]]ᵀ T̂[rows[:m]]: the squares of T̂[rows]'s extreme
+    singular values (nU ≥ 1)."""
     for a in range(nU):
         for b in range(a, nU):
             s = 0.0
@@ -1422,18 +1423,16 @@ def _gram_condition(Th, rows, m, nU, G, lam):
     for a in range(1, nU):
         lo = min(lo, lam[a])
         hi = max(hi, lam[a])
-    if not lo > 0.0:
-        return np.inf
-    return np.sqrt(hi / lo)
+    return lo, hi
 
 
 @jit
 def modes(TB, last, dv, du, act, start, stop, cond, same):
     """The conditioning rule's per-sample figures (loopdyn.mechanism.conditioning, whose
     reference this is the compiled form of) for rows [start, stop) of TB (T per sample):
-    ``cond[r]`` κ, the larger of the 2-norm condition numbers of T̂ = D_v T D_u and, when
-    ``act`` is not empty (task coordinates), of its actuated rows T̂_a, from their Gram
-    matrices' extreme eigenvalues (Jacobi); ``same[r]`` 1 when sample r is in the mode of the
+    ``cond[r]`` κ = σ_max(T̂) (T̂ = D_v T D_u) over, when ``act`` is not empty (task
+    coordinates), σ_min(T̂_a) (its actuated rows), from their Gram matrices' extreme
+    eigenvalues (Jacobi); ``same[r]`` 1 when sample r is in the mode of the
     one before (det(T̂_{r-1}ᵀ T̂_r) > 0 and, with as many actuators as coordinates,
     det T̂_a of the same sign), row ``start`` compared with ``last`` (T̂ of the sample
     before, scaled; not compared, same = 1, when its first entry is NaN); ``last``
@@ -1465,10 +1464,12 @@ def modes(TB, last, dv, du, act, start, stop, cond, same):
             cond[r] = 1.0
             same[r] = 1
             continue
-        kappa = _gram_condition(Th, every, nv, nU, G, lam)
+        hi = _gram_extremes(Th, every, nv, nU, G, lam)[1]
+        kappa = np.sqrt(hi) if hi > 0.0 else np.inf
         det_a = 0.0
         if na:
-            kappa = max(kappa, _gram_condition(Th, act, na, nU, G, lam))
+            lo_a = _gram_extremes(Th, act, na, nU, G, lam)[0]
+            kappa = np.sqrt(hi / lo_a) if lo_a > 0.0 else np.inf
             if square:
                 for a in range(na):
                     for c in range(nU):
