@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ._version import __version__
-from .cli_mechanism import MODEL_HELP, add_model_options
+from .cli_mechanism import MODEL_HELP, RATING_HELP, add_model_options
 from .cli_mechanism import register as register_mechanism
 from .cli_util import (
     MAX_SPEED,
@@ -61,7 +61,13 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     from .fileutil import write_atomic
     from .inverse import inverse_trajectory
     from .io.csvfiles import read_trajectory, write_efforts
-    from .limits import stewart_friction, stewart_has_friction, stewart_sizing
+    from .limits import (
+        rate_robot,
+        rating_option,
+        stewart_friction,
+        stewart_has_friction,
+        stewart_sizing,
+    )
     from .loading import load
 
     out = Path(args.output)
@@ -74,11 +80,17 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     if report is not None:
         check_output(report, robot.description.files())
     names = [f"f{i + 1}" for i in range(len(robot.legs))]
+    rate_robot(robot, rating_option(args.rating, names,
+                                    [leg.joint_names[leg.k] for leg in robot.legs]))
     gear = cli_mechanism.gear_option(getattr(args, "gear", None), names,
                                      [leg.joint_names[leg.k] for leg in robot.legs])
     if getattr(args, "wrench_frame", None) is not None:
         raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
                          "robot's wrench acts at its platform's mass centre")
+    if getattr(args, "weights", None) is not None:
+        raise InputError(None, "--weights", "applies to redundant actuation: a Stewart "
+                         "platform's legs drive its degrees of freedom one each (the "
+                         "efforts are unique)")
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     _say_if_compiling(args, len(traj))
     passive = stewart_has_friction(robot)[1]  # needs every leg joint's values
@@ -308,6 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     inv.add_argument("--strict", action="store_true", help="an effort or rate beyond the "
                      "actuators' URDF <limit effort/velocity> is an error (exit 2), not a "
                      "warning")
+    inv.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help=RATING_HELP)
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
     inv.add_argument("--report", metavar="FILE.json", help="also write the actuators' "

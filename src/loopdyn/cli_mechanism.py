@@ -14,6 +14,9 @@ from pathlib import Path
 from .cli_util import check_output, check_output_folder, number, report_limits, say, shown
 from .errors import InputError
 
+RATING_HELP = ("NAME=EFFORT[:VELOCITY],...: the actuators' ratings, joint side [N or N m; "
+               "m/s or rad/s] (NAME an efforts column or its actuated joint), in place of "
+               "the model's (URDF <limit effort velocity>, MJCF forcerange)")
 MODEL_HELP = ("an MJCF file (.xml), a URDF with loop closures (robot.yaml beside it, or "
               "--loops), a mechanism file (.json), or a shipped robot, .toml or assembly")
 
@@ -172,7 +175,14 @@ def inverse(args: argparse.Namespace) -> int:
     from .cli_util import plot_target
     from .fileutil import write_atomic, write_together
     from .io.csvfiles import write_joint_efforts
-    from .limits import mechanism_friction, mechanism_ratings, mechanism_sizing, violations
+    from .limits import (
+        mechanism_friction,
+        mechanism_ratings,
+        mechanism_sizing,
+        rated_mechanism,
+        rating_option,
+        violations,
+    )
     from .mechanism import wrench_on
     from .mechanism.dynamics import inverse_trajectory
     from .mechanism.fast import inverse_trajectory_fast
@@ -187,13 +197,19 @@ def inverse(args: argparse.Namespace) -> int:
         raise InputError(None, "--gear", "applies to a version-1 robot: a mechanism's gear "
                          "is its model's (MJCF actuator gear, the mechanism file's gear)")
     asm = _load(args)
-    mech = asm.mech
+    mech = rated_mechanism(asm.mech, rating_option(getattr(args, "rating", None),
+                                                   list(asm.mech.actuated),
+                                                   list(asm.mech.actuated)))
     check_output(out, [mech.source])
     if report is not None:
         check_output(report, [mech.source])
     weights = _weights(getattr(args, "weights", None), mech.actuated)
     wrench = wrench_on(mech, args.wrench, getattr(args, "wrench_frame", None))
     use, s = _samples(args.trajectory, mech)
+    if weights is not None and not (use.task is not None
+                                    and len(use.actuated) > len(use.task_rows)):
+        raise InputError(None, "--weights", "applies to redundant actuation (more actuators "
+                         "than independent coordinates): here the efforts are unique")
     if args.method == "textbook":  # the reference, sample by sample (Sect. 12.2)
         engine = inverse_trajectory
     else:

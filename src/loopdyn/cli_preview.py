@@ -30,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "local meshcat server (the URL is printed; Ctrl-C stops it), or as one "
         "self-contained page with --html. The motion plays at true speed and loops; "
         "play, pause, time scrubber and speed are under Open Controls -> Animations.")
-    from .cli_mechanism import add_model_options
+    from .cli_mechanism import RATING_HELP, add_model_options
 
     pv.add_argument("robot", metavar="MODEL", help=ROBOT_HELP)
     pv.add_argument("trajectory", metavar="TRAJ.csv", nargs="?",
@@ -41,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "written by inverse): actuated links coloured from low to high "
                     "|effort| relative to the actuator limit (Stewart platforms)")
     add_model_options(pv)
+    pv.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help=RATING_HELP)
     pv.add_argument("--html", metavar="FILE", help="write one self-contained HTML page "
                     "(opens without network; FILE#t=1.5 opens paused at t = 1.5 s) instead "
                     "of serving")
@@ -79,6 +80,10 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     traj = None if args.trajectory is None else read_trajectory(args.trajectory)
     efforts = None if args.efforts is None else read_efforts(args.efforts)
     robot = load(args.robot)
+    from .limits import rate_robot, rating_option
+
+    rate_robot(robot, rating_option(args.rating, [f"f{i + 1}" for i in range(len(robot.legs))],
+                                    [leg.joint_names[leg.k] for leg in robot.legs]))
     if html_path is not None:
         check_output(html_path, robot.description.files())
     scene = build_scene(robot, traj, efforts, rate=args.rate)  # refuses unreachable poses
@@ -110,6 +115,13 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
                          "mechanism's efforts come from its inverse dynamics along TRAJ.csv "
                          "(leave --efforts out)")
     asm = cli_mechanism._load(args)
+    import dataclasses
+
+    from .limits import rated_mechanism, rating_option
+
+    names = list(asm.mech.actuated)
+    asm = dataclasses.replace(asm, mech=rated_mechanism(asm.mech, rating_option(
+        args.rating, names, names)))
     result = None
     if args.trajectory is not None:  # refuses a bad file or sample before any warning
         from .mechanism.dynamics import inverse_trajectory

@@ -204,3 +204,81 @@ def mechanism_sizing(mech, t: Array, phi: Array, qd: Array, friction: Array | No
         effort_ratings=effort_r, rate_ratings=rate_r, gear=gear,
         friction=None if friction is None else np.asarray(friction) * gear,
         model=str(mech.source or mech.name), trajectory=trajectory, notes=notes)
+
+
+# --- ratings from the command line ---------------------------------------------------------
+def rating_option(text: str | None, names: list[str], joints: list[str]
+                  ) -> list[tuple[int, float, float | None]] | None:
+    """``--rating NAME=EFFORT[:VELOCITY],...``: per named actuator (NAME an efforts
+    column, or its actuated joint's name) its effort rating [N or N m] and, optionally,
+    its rate rating [m/s or rad/s], both joint side (the URDF ``<limit effort velocity>``
+    or MJCF ``forcerange`` they replace); as (actuator index, effort, rate or None);
+    None without the option.
+
+    Raises:
+        InputError: Not NAME=EFFORT[:VELOCITY], a rating not positive and finite, an
+            unknown or repeated name.
+    """
+    if text is None:
+        return None
+    import math
+
+    from .errors import InputError, did_you_mean
+
+    def value(part: str, what: str) -> float:
+        try:
+            x = float(part)
+        except ValueError:
+            raise InputError(None, "--rating", f"{part!r}: expected a number ({what})") \
+                from None
+        if not (math.isfinite(x) and x > 0):
+            raise InputError(None, "--rating", f"{part!r}: a rating is positive and finite")
+        return x
+
+    out: list[tuple[int, float, float | None]] = []
+    for part in text.split(","):
+        name, eq, rest = part.partition("=")
+        name = name.strip()
+        if not eq or not rest.strip():
+            raise InputError(None, "--rating", f"{part!r}: expected NAME=EFFORT[:VELOCITY]")
+        if name in names:
+            k = names.index(name)
+        elif name in joints and joints.count(name) == 1:
+            k = joints.index(name)
+        else:
+            raise InputError(None, "--rating", f"'{name}' is not an actuator ("
+                             f"{', '.join(names)})" + did_you_mean(name, names + joints))
+        if any(k == j for j, _, _ in out):
+            raise InputError(None, "--rating", f"'{name}' is rated twice")
+        effort, colon, rate = rest.partition(":")
+        out.append((k, value(effort.strip(), "the effort"),
+                    value(rate.strip(), "the rate") if colon else None))
+    return out
+
+
+def rate_robot(robot: ParallelRobot, ratings) -> None:
+    """Set a Stewart platform's actuated joints' ratings from :func:`rating_option`."""
+    for k, effort, rate in ratings or ():
+        leg = robot.legs[k]
+        leg.effort_limit[leg.k] = effort
+        if rate is not None:
+            leg.velocity_limit[leg.k] = rate
+
+
+def rated_mechanism(mech, ratings):
+    """The mechanism with its actuated joints' ratings from :func:`rating_option` (a copy
+    of its model; ``mech`` itself unchanged)."""
+    if not ratings:
+        return mech
+    import dataclasses
+
+    import pinocchio as pin
+
+    model = pin.Model(mech.model)
+    effort, rate = model.effortLimit.copy(), model.velocityLimit.copy()
+    for k, e, r in ratings:
+        effort[mech.act_v[k]] = e
+        if r is not None:
+            rate[mech.act_v[k]] = r
+    model.effortLimit, model.velocityLimit = effort, rate
+    return dataclasses.replace(mech, model=model)

@@ -1,0 +1,153 @@
+"""Every option of ``loopdyn inverse`` on every kind of model: honoured (its effect
+checked against the same run without it) or refused in one line, exit 2, nothing
+written; never silently ignored.
+
+Model kinds: a version-1 Stewart robot (the shipped servo-rus), a mechanism driven at its
+actuated joints (the five-bar MJCF of tests/test_conditioning.py), and the same
+mechanism along a task path (``--task tip0:xz``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_conditioning import HOME, fivebar_xml, straight
+
+from loopdyn.cli import main
+
+REPO = Path(__file__).resolve().parents[1]
+KINDS = ("stewart", "joints", "task")
+REFUSED = "refused"
+
+
+@pytest.fixture(scope="module")
+def cases(tmp_path_factory) -> dict[str, list[str]]:
+    """Per kind: the model, the trajectory and the options that say which kind it is."""
+    folder = tmp_path_factory.mktemp("options")
+    model = folder / "fivebar.xml"
+    model.write_text(fivebar_xml())
+    t = np.linspace(0.0, 1.0, 21)
+    joints = folder / "joints.csv"
+    joints.write_text("t,motor0,motor1\n" + "".join(
+        f"{a:.17g},{0.1 * np.sin(np.pi * a):.17g},{-0.1 * np.sin(np.pi * a):.17g}\n"
+        for a in t))
+    tt, u, _, _ = straight(HOME, (0.02, 0.3), 21)
+    task = folder / "task.csv"
+    task.write_text("t,x,z\n" + "".join(f"{a:.17g},{x:.17g},{z:.17g}\n"
+                                         for a, (x, z) in zip(tt, u)))
+    return {"stewart": ["servo-rus", str(REPO / "urdf" / "servo-rus" / "trajectory.csv")],
+            "joints": [str(model), str(joints)],
+            "task": [str(model), str(task), "--task", "tip0:xz"]}
+
+
+def _run(case: list[str], out: Path, options: list[str], capsys) -> tuple[int, str]:
+    code = main(["inverse", *case, "-o", str(out), *options])
+    return code, capsys.readouterr().err
+
+
+def _efforts(path: Path, k: int) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", skiprows=1)[:, 1:1 + k]
+
+
+def _first_name(kind: str) -> str:
+    return "f1" if kind == "stewart" else "motor0"
+
+
+def _differs(base: Path, out: Path, k: int) -> bool:
+    a, b = _efforts(base, k), _efforts(out, k)
+    return bool(np.abs(a - b).max() > 1e-6 * np.abs(a).max())
+
+
+def _same(base: Path, out: Path, k: int) -> bool:
+    a, b = _efforts(base, k), _efforts(out, k)
+    return bool(np.abs(a - b).max() <= 1e-8 * np.abs(a).max())
+
+
+# option -> (the options per kind, {kind: "refused" or the effect to check})
+MATRIX = {
+    "--wrench": (lambda kind: ["--wrench", "0", "0", "-3", "0", "0.2", "0"],
+                 {"stewart": _differs, "joints": REFUSED, "task": _differs}),
+    "--wrench-frame": (lambda kind: ["--wrench", "0", "0", "-3", "0", "0.2", "0",
+                                     "--wrench-frame", "fore1"],
+                       {"stewart": REFUSED, "joints": _differs, "task": _differs}),
+    "--method": (lambda kind: ["--method", "textbook"],
+                 {"stewart": _same, "joints": _same, "task": _same}),
+    "--max-condition": (lambda kind: ["--max-condition", "1.5"],
+                        {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
+    "--rating": (lambda kind: ["--rating", f"{_first_name(kind)}=1e-6", "--strict"],
+                 {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
+    "--weights": (lambda kind: ["--weights", f"{_first_name(kind)}=2"],
+                  {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
+    "--gear": (lambda kind: ["--gear", "2", "--report", "REPORT"],
+               {"stewart": "report", "joints": REFUSED, "task": REFUSED}),
+    "--report-condition": (lambda kind: ["--report-condition"],
+                           {"stewart": "cond", "joints": "cond", "task": "cond"}),
+    "--report": (lambda kind: ["--report", "REPORT"],
+                 {"stewart": "report", "joints": "report", "task": "report"}),
+}
+WHY_REFUSED = {  # the words the one line gives, per option
+    "--wrench": "task frame", "--wrench-frame": "applies to a mechanism",
+    "--max-condition": "exceeds 1.5", "--rating": "exceeds its limit",
+    "--weights": "redundant actuation", "--gear": "applies to a version-1 robot",
+}
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("option", list(MATRIX))
+def test_an_option_is_honoured_or_refused(option, kind, cases, tmp_path, capsys) -> None:
+    k = 6 if kind == "stewart" else 2
+    base = tmp_path / "base.csv"
+    code, err = _run(cases[kind], base, ["--strict"] if option == "--rating" else [], capsys)
+    assert code == 0, err
+    out = tmp_path / "out.csv"
+    report = tmp_path / "report.json"
+    options = [str(report) if x == "REPORT" else x for x in MATRIX[option][0](kind)]
+    expected = MATRIX[option][1][kind]
+    code, err = _run(cases[kind], out, options, capsys)
+    if expected == REFUSED:
+        assert code == 2, err
+        assert len(err.strip().splitlines()) == 1 and WHY_REFUSED[option] in err, err
+        assert not out.exists() and not report.exists()
+        return
+    assert code == 0, err
+    if expected == "cond":
+        header = out.read_text().split("\n", 1)[0].split(",")
+        assert header[-1] == "cond"
+        cond = np.loadtxt(out, delimiter=",", skiprows=1)[:, -1]
+        assert np.all(cond >= 1.0) and np.all(np.isfinite(cond))
+    elif expected == "report":
+        doc = json.loads(report.read_text())
+        assert doc["actuators"] and len(doc["actuators"]) == k
+        if option == "--gear":
+            assert all(a["motor"]["gear"] == 2.0 for a in doc["actuators"])
+    else:
+        assert expected(base, out, k), option
+
+
+def test_rating_sets_the_reports_ratings(cases, tmp_path, capsys) -> None:
+    """``--rating`` on a mechanism and a Stewart robot: the report's rating is the one
+    given, joint side, and its fraction the peak over it."""
+    for kind, name in (("stewart", "f2"), ("task", "motor1")):
+        report = tmp_path / f"{kind}.json"
+        code, err = _run(cases[kind], tmp_path / "e.csv",
+                         ["--rating", f"{name}=7.5:0.25", "--report", str(report)], capsys)
+        assert code == 0, err
+        actuator = next(a for a in json.loads(report.read_text())["actuators"]
+                        if a["name"] == name or a.get("joint") == name)
+        assert actuator["effort"]["rating"] == 7.5 and actuator["rate"]["rating"] == 0.25
+        assert actuator["effort"]["fraction"] == pytest.approx(
+            actuator["effort"]["peak"] / 7.5, rel=1e-12)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("f1=2,f1=3", "rated twice"), ("f1=-2", "positive and finite"), ("f1=inf", "positive"),
+    ("f1", "NAME=EFFORT"), ("f1=2:x", "expected a number"), ("f9=2", "not an actuator"),
+])
+def test_bad_ratings_are_one_line(text, words, cases, tmp_path, capsys) -> None:
+    out = tmp_path / "e.csv"
+    code, err = _run(cases["stewart"], out, ["--rating", text], capsys)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and words in err, err
+    assert not out.exists()
