@@ -133,7 +133,7 @@ def gear_option(text: str | None, names: list[str], joints: list[str]):
 
     import numpy as np
 
-    from .errors import did_you_mean
+    from .limits import actuator_index
 
     def ratio(part: str) -> float:
         try:
@@ -150,15 +150,7 @@ def gear_option(text: str | None, names: list[str], joints: list[str]):
     out = np.full(len(names), np.nan)
     for part in text.split(","):
         name, _, value = part.partition("=")
-        name = name.strip()
-        if name in names:
-            k = names.index(name)
-        elif name in joints and joints.count(name) == 1:
-            k = joints.index(name)
-        else:
-            raise InputError(None, "--gear", f"'{name}' is not an actuator ("
-                             f"{', '.join(names)})" + did_you_mean(name, names + joints))
-        out[k] = ratio(value.strip())
+        out[actuator_index(name.strip(), names, joints, "--gear")] = ratio(value.strip())
     return out  # NaN: that actuator's own ratio
 
 

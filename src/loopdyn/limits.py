@@ -207,6 +207,23 @@ def mechanism_sizing(mech, t: Array, phi: Array, qd: Array, friction: Array | No
 
 
 # --- ratings from the command line ---------------------------------------------------------
+def actuator_index(name: str, names: list[str], joints: list[str], option: str) -> int:
+    """The actuator an option names: by its efforts column (``names``), or by its actuated
+    joint's name where that is one actuator's.
+
+    Raises:
+        InputError: Neither (the nearest names given).
+    """
+    from .errors import InputError, did_you_mean
+
+    if name in names:
+        return names.index(name)
+    if name in joints and joints.count(name) == 1:
+        return joints.index(name)
+    raise InputError(None, option, f"'{name}' is not an actuator ({', '.join(names)})"
+                     + did_you_mean(name, names + joints))
+
+
 def rating_option(text: str | None, names: list[str], joints: list[str]
                   ) -> list[tuple[int, float, float | None]] | None:
     """``--rating NAME=EFFORT[:VELOCITY],...``: per named actuator (NAME an efforts
@@ -223,7 +240,7 @@ def rating_option(text: str | None, names: list[str], joints: list[str]
         return None
     import math
 
-    from .errors import InputError, did_you_mean
+    from .errors import InputError
 
     def value(part: str, what: str) -> float:
         try:
@@ -241,13 +258,7 @@ def rating_option(text: str | None, names: list[str], joints: list[str]
         name = name.strip()
         if not eq or not rest.strip():
             raise InputError(None, "--rating", f"{part!r}: expected NAME=EFFORT[:VELOCITY]")
-        if name in names:
-            k = names.index(name)
-        elif name in joints and joints.count(name) == 1:
-            k = joints.index(name)
-        else:
-            raise InputError(None, "--rating", f"'{name}' is not an actuator ("
-                             f"{', '.join(names)})" + did_you_mean(name, names + joints))
+        k = actuator_index(name, names, joints, "--rating")
         if any(k == j for j, _, _ in out):
             raise InputError(None, "--rating", f"'{name}' is rated twice")
         effort, colon, rate = rest.partition(":")
