@@ -151,3 +151,53 @@ def test_bad_ratings_are_one_line(text, words, cases, tmp_path, capsys) -> None:
     code, err = _run(cases["stewart"], out, ["--rating", text], capsys)
     assert code == 2 and len(err.strip().splitlines()) == 1 and words in err, err
     assert not out.exists()
+
+
+def test_simulate_under_a_wrench_follows_the_motion_inverse_gave(cases, tmp_path, capsys
+                                                                 ) -> None:
+    """inverse along the task path under a wrench on the distal link, then simulate those
+    efforts under the same wrench: the motors follow the path's joint values (to 1e-6 rad);
+    without the wrench they do not (the load matters: off by more than 1e-3 rad)."""
+    model, traj = cases["task"][0], cases["task"][1]
+    wrench = ["--wrench", "0", "0", "-3", "0", "0.2", "0"]
+    efforts = tmp_path / "e.csv"
+    assert main(["inverse", model, traj, "--task", "tip0:xz", "-o", str(efforts), "--quiet",
+                 *wrench]) == 0
+    loaded, free = tmp_path / "loaded.csv", tmp_path / "free.csv"
+    assert main(["simulate", model, str(efforts), "--task", "tip0:xz", "-o", str(loaded),
+                 "--quiet", *wrench]) == 0, capsys.readouterr().err
+    # without the load the motion runs away (here into a singular configuration, where
+    # the run stops: the rows up to there are kept)
+    main(["simulate", model, str(efforts), "--task", "tip0:xz", "-o", str(free), "--quiet",
+          "--keep-partial"])
+    want = np.genfromtxt(efforts, delimiter=",", names=True)
+    for path, close in ((loaded, True), (free, False)):
+        got = np.genfromtxt(path, delimiter=",", names=True)
+        keep = want["t"] <= got["t"][-1]
+        err = max(np.abs(np.interp(want["t"][keep], got["t"], got[j])
+                         - want[f"{j}q"][keep]).max() for j in ("motor0", "motor1"))
+        assert (err < 1e-6) if close else (err > 1e-3), (path.name, err)
+
+
+@pytest.mark.parametrize("kind, options, words", [
+    ("joints", ["--wrench", "0", "0", "-3", "0", "0", "0"], "task frame"),
+    ("task", ["--start", "0", "0", "1", "0", "0", "0"], "applies to a version-1 robot"),
+    ("task", ["--start-twist", "0", "0", "0", "0", "0", "0.1"], "applies to a version-1"),
+    ("task", ["--plot", "PLOT"], "applies to a version-1 robot"),
+    ("stewart", ["--wrench", "0", "0", "-3", "0", "0", "0", "--wrench-frame", "platform"],
+     "applies to a mechanism"),
+])
+def test_simulate_refusals_are_one_line(kind, options, words, cases, tmp_path, capsys
+                                        ) -> None:
+    """simulate's options that a model kind cannot honour: one line, exit 2, nothing
+    written (the efforts file is the model's own inverse output)."""
+    efforts = tmp_path / "e.csv"
+    assert main(["inverse", *cases[kind], "-o", str(efforts), "--quiet"]) == 0
+    model_options = cases[kind][2:]
+    out = tmp_path / "m.csv"
+    options = [str(tmp_path / "p.png") if x == "PLOT" else x for x in options]
+    code = main(["simulate", cases[kind][0], str(efforts), *model_options, "-o", str(out),
+                 *options])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and words in err, err
+    assert not out.exists() and not (tmp_path / "p.png").exists()

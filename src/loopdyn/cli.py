@@ -155,6 +155,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         twist = np.zeros(6) if args.start_twist is None else np.array(args.start_twist)
         start = PlatformState(pose, twist[:3], twist[3:], np.zeros(3), np.zeros(3))
     t_out = output_times(efforts.t, args.rate)
+    if getattr(args, "wrench_frame", None) is not None:
+        raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
+                         "robot's wrench acts at its platform's mass centre")
     wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
     _say_if_compiling(args)
     result = simulate(robot, efforts, t_out=t_out, start=start, wrench=wrench,
@@ -354,7 +357,11 @@ def build_parser() -> argparse.ArgumentParser:
                      "VY", "VZ"), help="start angular velocity and dp/dt, world axes "
                      "(default: at rest)")
     sim.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
-                     "MZ"), help="constant external wrench at the platform mass center")
+                     "MZ"), help="constant external wrench at the platform mass center; for "
+                     "a mechanism at the mass centre of the body that carries the task frame "
+                     "(or --wrench-frame)")
+    sim.add_argument("--wrench-frame", metavar="FRAME", help="mechanisms: the frame whose "
+                     "body --wrench acts on (default: the task frame)")
     sim.add_argument("--integrator", choices=("dop853", "rk45", "radau", "rk4"),
                      default="dop853", help="adaptive dop853 (default), rk45, radau, or "
                      "fixed-step rk4")

@@ -264,13 +264,16 @@ def simulate(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     check_output(out, [args.efforts, args.robot, getattr(args, "loops", None)])
-    for option in ("start", "start_twist", "wrench", "plot"):
+    for option in ("start", "start_twist", "plot"):
         if getattr(args, option, None) is not None:
             raise InputError(None, f"--{option.replace('_', '-')}", "applies to a version-1 "
                              "robot: a mechanism starts at its home at rest, or where the "
                              "efforts file's <joint>.q and <joint>.qd columns say")
     asm = _load(args)
     mech = asm.mech
+    from .mechanism import wrench_on
+
+    wrench = wrench_on(mech, args.wrench, getattr(args, "wrench_frame", None))
     check_output(out, [mech.source])
     names, n_a = mech.actuated, len(mech.actuated)
     group = tuple(f"{n}.q" for n in names) + tuple(f"{n}.qd" for n in names)
@@ -289,7 +292,7 @@ def simulate(args: argparse.Namespace) -> int:
     res = simulate_mechanism(asm, q0, t, phi, v0=v0, t_out=output_times(t, args.rate),
                              integrator=args.integrator, rtol=args.rtol, atol=args.atol,
                              dt=args.dt, interpolation=args.interpolation,
-                             max_condition=args.max_condition,
+                             max_condition=args.max_condition, wrench=wrench,
                              progress=Progress("simulate", args.quiet, unit="‰"))
     units = [_unit(mech, j) for j in mech.act_j]
     if res.stopped is None:

@@ -83,7 +83,7 @@ from ..errors import (
     TrajectoryError,
 )
 from ..spatial import Array
-from .dynamics import MASSLESS
+from .dynamics import MASSLESS, external_forces
 from .kinematics import (
     CLOSE_TOL,
     RANK_TOL,
@@ -172,10 +172,11 @@ def _held_basis(mech: Mechanism, s: Scratch, q: Array, N: Array, M: Array
     return N @ comp, int(light.sum())
 
 
-def forward_sample(mech: Mechanism, s: Scratch, q: Array, v: Array, phi: Array
-                   ) -> ForwardSample:
+def forward_sample(mech: Mechanism, s: Scratch, q: Array, v: Array, phi: Array,
+                   wrench: tuple[int, Array] | None = None) -> ForwardSample:
     """The tree accelerations that efforts ``phi`` (n_a,) produce at an assembled state
-    (q, v with K v = 0): see the module docstring.
+    (q, v with K v = 0): see the module docstring. ``wrench``: a constant external
+    wrench (frame, w) (:func:`loopdyn.mechanism.dynamics.external_forces`).
 
     Raises:
         LoopdynError: The mass matrix is singular on the admissible motions (a massless
@@ -184,12 +185,13 @@ def forward_sample(mech: Mechanism, s: Scratch, q: Array, v: Array, phi: Array
     model, data = mech.model, s.data
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
+    loads = 0.0 if wrench is None else external_forces(mech, s, q, wrench)
     K = constraint_jacobian(mech, s, q)
     N, W_r, sv_r, V_r = _closure_split(K, model.nv)
     a_p = -V_r @ ((W_r.T @ drift(mech, s, q, v)) / sv_r) if K.shape[0] else np.zeros(model.nv)
     M = mass_matrix(mech, s, q)
     nle = pin.nonLinearEffects(model, data, q, v)  # RNEA(q, v, 0): Coriolis and gravity
-    free = mech.S @ np.asarray(phi, dtype=float) - nle - mech.damping * v
+    free = mech.S @ np.asarray(phi, dtype=float) - nle - mech.damping * v + loads
     basis, held = N, 0
     lam, E = np.linalg.eigh(N.T @ M @ N)
     light = MASSLESS * max(float(np.diag(M).max()), 1e-300)
@@ -285,8 +287,9 @@ class _Run:
     centred on ``q_c`` (see the module docstring), with its event margins."""
 
     def __init__(self, mech: Mechanism, phi: Callable[[float], Array],
-                 max_condition: float | None, slack: float) -> None:
-        self.mech, self.phi = mech, phi
+                 max_condition: float | None, slack: float,
+                 wrench: tuple[int, Array] | None = None) -> None:
+        self.mech, self.phi, self.wrench = mech, phi, wrench
         self.joints = dataclasses.replace(mech, task=None, task_id=-1)
         self.s = Scratch.of(mech)
         self.nv = mech.nv
@@ -338,7 +341,7 @@ class _Run:
                 ddelta = np.linalg.solve(J, v)
         try:
             phi = np.asarray(self.phi(t), dtype=float)
-            vdot = forward_sample(self.mech, self.s, q, v, phi).vdot
+            vdot = forward_sample(self.mech, self.s, q, v, phi, self.wrench).vdot
         except np.linalg.LinAlgError:
             raise TrajectoryError(t, "the motion diverged (the forward dynamics cannot be "
                                   "solved)") from None
@@ -500,6 +503,7 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
                        integrator: str = "dop853", rtol: float = 1e-9, atol: float = 1e-11,
                        dt: float = 1e-3, interpolation: str = "cubic",
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
+                       wrench: tuple[int, Array] | None = None,
                        progress: Callable[[int, int], None] | None = None
                        ) -> MechanismSimulation:
     """The motion that actuator efforts produce, from (q0, v0) (see the module docstring).
@@ -518,6 +522,9 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
             ``atol``) or ``rk4`` (fixed step ``dt``).
         max_condition: The largest scaled condition number of the actuated joints' T
             before the run stops (None: only where its rank is lost).
+        wrench: A constant external wrench (Pinocchio frame id, [fx fy fz mx my mz]
+            world axes) at the mass centre of that frame's body
+            (:func:`loopdyn.mechanism.wrench_on` makes it from a frame's name).
     Returns:
         The motion; when an event stops the run, ``stopped`` holds it and the rows end
         before it.
@@ -571,7 +578,7 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
                          f"steps, more than the {MAX_RK4_STEPS} a run may take")
     budget = step_budget(duration)
 
-    run = _Run(mech, phi, max_condition, LIMIT_SLACK)
+    run = _Run(mech, phi, max_condition, LIMIT_SLACK, wrench)
     nv = mech.nv
     start = home if q0 is None else np.asarray(q0, dtype=float)
     if q0 is not None or start is None:
@@ -711,7 +718,8 @@ def _result(run: _Run, t: Array, rows_q: list[Array], rows_v: list[Array],
         phi = samples.many(t) if n else np.zeros((0, n_a))
     else:
         phi = np.array([np.asarray(run.phi(float(x)), dtype=float) for x in t]).reshape(n, n_a)
-    A = np.array([forward_sample(mech, s, q, v, f).vdot for q, v, f in zip(Q, V, phi)]
+    A = np.array([forward_sample(mech, s, q, v, f, run.wrench).vdot
+                  for q, v, f in zip(Q, V, phi)]
                  ).reshape(n, model.nv)
     joints = np.array([joint_values(mech, q) for q in Q]).reshape(n, n_a)
     turning = [k for k, j in enumerate(mech.act_j) if model.nqs[int(j)] == 2]
