@@ -73,7 +73,7 @@ def closed_form_condition(P: np.ndarray) -> float:
     return sv[0] / sa[-1]
 
 
-def fivebar_xml() -> str:
+def fivebar_xml(gear: float = 1.0) -> str:
     arms = []
     for k, s in enumerate((-1.0, 1.0)):
         al, ps = leg(k, HOME)
@@ -92,7 +92,8 @@ def fivebar_xml() -> str:
   <worldbody>{''.join(arms)}
   </worldbody>
   <equality><connect site1="tip0" site2="tip1"/></equality>
-  <actuator><motor name="m0" joint="motor0"/><motor name="m1" joint="motor1"/></actuator>
+  <actuator><motor name="m0" joint="motor0" gear="{gear!r}"/><motor name="m1" joint="motor1"
+    gear="{gear!r}"/></actuator>
 </mujoco>"""
 
 

@@ -201,3 +201,26 @@ def test_simulate_refusals_are_one_line(kind, options, words, cases, tmp_path, c
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and words in err, err
     assert not out.exists() and not (tmp_path / "p.png").exists()
+
+
+def test_a_geared_actuator_gives_both_sides(cases, tmp_path, capsys) -> None:
+    """MJCF motors of gear 2: the efforts columns are the actuator side (MuJoCo's ctrl),
+    half the ungeared model's efforts, and ``<name>.joint`` the joint side, the same as
+    the ungeared model's; the closing line says which is which. Ungeared, no such
+    column."""
+    geared = tmp_path / "geared.xml"
+    geared.write_text(fivebar_xml(gear=2.0))
+    traj = cases["task"][1]
+    a, b = tmp_path / "plain.csv", tmp_path / "geared.csv"
+    assert main(["inverse", cases["task"][0], traj, "--task", "tip0:xz", "-o", str(a)]) == 0
+    plain_line = capsys.readouterr().err
+    assert main(["inverse", str(geared), traj, "--task", "tip0:xz", "-o", str(b)]) == 0
+    line = capsys.readouterr().err
+    assert "actuator side" in line and "<name>.joint" in line and "actuator side" not in \
+        plain_line
+    p = np.genfromtxt(a, delimiter=",", names=True)
+    g = np.genfromtxt(b, delimiter=",", names=True)
+    assert "motor0joint" not in p.dtype.names
+    for j in ("motor0", "motor1"):
+        np.testing.assert_allclose(g[j], p[j] / 2.0, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(g[f"{j}joint"], p[j], rtol=1e-10, atol=1e-12)

@@ -425,14 +425,16 @@ def test_mechanism_cli_report_friction_and_nothing_changed_without_it(
     line = capsys.readouterr().err.strip().splitlines()[-1]
     assert "worst margin: crank effort at" in line and f"and {png} and {rep}" in line
     a, b = e0.read_text().splitlines(), e1.read_text().splitlines()
-    assert a[0] == "t,crank,crank.q,crank.qd" and b[0] == a[0] + ",crank.friction"
+    # (gear 2: crank the actuator side, crank.joint the joint side)
+    assert a[0] == "t,crank,crank.q,crank.qd,crank.joint" and b[0] == a[0] + ",crank.friction"
     assert [r.rsplit(",", 1)[0] for r in b] == a  # the rigid-body efforts, bit for bit
     doc = json.loads(rep.read_text())
     act = doc["actuators"][0]
     data = np.loadtxt(e1, delimiter=",", skiprows=1)
     assert act["motor"]["gear"] == 2.0
     assert act["motor"]["torque"]["peak"] == pytest.approx(
-        np.abs(data[:, 1] + data[:, 4]).max(), rel=1e-12)  # the CSV is the actuator side
+        np.abs(data[:, 1] + data[:, 5]).max(), rel=1e-12)  # the CSV is the actuator side
+    assert np.array_equal(data[:, 4], 2.0 * data[:, 1])
     assert act["effort"]["peak"] == pytest.approx(2 * act["motor"]["torque"]["peak"])
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert doc["worst"]["actuator"] == "crank"

@@ -223,8 +223,10 @@ def inverse(args: argparse.Namespace) -> int:
     sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
                               prismatic=[u == "N" for u in units],
                               trajectory=str(s.source))  # for the closing line too
+    geared = bool(np.any(np.asarray(mech.gear) != 1.0))
     with write_together():  # the efforts, the report and the figure, or none of them
         write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,
+                            joint=res.phi * mech.gear if geared else None,
                             extra={"cond": res.condition} if args.report_condition else None)
         if report is not None:
             write_atomic(report, sizing.to_json())
@@ -238,6 +240,8 @@ def inverse(args: argparse.Namespace) -> int:
     say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
         + "".join(f" and {shown(p)}" for p in also)
         + ("; redundant actuation: the least-norm efforts" if res.redundant else "")
+        + ("; efforts actuator side (MuJoCo's ctrl of a motor), the joints' (gear × effort) "
+           "in <name>.joint" if geared else "")
         + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
         + ", ".join(f"{n} {number(f)} {u}" for n, f, u in zip(mech.actuated, peak, units))
         + ("" if sizing.worst() is None else f"; {sizing.summary()}"))

@@ -530,16 +530,20 @@ def read_task_trajectory(path: str | Path, rows: list[int]) -> CoordinateSamples
 
 def write_joint_efforts(path: str | Path, t: Array, joints: tuple[str, ...], phi: Array,
                         q: Array | None = None, qd: Array | None = None, *,
-                        friction: Array | None = None,
+                        friction: Array | None = None, joint: Array | None = None,
                         extra: dict[str, Array] | None = None) -> None:
-    """``t``, one column per actuated joint (N or N·m), then ``<name>.q`` and
-    ``<name>.qd`` when given, then ``<name>.friction`` when given, then the ``extra``
-    columns (such as ``cond``)."""
+    """``t``, one column per actuator (N or N·m, actuator side), then ``<name>.q`` and
+    ``<name>.qd`` when given, then ``<name>.joint`` when given (the joint side, gear ×
+    effort, where a gear is not 1), then ``<name>.friction`` when given, then the
+    ``extra`` columns (such as ``cond``)."""
     header = ["t", *joints]
     cols = [np.asarray(t, dtype=float)[:, None], phi]
     if q is not None and qd is not None:
         header += [f"{n}.q" for n in joints] + [f"{n}.qd" for n in joints]
         cols += [q, qd]
+    if joint is not None:
+        header += [f"{n}.joint" for n in joints]
+        cols.append(joint)
     if friction is not None:
         header += [f"{n}.friction" for n in joints]
         cols.append(friction)
