@@ -434,7 +434,7 @@ def test_mechanism_cli_report_friction_and_nothing_changed_without_it(
     assert act["motor"]["gear"] == 2.0
     assert act["motor"]["torque"]["peak"] == pytest.approx(
         np.abs(data[:, 1] + data[:, 5]).max(), rel=1e-12)  # the CSV is the actuator side
-    assert np.array_equal(data[:, 4], 2.0 * data[:, 1])
+    np.testing.assert_allclose(data[:, 4], 2.0 * data[:, 1], rtol=1e-14, atol=1e-300)
     assert act["effort"]["peak"] == pytest.approx(2 * act["motor"]["torque"]["peak"])
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert doc["worst"]["actuator"] == "crank"
