@@ -181,8 +181,9 @@ def test_simulate_under_a_wrench_follows_the_motion_inverse_gave(cases, tmp_path
 
 @pytest.mark.parametrize("kind, options, words", [
     ("joints", ["--wrench", "0", "0", "-3", "0", "0", "0"], "task frame"),
-    ("task", ["--start", "0", "0", "1", "0", "0", "0"], "applies to a version-1 robot"),
-    ("task", ["--start-twist", "0", "0", "0", "0", "0", "0.1"], "applies to a version-1"),
+    ("joints", ["--start", "0", "0", "1", "0", "0", "0"], "give --task FRAME"),
+    ("joints", ["--start-twist", "0", "0", "0", "0", "0", "0.1"], "give --task FRAME"),
+    ("task", ["--start-twist", "0", "0.3", "0", "0", "0", "0"], "wy is not a rate of the"),
     ("task", ["--plot", "PLOT"], "applies to a version-1 robot"),
     ("stewart", ["--wrench", "0", "0", "-3", "0", "0", "0", "--wrench-frame", "platform"],
      "applies to a mechanism"),
@@ -224,3 +225,55 @@ def test_a_geared_actuator_gives_both_sides(cases, tmp_path, capsys) -> None:
     for j in ("motor0", "motor1"):
         np.testing.assert_allclose(g[j], p[j] / 2.0, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(g[f"{j}joint"], p[j], rtol=1e-10, atol=1e-12)
+
+
+def test_simulate_starts_where_start_and_start_twist_put_the_task(cases, tmp_path, capsys
+                                                                   ) -> None:
+    """A task path that starts moving, away from home: its efforts simulated from
+    ``--start`` / ``--start-twist`` (the path's first pose and rates; the efforts file
+    without its <joint>.q, .qd columns) move as those simulated from the file's own
+    start columns, to 1e-9 rad. A value the mask cannot set is refused."""
+    model = cases["task"][0]
+    P0, P1 = np.array([0.01, 0.33]), np.array([0.03, 0.28])
+    t, u, ud, _ = straight(P0, P1, 21)
+    traj = tmp_path / "path.csv"
+    traj.write_text("t,x,z\n" + "".join(f"{a:.17g},{x:.17g},{z:.17g}\n"
+                                         for a, (x, z) in zip(t, u)))
+    efforts = tmp_path / "e.csv"
+    assert main(["inverse", model, str(traj), "--task", "tip0:xz", "-o", str(efforts),
+                 "--quiet"]) == 0
+    bare = tmp_path / "bare.csv"
+    table = np.genfromtxt(efforts, delimiter=",", names=True)
+    bare.write_text("t,motor0,motor1\n" + "".join(
+        f"{a:.17g},{b:.17g},{c:.17g}\n" for a, b, c in zip(table["t"], table["motor0"],
+                                                            table["motor1"])))
+    home = mechanism_home_pose(model)
+    start = [str(P0[0]), str(home[1]), str(P0[1]), *map(str, home[3:])]
+    rates = ["0", "0", "0", str(ud[0, 0]), "0", str(ud[0, 1])]
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    assert main(["simulate", model, str(efforts), "--task", "tip0:xz", "-o", str(a),
+                 "--quiet"]) == 0, capsys.readouterr().err
+    assert main(["simulate", model, str(bare), "--task", "tip0:xz", "-o", str(b), "--quiet",
+                 "--start", *start, "--start-twist", *rates]) == 0, capsys.readouterr().err
+    A, B = (np.genfromtxt(p, delimiter=",", names=True) for p in (a, b))
+    for j in ("motor0", "motor1"):
+        assert np.abs(A[j] - B[j]).max() < 1e-9
+    moved = [str(P0[0]), str(home[1] + 0.01), str(P0[1]), *map(str, home[3:])]
+    assert main(["simulate", model, str(bare), "--task", "tip0:xz", "-o", str(b),
+                 "--start", *moved]) == 2
+    assert "y is not a coordinate of the task" in capsys.readouterr().err
+
+
+def mechanism_home_pose(model: str) -> np.ndarray:
+    """The tip's x y z roll pitch yaw at home."""
+    import pinocchio as pin
+
+    from loopdyn import mechanism
+    from loopdyn.mechanism.model import Task
+    from loopdyn.spatial import rpy_from_rotation
+
+    asm = mechanism.load(model, task=Task("tip0", "xz"))
+    data = asm.mech.model.createData()
+    pin.framesForwardKinematics(asm.mech.model, data, asm.q_home)
+    M = data.oMf[asm.mech.task_id]
+    return np.concatenate([M.translation, rpy_from_rotation(M.rotation)])

@@ -268,13 +268,12 @@ def simulate(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     check_output(out, [args.efforts, args.robot, getattr(args, "loops", None)])
-    for option in ("start", "start_twist", "plot"):
-        if getattr(args, option, None) is not None:
-            raise InputError(None, f"--{option.replace('_', '-')}", "applies to a version-1 "
-                             "robot: a mechanism starts at its home at rest, or where the "
-                             "efforts file's <joint>.q and <joint>.qd columns say")
+    if getattr(args, "plot", None) is not None:
+        raise InputError(None, "--plot", "applies to a version-1 robot: a mechanism's "
+                         "figure is inverse's (inverse --plot)")
     asm = _load(args)
     mech = asm.mech
+    given_start = _task_start(args, asm)
     from .mechanism import wrench_on
 
     wrench = wrench_on(mech, args.wrench, getattr(args, "wrench_frame", None))
@@ -286,7 +285,9 @@ def simulate(args: argparse.Namespace) -> int:
         raise InputError(args.efforts, None, "at least two effort samples are needed")
     t, phi = data[:, 0], data[:, 1:1 + n_a]
     q0, v0 = asm.q_home, None
-    if started:
+    if given_start is not None:  # --start / --start-twist: the task frame's
+        q0, v0 = given_start
+    elif started:
         try:
             q0, v0 = start_state(mech, asm.q_home, data[0, 1 + n_a:1 + 2 * n_a],
                                  data[0, 1 + 2 * n_a:])
@@ -316,6 +317,57 @@ def simulate(args: argparse.Namespace) -> int:
                                          zip(names, res.joints[-1]))
         + f"; loop-closure error {res.closure_error:.2g}")
     return 0
+
+
+def _task_start(args: argparse.Namespace, asm):
+    """(q, v) from ``--start X Y Z ROLL PITCH YAW`` and ``--start-twist WX WY WZ VX VY
+    VZ`` for a mechanism with a task frame (the masked coordinates; a coordinate outside
+    the mask must keep its home value, a rate outside it be zero), or None without
+    them (the run then starts at home, or where the efforts file's first <joint>.q and
+    <joint>.qd say).
+
+    Raises:
+        InputError: No task frame, a value the mask cannot set, a start the loops do not
+            close at or where the task does not determine the motion.
+    """
+    import numpy as np
+
+    from .errors import LoopdynError
+    from .mechanism.forward import start_state
+    from .spatial import rpy_from_rotation
+
+    start, twist = getattr(args, "start", None), getattr(args, "start_twist", None)
+    if start is None and twist is None:
+        return None
+    option = "--start" if start is not None else "--start-twist"
+    mech = asm.mech
+    if mech.task is None:
+        raise InputError(None, option, "sets the task frame's start: give --task FRAME")
+    import pinocchio as pin
+
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, asm.q_home)
+    M = data.oMf[mech.task_id]
+    pose = np.concatenate([M.translation, rpy_from_rotation(M.rotation)])
+    rows = np.asarray(mech.task_rows)
+    free = [k for k in range(6) if k not in set(rows.tolist())]
+    values = pose.copy() if start is None else np.asarray(start, dtype=float)
+    rates = np.zeros(6) if twist is None else np.concatenate([twist[3:], twist[:3]])
+    axes = ("x", "y", "z", "roll", "pitch", "yaw")
+    for k in free:
+        if abs(values[k] - pose[k]) > 1e-9 * max(1.0, abs(pose[k])):
+            raise InputError(None, "--start", f"{axes[k]} is not a coordinate of the task "
+                             f"({mech.task.frame}:{mech.task.mask}): it is the mechanism's "
+                             f"own there (home {pose[k]:.6g})")
+        if rates[k] != 0.0:
+            raise InputError(None, "--start-twist", f"{('vx', 'vy', 'vz', 'wx', 'wy', 'wz')[k]}"
+                             f" is not a rate of the task ({mech.task.frame}:"
+                             f"{mech.task.mask}): leave it 0")
+    try:
+        return start_state(mech, asm.q_home, values[rows], rates[rows] if twist is not None
+                           else None, task=True)
+    except LoopdynError as err:
+        raise InputError(None, option, str(err)) from None
 
 
 def _unit(mech, j: int) -> str:

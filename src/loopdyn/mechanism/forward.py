@@ -226,25 +226,27 @@ def project_state(mech: Mechanism, s: Scratch, q: Array, v: Array, *,
     return q1, v1, err
 
 
-def start_state(mech: Mechanism, q_near: Array, values: Array, rates: Array | None = None
-                ) -> tuple[Array, Array]:
-    """(q, v) of the mechanism with its actuated joints at ``values`` and rates
-    ``rates`` (zero by default): the loops closed from ``q_near`` (the branch), v = T u̇
-    with T the actuated joints' twist-shaping map (no idle-mode motion).
+def start_state(mech: Mechanism, q_near: Array, values: Array, rates: Array | None = None,
+                *, task: bool = False) -> tuple[Array, Array]:
+    """(q, v) of the mechanism with its actuated joints (``task``: its task frame's masked
+    pose, and rates [v; ω] masked the same way) at ``values`` and rates ``rates`` (zero
+    by default): the loops closed from ``q_near`` (the branch), v = T u̇ with T those
+    coordinates' twist-shaping map (no idle-mode motion).
 
     Raises:
-        ClosureError: The loops do not close with the joints there.
-        LoopdynError: The actuated joints do not determine the motion there.
+        ClosureError: The loops do not close with the coordinates there.
+        LoopdynError: The coordinates do not determine the motion there.
     """
-    joints = dataclasses.replace(mech, task=None, task_id=-1)
+    joints = mech if task else dataclasses.replace(mech, task=None, task_id=-1)
     s = Scratch.of(joints)
     q, _ = assemble(joints, s, q_near, np.asarray(values, dtype=float))
     if rates is None:
         return q, np.zeros(mech.nv)
     shp = shaping(joints, s, q)
-    if shp.rank_UN < min(len(mech.actuated), shp.N.shape[1]):
-        raise LoopdynError(f"{mech.source}: the actuated joints do not determine the motion "
-                           "at the start pose (a singular configuration)")
+    if shp.rank_UN < min(len(shp.UN), shp.N.shape[1]):
+        raise LoopdynError(f"{mech.source}: the {'task' if task else 'actuated joints'} do "
+                           "not determine the motion at the start pose (a singular "
+                           "configuration)")
     return q, shp.T @ np.asarray(rates, dtype=float)
 
 
