@@ -410,3 +410,30 @@ def test_dask_missing_scheduler_is_one_line(tmp_path, capsys) -> None:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Dask scheduler" in err[0], err
     assert not out.exists()
+
+
+def test_rating_option_replaces_the_ratings(tmp_path, capsys) -> None:
+    """``--rating f2=5000:0.3``: leg 2 sized against 5 kN and 0.3 m/s (its margins
+    1 - requirement / rating), the other legs against their own ratings; a bad NAME is
+    one line, exit 2, no folder made."""
+    import json
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SPEC)
+    plain, rated = tmp_path / "plain", tmp_path / "rated"
+    assert main(["envelope", ROBOT, str(spec), "-o", str(plain), "--quiet", "--jobs", "1"]) == 0
+    assert main(["envelope", ROBOT, str(spec), "-o", str(rated), "--quiet", "--jobs", "1",
+                 "--rating", "f2=5000:0.3"]) == 0
+    a = json.loads((plain / "requirements.json").read_text())["actuators"]
+    b = json.loads((rated / "requirements.json").read_text())["actuators"]
+    assert b[1]["effort_rating"] == 5000.0 and b[1]["rate_rating"] == 0.3
+    assert b[1]["max_effort"] == a[1]["max_effort"]
+    assert b[1]["effort_margin"] == pytest.approx(1 - b[1]["max_effort"] / 5000.0, rel=1e-12)
+    assert b[1]["rate_margin"] == pytest.approx(1 - b[1]["max_rate"] / 0.3, rel=1e-12)
+    assert [x["effort_rating"] for i, x in enumerate(b) if i != 1] == \
+        [x["effort_rating"] for i, x in enumerate(a) if i != 1]
+    out = tmp_path / "bad"
+    assert main(["envelope", ROBOT, str(spec), "-o", str(out), "--rating", "f7=1"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "not an actuator" in err
+    assert not out.exists()

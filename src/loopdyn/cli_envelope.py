@@ -42,6 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     env.add_argument("--dask", metavar="ADDRESS", help="run the tasks on the Dask cluster "
                      "whose scheduler is at ADDRESS (tcp://host:8786); needs "
                      "pip install 'loopdyn[dask]' here and on the workers")
+    env.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help="the "
+                     "actuators' ratings (NAME f1..f6 or the actuated joint), in place of "
+                     "the SPEC's [limits] and the leg URDFs' <limit effort velocity>")
     env.add_argument("--quiet", action="store_true", help="no progress or closing line on "
                      "stderr (errors still)")
     env.set_defaults(func=_cmd_envelope)
@@ -66,7 +69,8 @@ def _cmd_envelope(args: argparse.Namespace) -> int:
                                      "to overwrite it")
     jobs = default_jobs() if args.jobs is None else args.jobs
     result = run_envelope(args.robot, spec, jobs=jobs, dask=args.dask,
-                          progress=Progress("envelope", args.quiet, unit="poses"))
+                          progress=Progress("envelope", args.quiet, unit="poses"),
+                          rating=args.rating)
     made = not out.exists()
     if made:
         out.mkdir()

@@ -168,19 +168,30 @@ def default_jobs() -> int:
 
 def run_envelope(robot: str, spec: EnvelopeSpec, *, jobs: int = 1, dask: str | None = None,
                  client: object | None = None,
-                 progress: Callable[[int, int], None] | None = None) -> EnvelopeResult:
+                 progress: Callable[[int, int], None] | None = None,
+                 rating: str | None = None) -> EnvelopeResult:
     """Sweep the envelope ``spec`` of the robot ``robot`` (a ROBOT argument: shipped
     name or file).
 
     Args:
         jobs: Worker processes on this machine (1: this process only).
         dask: A Dask scheduler's address; ``client``: a ``distributed.Client``.
+        rating: ``NAME=EFFORT[:VELOCITY],...`` (the command line's ``--rating``): these
+            actuators' ratings in place of the SPEC's ``[limits]`` and the URDFs'.
     Raises:
         InputError, ModelError: Bad robot or envelope; no pose of the envelope reachable.
     """
     argument = sweep.robot_argument(robot)
     model = sweep.load_robot(argument, spec.payload)  # refuses a bad robot before any work
     eff_limit, vel_limit = ratings(model, spec)
+    from ..limits import rating_option
+
+    for k, effort, rate in rating_option(rating, [f"f{i + 1}" for i in range(len(model.legs))],
+                                         [leg.joint_names[leg.k] for leg in model.legs]
+                                         ) or ():
+        eff_limit[k] = effort
+        if rate is not None:
+            vel_limit[k] = rate
     offsets = sweep.pose_offsets(spec)
     tasks = sweep.make_tasks(argument, spec, offsets, eff_limit)
     start = time.perf_counter()
