@@ -29,7 +29,9 @@ singular configuration crossed *between* two samples, where κ is large only for
 instant, is refused too: T's columns are a basis of the admissible motions that
 follows the motion continuously, and det(T̂ᵢ₋₁ᵀ T̂ᵢ) is positive between two nearby
 samples of one working mode and changes sign where T passes through a singularity
-(det(U N) passes through zero for any continuously followed basis N of ker K). The
+(det(U N) passes through zero for any continuously followed basis N of ker K); with as
+many actuators as task coordinates, det T̂_a (a continuous function of the
+configuration, bounded through a parallel singularity) changes sign there too. The
 crossing's time is found by bisection between the two samples, each half checked on its
 own (a sign that does not change over either half was the basis turning, not a
 singularity: not refused).

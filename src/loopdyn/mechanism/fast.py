@@ -13,9 +13,12 @@ sample with the same message), in blocks of samples:
 3. the efforts (:func:`loopdyn.mechanism.tree_kernels.efforts`, compiled, the block's
    samples shared between threads): τ += armature v̇ + damping v, T, φ of
    Tᵀ S φ = Tᵀ τ (least-norm, weighted, for redundant actuation), the force left on the
-   idle modes.
+   idle modes;
+4. the conditioning rule (:mod:`loopdyn.mechanism.conditioning`; compiled,
+   :func:`loopdyn.mechanism.tree_kernels.modes`) on the block's T, in order, before
+   any later error is raised.
 
-With two threads or more, the chain of the next block runs while 2 and 3 run for this
+With two threads or more, the chain of the next block runs while 2 to 4 run for this
 one. Block size and thread count do not change the results, to the bit. The kernels are
 those built ahead of time at install for runs of up to ``compiled.AOT_SAMPLES`` samples
 (one thread: they hold the GIL), numba's JIT for longer ones (:func:`kernels`); the two

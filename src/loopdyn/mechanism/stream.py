@@ -49,7 +49,10 @@ class MechanismStream:
     :func:`loopdyn.mechanism.inverse`'s inputs; ``t`` [s] the sample's time (increasing:
     the closure solve's prediction is over t - t_previous). After a step, :attr:`q`,
     :attr:`v` are the tree's configuration and velocity, :attr:`idle_force` what is
-    left on the idle modes.
+    left on the idle modes, :attr:`condition` the sample's κ. The conditioning rule
+    (:mod:`loopdyn.mechanism.conditioning`, bound ``max_condition``) holds step by step:
+    a step past the bound, or in another working mode than the step before (a
+    singularity crossed between them), is refused and the stream stays where it was.
     """
 
     def __init__(self, asm: Assembled, *, q_start: Array | None = None,
