@@ -330,3 +330,28 @@ def test_nonzero_friction_warns_once_and_damping_counts(tmp_path: Path, urdf_pat
     tree = _urdf_tree(damped, arm)
     worst = worst_urdf_tree_error(robot, tree, np.random.default_rng(19), n_states=3)
     assert worst < TOL_DYN
+
+
+def test_general_legs_follow_a_trajectory_on_the_compiled_closure(
+        robot: loopdyn.ParallelRobot, monkeypatch: pytest.MonkeyPatch) -> None:
+    """UR5 legs match no closed form: along a trajectory the batched path takes their
+    joints from the compiled mechanism engine's closure solve (no per-sample Newton in
+    Python), and gives the textbook path's efforts (its own Newton leg solves, Eqs.
+    12.27-12.31) to 1e-9 of the largest, the leg joints to 1e-9 rad."""
+    from loopdyn.dynamics import batched
+    from loopdyn.io.csvfiles import Trajectory
+    from loopdyn.spatial import rpy_from_rotation
+
+    t = np.linspace(0.0, 1.0, 60)
+    s = (1 - np.cos(np.pi * t)) / 2
+    xyz = robot.home.p + np.outer(s, [0.02, -0.01, 0.015])
+    rpy = rpy_from_rotation(robot.home.R) + np.outer(s, [0.03, 0.02, 0.05])
+    traj = Trajectory(t, xyz, rpy, source="motion", first_line=2)
+    calls = []
+    solve = batched.solve_legs
+    monkeypatch.setattr(batched, "solve_legs", lambda *a, **k: calls.append(1) or solve(*a, **k))
+    fast = loopdyn.inverse_trajectory(robot, traj)
+    assert calls == []
+    ref = loopdyn.inverse_trajectory(robot, traj, method="textbook")
+    assert np.abs(fast.efforts - ref.efforts).max() < 1e-9 * np.abs(ref.efforts).max()
+    assert np.abs(fast.theta - ref.theta).max() < 1e-9

@@ -57,6 +57,59 @@ class BatchedRobot:
                             for leg, cf in zip(robot.legs, self.closed)]
         # RNEA over all samples of a chunk in one Pinocchio call (OpenMP threads)
         self.pool = pin.ModelPool(self.legs.model, max(1, os.cpu_count() or 1))
+        self._mechanism = None  # the robot as a mechanism, made when a leg needs it
+
+    def general_legs(self, R: Array, p: Array, t: Array, previous: tuple[Pose, Array],
+                     first_index: int) -> Array:
+        """Every leg's joint values (n, 6, 6) at platform poses (R, p), the assembly
+        branch followed from ``previous`` = (pose, joints): the closure solve of the
+        compiled mechanism engine (:mod:`loopdyn.mechanism.fast`) on the robot as a
+        mechanism (:mod:`loopdyn.mechanism.stewart`: the platform the task, every leg a
+        chain welded to it), for legs that no closed form solves. Its conditioning rule
+        is left out: the Stewart engine applies its own.
+
+        Raises:
+            WorkspaceError, BranchLostError: naming the sample (its index in the run).
+        """
+        from ..mechanism.fast import inverse_trajectory_fast
+        from ..mechanism.model import build
+        from ..mechanism.stewart import stewart_spec
+        from ..spatial import quaternion_from_rotation, rpy_from_rotation
+
+        if self._mechanism is None:
+            mech = build(stewart_spec(self.robot))
+            model = mech.model
+            cols = []  # per leg joint, its q index and whether it is a cos, sin pair
+            for j in range(2, model.njoints):
+                cols.append((model.idx_qs[j], model.nqs[j] == 2))
+            self._mechanism = (mech, cols)
+        mech, cols = self._mechanism
+        n = len(p)
+        u = np.concatenate([p, np.array([rpy_from_rotation(r) for r in R])], axis=1)
+        u[:, 3:] = np.unwrap(u[:, 3:], axis=0)
+        pose0, theta0 = previous
+        q0 = np.concatenate([pose0.p, quaternion_from_rotation(pose0.R), np.zeros(
+            mech.model.nq - 7)])
+        for (i, pair), value in zip(cols, np.ravel(theta0)):
+            if pair:
+                q0[i:i + 2] = np.cos(value), np.sin(value)
+            else:
+                q0[i] = value
+        zero = np.zeros((n, 6))
+        try:
+            res = inverse_trajectory_fast(mech, t, u, zero, zero, q_start=q0, rule=False)
+        except TrajectoryError as err:
+            index = None if err.index is None else first_index + err.index
+            raise type(err)(err.t, err.message, index=index) from None
+        theta = np.empty((n, 36))
+        before = np.ravel(theta0)
+        for c, (i, pair) in enumerate(cols):
+            if pair:  # a continuous joint's angle, continued from the joints before
+                angle = np.arctan2(res.q[:, i + 1], res.q[:, i])
+                theta[:, c] = np.unwrap(np.concatenate([[before[c]], angle]))[1:]
+            else:
+                theta[:, c] = res.q[:, i]
+        return theta.reshape(n, 6, 6)
 
 
 def _closed_args(leg, cf: ClosedFormLeg) -> tuple:
@@ -124,17 +177,8 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
         seq = np.concatenate([ref[legs][None], theta[:, legs]], axis=0)
         theta[:, legs] = np.where(rev[None], np.unwrap(seq, axis=0)[1:], theta[:, legs])
     newton = [j for j, cf in enumerate(b.closed) if cf is None]
-    if newton:
-        prev_pose, prev_theta = previous
-        for i in range(n):
-            pose = Pose(p[i], R[i])
-            try:
-                th = solve_legs(robot, pose, previous=prev_pose, guess=prev_theta,
-                                t=float(t[i]), check=False)
-            except TrajectoryError as err:
-                raise err.at(first_index + i, None) from None
-            theta[i, newton] = th[newton]
-            prev_pose, prev_theta = pose, th
+    if newton:  # the legs no closed form solves: the compiled mechanism engine's closure
+        theta[:, newton] = b.general_legs(R, p, t, previous, first_index)[:, newton]
     if not np.all(np.isfinite(theta)):
         i = int(np.argmax(~np.isfinite(theta).all(axis=(1, 2))))
         raise WorkspaceError(float(t[i]), "the legs cannot reach the pose", index=first_index + i)

@@ -385,12 +385,16 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             max_condition: float | None = DEFAULT_MAX_CONDITION,
                             wrench: tuple[int, Array] | None = None,
                             source: object | None = None, block: int | None = None,
-                            threads: int | None = None) -> MechanismInverse:
+                            threads: int | None = None, rule: bool = True
+                            ) -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
     docstring): the same arguments, result and errors. ``block``: samples per block
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
     (default: the cores; with two or more, the closure solves of a block run while the
     efforts of the previous one are computed). Neither changes the results, to the bit.
+    ``rule=False`` leaves the conditioning rule out (``condition`` None): for a caller
+    that applies its own, as the Stewart engine does when it follows general legs
+    with this engine (:func:`loopdyn.dynamics.batched.leg_joints`).
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -432,7 +436,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
-    cond = conditioning_of(mech, scratch[1], t, u, q_start, max_condition, lambda i: Q[i])
+    cond = conditioning_of(mech, scratch[1], t, u, q_start, max_condition, lambda i: Q[i]) \
+        if rule else None
     # the chain's state: the last sample's q, v, v̇, [t, 1 if any] and the factorization
     # of its [K; U]
     sq = np.array(q_start, dtype=float).reshape(nq)
@@ -496,7 +501,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         for j, T in blk.Ts.items():
             if j < done:
                 blk.TB[j - blk.base] = T
-        cond.check(t, blk.TB[:done - blk.base], blk.base, source, tkn.modes)
+        if cond is not None:
+            cond.check(t, blk.TB[:done - blk.base], blk.base, source, tkn.modes)
 
     def _finish(blk: _Block) -> None:
         base = blk.base
@@ -574,7 +580,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 pool.shutdown(wait=True)
     idle_arr = np.zeros((n, 0)) if idle_full is None else idle_full[:, :width].copy()
     return MechanismInverse(t.copy(), phi, Q, V, idle_arr, bool(n and n_a != n_u),
-                            cond.values)
+                            None if cond is None else cond.values)
 
 
 def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: Array,
