@@ -108,8 +108,15 @@ def test_the_spherical_groups_are_single_pinocchio_joints(assemblies) -> None:
 
 
 def test_the_stewart_api_says_such_legs_are_mechanisms(assemblies) -> None:
+    """The Stewart loader refuses them, naming the mechanism; ``loopdyn.load``, the one
+    loader, gives the mechanism."""
+    from loopdyn.loading import load as load_robot
+    from loopdyn.mechanism.loading import Assembled
+
     with pytest.raises(ModelError, match="spherical joints.*mechanism"):
-        loopdyn.load(assemblies["spherical"])
+        load_robot(assemblies["spherical"])
+    asm = loopdyn.load(assemblies["spherical"])
+    assert isinstance(asm, Assembled) and len(asm.mech.actuated) == 6
 
 
 @pytest.mark.parametrize("change, words", [

@@ -41,3 +41,28 @@ def test_relative_links_lead_to_files(doc: str) -> None:
         if "://" in target or target.startswith("mailto:"):
             continue
         assert (path.parent / target).exists(), (doc, target)
+
+
+def test_one_loader_one_reader_one_inverse_for_every_model(monkeypatch) -> None:
+    """loopdyn.load, loopdyn.read_trajectory and loopdyn.inverse on a Stewart robot and
+    on a mechanism (the flight simulator as a mechanism through its task frame): the
+    same efforts from both, to 1e-10 of the largest; a trajectory of the wrong kind is a
+    one-line InputError."""
+    import loopdyn
+    from loopdyn.errors import InputError
+
+    monkeypatch.chdir(REPO)
+    path = "urdf/flight-simulator/trajectory.csv"
+    robot = loopdyn.load("flight-simulator")
+    asm = loopdyn.load("flight-simulator", task="platform")
+    assert type(robot).__name__ == "ParallelRobot" and type(asm).__name__ == "Assembled"
+    a = loopdyn.inverse(robot, loopdyn.read_trajectory(path)).efforts
+    b = loopdyn.inverse(asm, loopdyn.read_trajectory(path, asm)).phi
+    assert np.abs(a - b).max() < 1e-10 * np.abs(a).max()
+    with pytest.raises(InputError, match="read_trajectory"):
+        loopdyn.inverse(asm, loopdyn.read_trajectory(path))
+    with pytest.raises(InputError, match="platform's pose"):
+        loopdyn.inverse(robot, loopdyn.read_trajectory(path, asm))
+    two = loopdyn.load("urdf/two-arms/two-arms.json")
+    res = loopdyn.inverse(two, loopdyn.read_trajectory("urdf/two-arms/trajectory.csv", two))
+    assert res.phi.shape == (201, 12) and res.redundant

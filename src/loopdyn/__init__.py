@@ -34,17 +34,18 @@ _WHERE = {
     "SingularConfigurationError": ".errors",
     "TrajectoryError": ".errors",
     "WorkspaceError": ".errors",
-    "InverseResult": ".inverse",
-    "inverse_trajectory": ".inverse",
+    "InverseResult": ".platform_inverse",
+    "inverse_trajectory": ".platform_inverse",
     "Efforts": ".io.csvfiles",
     "Trajectory": ".io.csvfiles",
     "read_efforts": ".io.csvfiles",
-    "read_trajectory": ".io.csvfiles",
+    "read_trajectory": ".api",
     "forward_kinematics": ".kinematics.ik",
     "solve_legs": ".kinematics.ik",
     "Jacobians": ".kinematics.jacobians",
     "jacobians": ".kinematics.jacobians",
-    "load": ".loading",
+    "inverse": ".api",
+    "load": ".api",
     "load_description": ".loading",
     "ParallelRobot": ".model.robot",
     "SimulationResult": ".simulation",
@@ -56,6 +57,8 @@ __all__ = sorted(_WHERE) + ["__version__"]
 
 
 def __getattr__(name: str) -> object:
+    if name == "mechanism":  # the general mechanisms' API, a subpackage
+        return import_module(".mechanism", __name__)
     where = _WHERE.get(name)
     if where is None:
         raise AttributeError(f"module 'loopdyn' has no attribute '{name}'")
@@ -92,11 +95,12 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         TrajectoryError,
         WorkspaceError,
     )
-    from .inverse import InverseResult, inverse_trajectory
-    from .io.csvfiles import Efforts, Trajectory, read_efforts, read_trajectory
+    from .api import inverse, load, read_trajectory
+    from .platform_inverse import InverseResult, inverse_trajectory
+    from .io.csvfiles import Efforts, Trajectory, read_efforts
     from .kinematics.ik import forward_kinematics, solve_legs
     from .kinematics.jacobians import Jacobians, jacobians
-    from .loading import load, load_description
+    from .loading import load_description
     from .model.robot import ParallelRobot
     from .simulation import SimulationResult, simulate
     from .spatial import Pose

@@ -59,7 +59,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     from .cli_preview import save_inverse_plot  # viz: --plot
     from .cli_util import plot_target
     from .fileutil import write_atomic
-    from .inverse import inverse_trajectory
+    from .platform_inverse import inverse_trajectory
     from .io.csvfiles import read_trajectory, write_efforts
     from .limits import (
         rate_robot,

@@ -45,7 +45,7 @@ from .errors import (
     SingularConfigurationError,
     TrajectoryError,
 )
-from .inverse import DEFAULT_MAX_CONDITION
+from .platform_inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from .kinematics.jacobians import (
