@@ -195,28 +195,35 @@ def test_mdot_minus_2n_is_skew(robots, name):
 
 
 # --------------------------------------------------------------------------- (c)
-def test_actuation_matrix_is_identity(robots):
-    """Λ column J = L_Jᵀ e_Jk (Eq. 12.28d corrected). θ̇_Jk = q̇_J means e_kᵀ L_J = e_Jᵀ,
-    so Λ = 1 and Σ L_Jᵀ τ_J = Λ φ = φ (Eq. 12.29c)."""
+def test_leg_rates_by_finite_differences_and_the_actuation_matrix(robots):
+    """L_J (Eq. 12.25) against central differences of the legs' inverse kinematics:
+    moving the platform along a random twist, every leg's joint rates θ̇_J are L_J q̇,
+    q̇ the actuated joints' rates from the same differences (to 1e-6); Λ (Eq. 12.28d
+    corrected) is then the identity (θ̇_Jk = q̇_J, Eq. 12.29c), as sample_dynamics
+    computes it."""
+    from scipy.spatial.transform import Rotation
+
     rng = np.random.default_rng(3)
+    h = 1e-6
     for name, robot in robots.items():
         for _ in range(3):
             state = random_state(robot, rng)
             theta = loopdyn.solve_legs(robot, state.pose)
             jac = loopdyn.jacobians(robot, theta)
-            # L_J = J_J⁻¹ T (Eq. 12.25)
+            w, v = rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.05
+            moved = []
+            for sign in (1.0, -1.0):
+                R = Rotation.from_rotvec(sign * h * w).as_matrix() @ state.pose.R
+                pose = loopdyn.Pose(state.pose.p + sign * h * v, R)
+                moved.append(loopdyn.solve_legs(robot, pose, previous=state.pose,
+                                                guess=theta))
+            rates = (moved[0] - moved[1]) / (2 * h)  # (6 legs, 6 joints)
+            qd = np.array([rates[j, leg.k] for j, leg in enumerate(robot.legs)])
             for j in range(6):
-                np.testing.assert_allclose(jac.L[j], np.linalg.solve(jac.J[j], jac.T),
-                                           rtol=1e-10, atol=1e-10 * np.abs(jac.L[j]).max())
-            Lam = np.column_stack([jac.L[j].T @ np.eye(6)[leg.k]
-                                   for j, leg in enumerate(robot.legs)])
-            assert np.abs(Lam - np.eye(6)).max() < 1e-11, name
+                np.testing.assert_allclose(jac.L[j] @ qd, rates[j], rtol=1e-6,
+                                           atol=1e-6 * np.abs(rates).max(), err_msg=name)
             sd = loopdyn.sample_dynamics(robot, state, theta)
             assert np.abs(sd.Lambda - np.eye(6)).max() < 1e-11, name
-            # Eq. 12.29c with τ_J = f_J e_Jk (Eq. 12.16)
-            f = rng.normal(size=6)
-            lhs = sum(jac.L[j].T @ (f[j] * np.eye(6)[leg.k]) for j, leg in enumerate(robot.legs))
-            np.testing.assert_allclose(lhs, f, rtol=1e-11, atol=1e-11)
 
 
 # --------------------------------------------------------------------------- (d)

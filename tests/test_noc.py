@@ -184,10 +184,21 @@ def test_mapped_dissipation_is_the_dissipation_function(rng: np.random.Generator
     np.testing.assert_array_equal(noc.mapped_dissipation(np.diag(ca)), np.diag(ca))
 
 
-def test_reduced_model_inverse_then_forward(rng: np.random.Generator) -> None:
-    q, qd, qdd = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
-    model = noc.reduce([pendulum_bodies(q, qd)], np.diag([0.1, 0.2]))
-    np.testing.assert_allclose(model.accelerations(qd, model.torques(qd, qdd)), qdd, atol=1e-12)
+def test_reduced_model_torques_and_accelerations_are_the_textbooks(
+        rng: np.random.Generator) -> None:
+    """The reduced model's inverse and forward dynamics against the double pendulum's
+    textbook M(q) and c(q, q̇) (Spong et al.) with the dampers D: τ = M q̈ + c + D q̇ and
+    q̈ = M⁻¹ (τ − c − D q̇), at random states (not the one inverted into the other)."""
+    D = np.diag([0.1, 0.2])
+    for _ in range(5):
+        q, qd, qdd, tau = (rng.normal(size=2) for _ in range(4))
+        model = noc.reduce([pendulum_bodies(q, qd)], D)
+        Mq, cq = pendulum_textbook(q, qd)
+        np.testing.assert_allclose(model.torques(qd, qdd), Mq @ qdd + cq + D @ qd,
+                                   rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(model.accelerations(qd, tau),
+                                   np.linalg.solve(Mq, tau - cq - D @ qd), rtol=1e-10,
+                                   atol=1e-12)
 
 
 def test_shapes_are_checked() -> None:

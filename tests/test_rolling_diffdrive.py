@@ -97,14 +97,21 @@ def test_bodies_are_rigid_and_roll_without_slipping(rng: np.random.Generator) ->
         assert (t3[:3] - w4 * K3) @ _v3(e3) == pytest.approx(Th[0] @ rates, abs=1e-13)  # θ̇₃
 
 
-def test_twist_map_protocol() -> None:
+def test_the_twist_map_gives_the_seeds_closed_forms(rng: np.random.Generator) -> None:
+    """Through the core's TwistMap protocol (DiffDriveTwistMap.bodies, noc.reduce) the
+    differential drive's I(ψ) and C θ̇ are the seed's closed forms of Sect. 12.5.1 (with
+    the corrections of docs/SEED-ERRATA.md), at random states."""
     tm = dd.DiffDriveTwistMap(ROBOT)
     assert isinstance(tm, noc.TwistMap)
-    state = (0.3, 1.2, np.array([1.0, -2.0]))
-    reduced = noc.reduce(tm.bodies(state), dd.dissipation(ROBOT, 1.2))
-    model = dd.model(ROBOT, *state)
-    np.testing.assert_array_equal(reduced.I, model.I)
-    np.testing.assert_array_equal(reduced.C, model.C)
+    for _ in range(4):
+        sigma, psi, rates = rng.uniform(-np.pi, np.pi), rng.uniform(-2.5, 2.5), rng.normal(size=2)
+        reduced = noc.reduce(tm.bodies((sigma, psi, rates)), dd.dissipation(ROBOT, psi))
+        scale = np.abs(reduced.I).max()
+        np.testing.assert_allclose(reduced.I, dd.closed_form_inertia(ROBOT, psi), rtol=0,
+                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(reduced.C @ rates,
+                                   dd.closed_form_coriolis_forces(ROBOT, psi, rates),
+                                   rtol=0, atol=1e-11 * scale * (1 + np.abs(rates).max()) ** 2)
 
 
 def test_theta_rate_is_eq_12_53(rng: np.random.Generator) -> None:

@@ -197,14 +197,21 @@ def test_exercise_12_2_constant_inertia_and_skew_coriolis(rng: np.random.Generat
         np.testing.assert_allclose(C_ex, C, atol=1e-17)
 
 
-def test_twist_map_protocol() -> None:
+def test_the_twist_map_gives_the_seeds_closed_forms(rng: np.random.Generator) -> None:
+    """Through the core's TwistMap protocol (OmniTwistMap.bodies, noc.reduce) the omni's
+    I and C(ω) are the seed's closed forms (Sect. 12.5.2, Eqs. 12.73 and after), at
+    random states."""
     tm = omni.OmniTwistMap(ROBOT)
     assert isinstance(tm, noc.TwistMap)
-    state = (0.3, np.array([1.0, -2.0, 0.5]))
-    reduced = noc.reduce(tm.bodies(state), omni.dissipation(ROBOT))
-    model = omni.model(ROBOT, *state)
-    np.testing.assert_array_equal(reduced.I, model.I)
-    np.testing.assert_array_equal(reduced.C, model.C)
+    for _ in range(4):
+        sigma, rates = rng.uniform(-np.pi, np.pi), rng.normal(size=3)
+        reduced = noc.reduce(tm.bodies((sigma, rates)), omni.dissipation(ROBOT))
+        omega = omni.platform_twist(ROBOT, sigma, rates)[0]
+        scale = np.abs(reduced.I).max()
+        np.testing.assert_allclose(reduced.I, omni.closed_form_inertia(ROBOT), rtol=0,
+                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(reduced.C, omni.closed_form_coriolis(ROBOT, omega),
+                                   rtol=0, atol=1e-12 * scale * (1 + abs(omega)))
 
 
 def test_wheel_relabelling_symmetry(rng: np.random.Generator) -> None:

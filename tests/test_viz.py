@@ -294,14 +294,28 @@ def test_inverse_figure_has_four_labelled_axes(robots, tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".inv.png.*"))
 
 
-def test_simulation_figure(robots) -> None:
+def test_simulation_figure_draws_the_runs_numbers(robots) -> None:
+    """The simulation figure's curves are the run's: each leg's input effort at the
+    output times, each actuated joint's travel, the platform's height (what is drawn,
+    read back from the axes)."""
     robot = robots["servo-rus"]
     traj = _short(robot, "servo-rus", 20)
     res = loopdyn.inverse_trajectory(robot, traj)
     eff = Efforts(res.t, res.efforts)
     sim = loopdyn.simulate(robot, eff, integrator="rk4", dt=2e-3)
     fig = plots.figure_simulation(sim, robot, eff)
-    assert len(fig.get_axes()) == 4 and len(fig.get_axes()[0].get_lines()) >= 6
+    axes = fig.get_axes()
+    assert len(axes) == 4
+    t = np.asarray(sim.trajectory.t)
+    for j in range(6):
+        x, y = axes[0].get_lines()[j].get_data()
+        np.testing.assert_allclose(x, t)
+        np.testing.assert_allclose(y, np.interp(t, eff.t, eff.f[:, j]), rtol=1e-12,
+                                   atol=1e-12)
+        np.testing.assert_allclose(axes[1].get_lines()[j].get_ydata(),
+                                   np.asarray(sim.q)[:, j], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(axes[2].get_lines()[2].get_ydata(),
+                               np.asarray(sim.trajectory.xyz)[:, 2], rtol=1e-12)
 
 
 # --- the command line -----------------------------------------------------------------------
