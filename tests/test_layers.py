@@ -67,3 +67,45 @@ def test_no_import_cycle() -> None:
         if cycles:
             break
     assert not cycles, "import cycle: " + " -> ".join(cycles[0])
+
+
+def test_descriptions_import_nothing_above_them() -> None:
+    """description/ (every format's reader, no physics) imports, directly or through the
+    loopdyn modules it imports, none of the layers above it (model, kinematics,
+    dynamics, mechanism, sizing, envelope, viz, the command line)."""
+    modules = {_module_name(p): p for p in SRC.rglob("*.py")}
+    start = [m for m in modules if m.startswith("loopdyn.description")]
+    seen, stack = set(start), list(start)
+    while stack:
+        m = stack.pop()
+        for i in _imports(modules[m], m):
+            if i in modules and i not in seen:
+                seen.add(i)
+                stack.append(i)
+    above = ("loopdyn.model", "loopdyn.kinematics", "loopdyn.dynamics", "loopdyn.mechanism",
+             "loopdyn.sizing", "loopdyn.limits", "loopdyn.envelope", "loopdyn.viz",
+             "loopdyn.cli")
+    assert not [m for m in seen if m.startswith(above)], sorted(seen)
+
+
+def test_reading_descriptions_loads_no_pinocchio() -> None:
+    """Reading version-1 descriptions with description/ (the shipped robots, generated
+    from their parametric files with their leg URDFs, and an assembly) loads neither
+    Pinocchio, numba nor MuJoCo (in a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    code = """
+import sys, tempfile
+from pathlib import Path
+from loopdyn.description.assembly import load_assembly
+from loopdyn.description.shipped import load_shipped
+for name in ("flight-simulator", "seed-sru", "servo-rus"):
+    load_shipped(name)
+load_assembly(Path(%r) / "urdf" / "servo-rus" / "assembly.json")
+heavy = sorted(m for m in ("pinocchio", "numba", "mujoco") if m in sys.modules)
+print(",".join(heavy))
+""" % str(SRC.parent.parent)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "", out.stdout
