@@ -334,7 +334,7 @@ def _task_start(args: argparse.Namespace, asm):
 
     from .errors import LoopdynError
     from .mechanism.forward import start_state
-    from .spatial import rpy_from_rotation
+    from .mechanism.kinematics import Scratch, task_pose
 
     start, twist = getattr(args, "start", None), getattr(args, "start_twist", None)
     if start is None and twist is None:
@@ -343,12 +343,7 @@ def _task_start(args: argparse.Namespace, asm):
     mech = asm.mech
     if mech.task is None:
         raise InputError(None, option, "sets the task frame's start: give --task FRAME")
-    import pinocchio as pin
-
-    data = mech.model.createData()
-    pin.framesForwardKinematics(mech.model, data, asm.q_home)
-    M = data.oMf[mech.task_id]
-    pose = np.concatenate([M.translation, rpy_from_rotation(M.rotation)])
+    pose = task_pose(mech, Scratch.of(mech), asm.q_home)
     rows = np.asarray(mech.task_rows)
     free = [k for k in range(6) if k not in set(rows.tolist())]
     values = pose.copy() if start is None else np.asarray(start, dtype=float)

@@ -85,7 +85,7 @@ class BatchedRobot:
             self._mechanism = (mech, cols)
         mech, cols = self._mechanism
         n = len(p)
-        u = np.concatenate([p, np.array([rpy_from_rotation(r) for r in R])], axis=1)
+        u = np.concatenate([p, rpy_from_rotation(R)], axis=1)
         u[:, 3:] = np.unwrap(u[:, 3:], axis=0)
         pose0, theta0 = previous
         q0 = np.concatenate([pose0.p, quaternion_from_rotation(pose0.R), np.zeros(

@@ -148,12 +148,17 @@ def joint_values(mech: Mechanism, q: Array) -> Array:
 def coordinates(mech: Mechanism, s: Scratch, q: Array) -> Array:
     """u at q: the actuated joints' values (a continuous joint's angle from its cos,
     sin), or the task frame's masked [x y z roll pitch yaw] (frames placed)."""
-    model = mech.model
     if mech.task is None:
         return joint_values(mech, q)
-    pin.framesForwardKinematics(model, s.data, q)
+    return task_pose(mech, s, q)[mech.task_rows]
+
+
+def task_pose(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """The task frame's whole [x y z roll pitch yaw] at q (frames placed), its mask's
+    coordinates or not."""
+    pin.framesForwardKinematics(mech.model, s.data, q)
     M = s.data.oMf[mech.task_id]
-    return np.concatenate([M.translation, rpy_from_rotation(M.rotation)])[mech.task_rows]
+    return np.concatenate([M.translation, rpy_from_rotation(M.rotation)])
 
 
 def coordinate_error(mech: Mechanism, s: Scratch, q: Array, u: Array) -> Array:
