@@ -1,5 +1,6 @@
-"""``loopdyn envelope ROBOT SPEC.toml -o DIR``: actuator requirements and dynamic
-capability over a motion envelope (docs/ENVELOPE.md).
+"""``loopdyn envelope MODEL SPEC.toml -o DIR [--task FRAME[:MASK]]``: actuator
+requirements and dynamic capability over a motion envelope (docs/ENVELOPE.md): a Stewart
+platform's, a mechanism's task frame's, or a mechanism's actuated joints'.
 
 ``register(sub)`` adds the subcommand to the main parser. Parsing imports nothing heavy;
 errors are ``LoopdynError`` and reach ``loopdyn.cli.main`` (one line, exit 2). Nothing
@@ -25,14 +26,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     env = sub.add_parser(
         "envelope", help="actuator requirements and capability over a motion envelope",
         description="Over every pose of a datasheet motion envelope (excursions about "
-        "home) and every velocity and acceleration within its ± bounds: the worst-case "
+        "home of a platform's or a task frame's degrees of freedom, or of a mechanism's "
+        "actuated joints) and every velocity and acceleration within its ± bounds: the "
+        "worst-case "
         "effort and rate of each actuator (exact at the sampled poses), the poses past a "
         "limit, the margin map, and the accelerations the effort ratings allow at each "
         "pose (dynamic capability, always computed). Writes DIR/requirements.csv, "
         "requirements.json, violations.csv, margins.csv, capability.csv, four PNG "
         "figures and report.html (self-contained).")
-    env.add_argument("robot", metavar="ROBOT", help=f"a shipped robot ({', '.join(SHIPPED)}),"
-                     " a parametric .toml file or an assembly .json file")
+    env.add_argument("robot", metavar="MODEL", help=f"a shipped robot ({', '.join(SHIPPED)}),"
+                     " a parametric .toml file, an assembly .json file, or any mechanism "
+                     "(MJCF, URDF with loops, mechanism file)")
     env.add_argument("spec", metavar="SPEC.toml", help="the envelope (docs/ENVELOPE.md), or "
                      "a shipped example by name: flight-simulator-envelope")
     env.add_argument("-o", "--output", required=True, metavar="DIR", help="the folder to "
@@ -44,7 +48,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "pip install 'loopdyn[dask]' here and on the workers")
     env.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help="the "
                      "actuators' ratings (NAME f1..f6 or the actuated joint), in place of "
-                     "the SPEC's [limits] and the leg URDFs' <limit effort velocity>")
+                     "the SPEC's [limits] and the model's (URDF <limit effort velocity>, "
+                     "MJCF forcerange)")
+    env.add_argument("--task", metavar="FRAME[:MASK]", help="a task-space envelope of this "
+                     "frame's masked degrees of freedom (a link, frame, MJCF body or site; "
+                     "mask xyz, xyzrpy, ...); without it a mechanism's envelope is of its "
+                     "actuated joints")
+    env.add_argument("--loops", metavar="FILE.yaml", help="the loop closures of a URDF "
+                     "(default: robot.yaml beside it)")
     env.add_argument("--quiet", action="store_true", help="no progress or closing line on "
                      "stderr (errors still)")
     env.set_defaults(func=_cmd_envelope)
@@ -53,16 +64,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _cmd_envelope(args: argparse.Namespace) -> int:
     from .envelope import default_jobs, read_spec, run_envelope, write_report
     from .envelope.report import FILES
+    from .envelope.run import coordinates
 
     out = Path(args.output)
     check_output_folder(out)
     if args.dask is not None and args.jobs is not None:
         raise InputError(None, "--jobs", "does not apply with --dask (the cluster's workers "
                          "run the tasks)")
-    spec = read_spec(args.spec)
+    spec = read_spec(args.spec, coordinates(args.robot, args.task, args.loops))
     for name in FILES:  # never overwrite an input
         target = out / name
-        for given in (args.spec, args.robot):
+        for given in (args.spec, args.robot, args.loops or args.robot):
             with contextlib.suppress(OSError):
                 if target.exists() and Path(given).exists() and target.samefile(given):
                     raise InputError(target, None, f"is also an input ({given}); refusing "
@@ -70,7 +82,7 @@ def _cmd_envelope(args: argparse.Namespace) -> int:
     jobs = default_jobs() if args.jobs is None else args.jobs
     result = run_envelope(args.robot, spec, jobs=jobs, dask=args.dask,
                           progress=Progress("envelope", args.quiet, unit="poses"),
-                          rating=args.rating)
+                          rating=args.rating, task=args.task, loops=args.loops)
     made = not out.exists()
     if made:
         out.mkdir()

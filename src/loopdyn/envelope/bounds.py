@@ -4,10 +4,13 @@ At a platform pose the actuator efforts are (docs/ENVELOPE.md, "The math")
 
     φ(t, ṫ) = A ṫ + b(t),   b(t) = g + L t + Q(t)  (Q quadratic in t)
 
-with t = (v, ω) and ṫ = (a, ω̇) in :data:`~loopdyn.envelope.spec.DOFS` order: A does
-not depend on the velocity and b not on the acceleration. Both are read off the batched
-inverse dynamics at 34 states per pose (:data:`SAMPLES`): φ is exactly affine in ṫ and
-exactly quadratic in t, so these differences are exact up to round-off.
+with t = (v, ω) and ṫ = (a, ω̇) in :data:`~loopdyn.envelope.spec.DOFS` order (for a
+mechanism, t the rates of its d independent coordinates: a task frame's masked ones, or
+the actuated joints'): A does not depend on the velocity and b not on the acceleration.
+Both are read off the inverse dynamics at 1 + 3d + d(d - 1)/2 states per pose
+(:func:`samples`; 34 for a platform): φ is exactly affine in ṫ and exactly quadratic
+in t, so these differences are exact up to round-off. Every function takes d
+coordinates and m actuators from its arguments' shapes.
 
 - Over the acceleration box |ṫ_k| ≤ a_k the extreme of A_i ṫ is at a vertex:
   max = Σ_k |A_ik| a_k, attained at ṫ_k = sign(A_ik) a_k.
@@ -27,46 +30,62 @@ import numpy as np
 
 Array = np.ndarray
 
-PAIRS = tuple(itertools.combinations(range(6), 2))
-SAMPLES = 1 + 6 + 12 + len(PAIRS)  # zero, six accelerations, ±six velocities, 15 pairs
+def pairs(d: int) -> tuple[tuple[int, int], ...]:
+    """The pairs of d coordinates, in order."""
+    return tuple(itertools.combinations(range(d), 2))
+
+
+def samples(d: int) -> int:
+    """States per pose for d coordinates: rest, d accelerations, ±d velocities, pairs."""
+    return 1 + 3 * d + d * (d - 1) // 2
+
+
+PAIRS = pairs(6)
+SAMPLES = samples(6)  # a platform's: zero, six accelerations, ±six velocities, 15 pairs
 
 
 def design(vel_step: Array, acc_step: Array) -> tuple[Array, Array]:
-    """The velocities and accelerations (SAMPLES, 6) evaluated at every pose, in DOFS
-    order: rest, ``acc_step[k]`` along each acceleration axis, ±``vel_step[k]`` along
-    each velocity axis, and ``vel_step[k] e_k + vel_step[l] e_l`` for each pair."""
-    vel = np.zeros((SAMPLES, 6))
-    acc = np.zeros((SAMPLES, 6))
-    acc[1:7] = np.diag(acc_step)
-    for k in range(6):
-        vel[7 + 2 * k, k] = vel_step[k]
-        vel[8 + 2 * k, k] = -vel_step[k]
-    for j, (k, m) in enumerate(PAIRS):
-        vel[19 + j, k] = vel_step[k]
-        vel[19 + j, m] = vel_step[m]
+    """The velocities and accelerations (samples(d), d) evaluated at every pose, in the
+    coordinates' order: rest, ``acc_step[k]`` along each acceleration axis,
+    ±``vel_step[k]`` along each velocity axis, and ``vel_step[k] e_k + vel_step[l] e_l``
+    for each pair."""
+    d = len(vel_step)
+    vel = np.zeros((samples(d), d))
+    acc = np.zeros((samples(d), d))
+    acc[1:1 + d] = np.diag(acc_step)
+    for k in range(d):
+        vel[1 + d + 2 * k, k] = vel_step[k]
+        vel[2 + d + 2 * k, k] = -vel_step[k]
+    for j, (k, m) in enumerate(pairs(d)):
+        vel[1 + 3 * d + j, k] = vel_step[k]
+        vel[1 + 3 * d + j, m] = vel_step[m]
     return vel, acc
 
 
 def split(phi: Array, qd: Array, vel_step: Array, acc_step: Array) -> dict[str, Array]:
-    """The efforts' affine and quadratic parts from φ and q̇ (n, SAMPLES, 6) at the
-    states of :func:`design`.
+    """The efforts' affine and quadratic parts from φ and q̇ (n, samples(d), m) at the
+    states of :func:`design` (d coordinates, m actuators).
 
     Returns:
-        ``g`` (n, 6) the efforts at rest; ``A`` (n, 6, 6) [effort per unit of
-        acceleration k]; ``l`` (n, 6, 6) and ``Q`` (n, 6, 6, 6) the linear and quadratic
-        parts in the velocity measured in steps (u_k = t_k / vel_step[k]); ``R`` (n, 6,
-        6) the actuator rates per unit of velocity k.
+        ``g`` (n, m) the efforts at rest; ``A`` (n, m, d) [effort per unit of
+        acceleration k]; ``l`` (n, m, d) and ``Q`` (n, m, d, d) the linear and quadratic
+        parts in the velocity measured in steps (u_k = t_k / vel_step[k]); ``R`` (n, m,
+        d) the actuator rates per unit of velocity k.
     """
+    d = len(vel_step)
     g = phi[:, 0]
-    A = (phi[:, 1:7] - g[:, None]).transpose(0, 2, 1) / acc_step
-    plus, minus = phi[:, 7:19:2], phi[:, 8:19:2]  # (n, 6 velocity axes, 6 actuators)
+    A = (phi[:, 1:1 + d] - g[:, None]).transpose(0, 2, 1) / acc_step
+    # (n, d velocity axes, m actuators)
+    plus, minus = phi[:, 1 + d:1 + 3 * d:2], phi[:, 2 + d:1 + 3 * d:2]
     l = ((plus - minus) / 2).transpose(0, 2, 1)
-    Q = np.zeros((len(phi), 6, 6, 6))
+    Q = np.zeros((len(phi), phi.shape[2], d, d))
     diag = ((plus + minus) / 2 - g[:, None]).transpose(0, 2, 1)
-    Q[:, :, np.arange(6), np.arange(6)] = diag
-    for j, (k, m) in enumerate(PAIRS):
-        Q[:, :, k, m] = Q[:, :, m, k] = (phi[:, 19 + j] - plus[:, k] - plus[:, m] + g) / 2
-    R = ((qd[:, 7:19:2] - qd[:, 8:19:2]) / (2 * vel_step[:, None])).transpose(0, 2, 1)
+    Q[:, :, np.arange(d), np.arange(d)] = diag
+    for j, (k, m) in enumerate(pairs(d)):
+        Q[:, :, k, m] = Q[:, :, m, k] = (phi[:, 1 + 3 * d + j] - plus[:, k] - plus[:, m]
+                                         + g) / 2
+    R = ((qd[:, 1 + d:1 + 3 * d:2] - qd[:, 2 + d:1 + 3 * d:2])
+         / (2 * vel_step[:, None])).transpose(0, 2, 1)
     return {"g": g, "A": A, "l": l, "Q": Q, "R": R}
 
 
@@ -174,33 +193,33 @@ def box_quadratic(Q: Array, l: Array, g: Array) -> tuple[Array, Array, Array, Ar
 def requirements(parts: dict[str, Array], velocity: Array, acceleration: Array,
                  vel_step: Array) -> dict[str, Array]:
     """Per pose and actuator the largest |effort| over the envelope's velocity and
-    acceleration boxes (half-ranges ``velocity``, ``acceleration`` (6,)), where it is
+    acceleration boxes (half-ranges ``velocity``, ``acceleration`` (d,)), where it is
     attained, and the largest |rate|.
 
-    Returns (n poses, 6 actuators):
-        ``effort`` (n, 6) max |φ_i|; ``effort_sign`` (n, 6) ±1, the sign of φ_i there;
-        ``effort_velocity``, ``effort_acceleration`` (n, 6, 6) the velocity (a point of
+    Returns (n poses, m actuators, d coordinates):
+        ``effort`` (n, m) max |φ_i|; ``effort_sign`` (n, m) ±1, the sign of φ_i there;
+        ``effort_velocity``, ``effort_acceleration`` (n, m, d) the velocity (a point of
         the velocity box, not always a vertex) and the acceleration (a vertex of the
-        acceleration box) where it is attained; ``b_max``, ``b_min`` (n, 6) the extremes
-        of the velocity part b_i(t) (the efforts at zero acceleration); ``rate`` (n, 6)
-        max |q̇_i| and ``rate_velocity`` (n, 6, 6) the vertex where it is attained.
+        acceleration box) where it is attained; ``b_max``, ``b_min`` (n, m) the extremes
+        of the velocity part b_i(t) (the efforts at zero acceleration); ``rate`` (n, m)
+        max |q̇_i| and ``rate_velocity`` (n, m, d) the vertex where it is attained.
     """
     g, A, l, Q, R = (parts[k] for k in ("g", "A", "l", "Q", "R"))
-    n = len(g)
+    n, m, d = A.shape
     active = np.flatnonzero(velocity > 0)
     # in the box's own coordinates u_k = t_k / velocity[k]
     s = velocity[active] / vel_step[active]
     Qa = Q[:, :, active][:, :, :, active] * s[:, None] * s[None, :]
     la = l[:, :, active] * s
-    hi, u_hi, lo, u_lo = box_quadratic(Qa.reshape(n * 6, len(active), len(active)),
-                                       la.reshape(n * 6, len(active)), g.reshape(n * 6))
-    hi, lo = hi.reshape(n, 6), lo.reshape(n, 6)
-    u_hi, u_lo = u_hi.reshape(n, 6, len(active)), u_lo.reshape(n, 6, len(active))
+    hi, u_hi, lo, u_lo = box_quadratic(Qa.reshape(n * m, len(active), len(active)),
+                                       la.reshape(n * m, len(active)), g.reshape(n * m))
+    hi, lo = hi.reshape(n, m), lo.reshape(n, m)
+    u_hi, u_lo = u_hi.reshape(n, m, len(active)), u_lo.reshape(n, m, len(active))
     sign_A = np.where(A >= 0, 1.0, -1.0)
-    acc_part = np.abs(A) @ acceleration  # (n, 6)
+    acc_part = np.abs(A) @ acceleration  # (n, m)
     pos, neg = hi + acc_part, acc_part - lo
     sign = np.where(pos >= neg, 1.0, -1.0)
-    v_hi, v_lo = np.zeros((n, 6, 6)), np.zeros((n, 6, 6))
+    v_hi, v_lo = np.zeros((n, m, d)), np.zeros((n, m, d))
     v_hi[:, :, active] = u_hi * velocity[active]
     v_lo[:, :, active] = u_lo * velocity[active]
     vel_at = np.where(sign[..., None] > 0, v_hi, v_lo)
@@ -217,16 +236,17 @@ def capability(A: Array, b_max: Array, b_min: Array, limit: Array, scale: Array
     """What the effort limits allow: the accelerations ṫ with |A ṫ + b| ≤ φ_max for
     every b_i in [b_min_i, b_max_i] (b at rest: b_min = b_max = the static efforts).
 
-    The set is the polytope of the 12 half-spaces A_i ṫ ≤ φ_i − b_max_i and
-    −A_i ṫ ≤ φ_i + b_min_i. Measured in ``scale`` units (x_k = ṫ_k / scale[k]):
+    The set is the polytope of the 2m half-spaces A_i ṫ ≤ φ_i − b_max_i and
+    −A_i ṫ ≤ φ_i + b_min_i (m actuators; A (n, m, d)). Measured in ``scale`` units
+    (x_k = ṫ_k / scale[k]):
 
     - ``ball`` (n,): the radius of the largest ball about ṫ = 0 inside it, the smallest
-      distance from 0 to the 12 planes: min_i min(φ_i − b_max_i, φ_i + b_min_i) /
+      distance from 0 to the 2m planes: min_i min(φ_i − b_max_i, φ_i + b_min_i) /
       ‖A_i diag(scale)‖₂ (negative when 0 itself is outside: the actuators cannot even
       hold the platform there);
     - ``box`` (n,): the largest s such that every |x_k| ≤ s is inside: the same with the
       1-norm; s ≥ 1 means the whole acceleration box of half-ranges ``scale`` is;
-    - ``axis_max``, ``axis_min`` (n, 6): along each axis alone (ṫ = s e_k), the largest
+    - ``axis_max``, ``axis_min`` (n, d): along each axis alone (ṫ = s e_k), the largest
       and smallest s in SI units (a one-variable linear programme: the ratio test);
       NaN where no such acceleration is allowed;
     - ``ball_actuator`` (n,), ``ball_side`` (n,): the actuator whose plane is the
@@ -235,20 +255,21 @@ def capability(A: Array, b_max: Array, b_min: Array, limit: Array, scale: Array
     up = limit - b_max  # A_i ṫ ≤ up_i
     down = limit + b_min  # −A_i ṫ ≤ down_i
     As = A * scale
-    margin = np.stack([up, down], axis=-1)  # (n, 6, 2)
+    m2 = 2 * A.shape[1]
+    margin = np.stack([up, down], axis=-1)  # (n, m, 2)
     norm2 = np.linalg.norm(As, axis=-1)[..., None]
     norm1 = np.abs(As).sum(axis=-1)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         d2 = np.where(norm2 > 0, margin / norm2, np.where(margin >= 0, np.inf, -np.inf))
         d1 = np.where(norm1 > 0, margin / norm1, np.where(margin >= 0, np.inf, -np.inf))
-    flat = d2.reshape(len(A), 12)
+    flat = d2.reshape(len(A), m2)
     k = np.argmin(flat, axis=1)
     out = {"ball": flat.min(axis=1, initial=np.inf),
-           "box": d1.reshape(len(A), 12).min(axis=1, initial=np.inf),
+           "box": d1.reshape(len(A), m2).min(axis=1, initial=np.inf),
            "ball_actuator": k // 2, "ball_side": np.where(k % 2 == 0, 1.0, -1.0)}
-    # one variable s along axis k: c_j s <= d_j for the 12 planes
-    c = np.concatenate([A, -A], axis=1)  # (n, 12, 6)
-    d = np.concatenate([up, down], axis=1)[..., None]  # (n, 12, 1)
+    # one variable s along axis k: c_j s <= d_j for the 2m planes
+    c = np.concatenate([A, -A], axis=1)  # (n, 2m, d)
+    d = np.concatenate([up, down], axis=1)[..., None]  # (n, 2m, 1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = d / c
     s_max = np.where(c > 0, ratio, np.inf).min(axis=1)
@@ -263,7 +284,7 @@ def axis_extreme_lp(A: Array, b_max: Array, b_min: Array, limit: Array, k: int,
                     sense: float) -> float | None:
     """The largest (``sense`` = 1) or smallest (−1) acceleration along axis k alone at
     one pose, by linear programming (scipy's HiGHS): the check of :func:`capability`'s
-    ratio test. None when infeasible. A (6, 6), the others (6,)."""
+    ratio test. None when infeasible. A (m, d), the others (m,)."""
     from scipy.optimize import linprog
 
     col = A[:, k:k + 1]
@@ -277,7 +298,7 @@ def ball_lp(A: Array, b_max: Array, b_min: Array, limit: Array, scale: Array
             ) -> float | None:
     """The largest ball about 0 in the polytope by linear programming (maximise r with
     a_j·x + r ‖a_j‖ ≤ d_j and x = 0 fixed): the check of :func:`capability`'s closed
-    form. A (6, 6), the others (6,)."""
+    form. A (m, d), the others (m,)."""
     from scipy.optimize import linprog
 
     As = A * scale

@@ -16,14 +16,14 @@ import numpy as np
 from .._version import __version__
 from ..fileutil import write_atomic, write_together
 from .run import EnvelopeResult
-from .spec import ANGULAR, DOFS, UNITS
+from . import bounds
+from .spec import ACCELERATION_COLUMNS, DOFS, POSE_COLUMNS, UNITS, VELOCITY_COLUMNS
 from .sweep import STATUS
 
 Array = np.ndarray
 
-POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
-VELOCITY_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
-ACCELERATION_COLUMNS = ("ax", "ay", "az", "dwx", "dwy", "dwz")
+__all__ = ["ACCELERATION_COLUMNS", "FILES", "POSE_COLUMNS", "VELOCITY_COLUMNS",
+           "write_report"]
 FILES = ("requirements.csv", "requirements.json", "violations.csv", "margins.csv",
          "capability.csv", "margins.png", "margins-worst.png", "rate-margins.png",
          "capability.png", "requirements.png", "report.html")
@@ -70,20 +70,26 @@ def _csv(header: list[str], columns: list) -> str:
 
 
 def poses(result: EnvelopeResult) -> Array:
-    """The absolute platform poses (n, 6): x, y, z [m], roll, pitch, yaw [rad]."""
+    """The absolute poses (n, d): a platform's x, y, z [m], roll, pitch, yaw [rad]; a
+    mechanism's coordinates."""
     return result.home[None, :] + result.offsets
+
+
+def _platform(result: EnvelopeResult) -> bool:
+    """Whether the coordinates are a whole platform pose (the version-1 layout)."""
+    return result.spec.coords.names == DOFS
 
 
 # --- tables ---------------------------------------------------------------------------
 
 def requirements_csv(result: EnvelopeResult) -> str:
-    P = poses(result)
+    P, C = poses(result), result.spec.coords
     header = (["actuator", "name", "effort_unit", "max_effort", "effort_rating",
                "effort_margin", "effort_sign", "static_effort", "effort_pose"]
-              + [f"effort_{c}" for c in POSE_COLUMNS] + list(VELOCITY_COLUMNS)
-              + list(ACCELERATION_COLUMNS)
+              + [f"effort_{c}" for c in C.columns] + list(C.velocity_columns)
+              + list(C.acceleration_columns)
               + ["rate_unit", "max_rate", "rate_rating", "rate_margin", "rate_pose"]
-              + [f"rate_{c}" for c in POSE_COLUMNS] + [f"rate_{c}" for c in VELOCITY_COLUMNS])
+              + [f"rate_{c}" for c in C.columns] + [f"rate_{c}" for c in C.velocity_columns])
     A = result.actuators
     return _csv(header, [
         [str(a.index + 1) for a in A], [a.name for a in A], [a.units[0] for a in A],
@@ -107,8 +113,9 @@ def margins_csv(result: EnvelopeResult) -> str:
     P, f = poses(result), result.fields
     em, ew = result.effort_margin()
     rm, rw = result.rate_margin()
-    header = (["pose", *POSE_COLUMNS, "status"] + [f"f{j + 1}_max" for j in range(6)]
-              + [f"qd{j + 1}_max" for j in range(6)]
+    efforts, rates = result.columns
+    header = (["pose", *result.spec.coords.columns, "status"]
+              + [f"{c}_max" for c in efforts] + [f"{c}_max" for c in rates]
               + ["effort_margin", "effort_worst", "rate_margin", "rate_worst", "cond"])
     n = len(P)
     return _csv(header, [[str(i + 1) for i in range(n)], P,
@@ -118,13 +125,14 @@ def margins_csv(result: EnvelopeResult) -> str:
 
 def capability_csv(result: EnvelopeResult) -> str:
     P, f = poses(result), result.fields
-    header = ["pose", *POSE_COLUMNS, "status", "ball_rest", "box_rest", "ball", "box",
+    C = result.spec.coords
+    header = ["pose", *C.columns, "status", "ball_rest", "box_rest", "ball", "box",
               "ball_actuator"]
-    for d in DOFS:
+    for d in C.names:
         header += [f"{d}_max_rest", f"{d}_min_rest", f"{d}_max", f"{d}_min"]
     n = len(P)
     axes = np.stack([f["rest_axis_max"], f["rest_axis_min"], f["cap_axis_max"],
-                     f["cap_axis_min"]], axis=2).reshape(n, 24)
+                     f["cap_axis_min"]], axis=2).reshape(n, 4 * C.size)
     return _csv(header, [[str(i + 1) for i in range(n)], P,
                          [STATUS[s] for s in result.status],
                          np.stack([f["rest_ball"], f["rest_box"], f["cap_ball"],
@@ -135,11 +143,11 @@ def capability_csv(result: EnvelopeResult) -> str:
 def violations_csv(result: EnvelopeResult) -> str:
     """One row per pose out of reach or past a rating."""
     P = poses(result)
-    header = ["pose", *POSE_COLUMNS, "kind", "effort_over", "effort_ratio", "rate_over",
-              "rate_ratio", "message"]
+    header = ["pose", *result.spec.coords.columns, "kind", "effort_over", "effort_ratio",
+              "rate_over", "rate_ratio", "message"]
     viol = result.violations()
     idx = [v.pose for v in viol]
-    return _csv(header, [[str(i + 1) for i in idx], P[idx].reshape(len(idx), 6),
+    return _csv(header, [[str(i + 1) for i in idx], P[idx].reshape(len(idx), P.shape[1]),
                          [v.kind for v in viol],
                          [" ".join(str(j + 1) for j in v.effort_over) for v in viol],
                          np.array([v.effort_ratio for v in viol]),
@@ -170,10 +178,13 @@ def capability_summary(result: EnvelopeResult) -> dict:
     out: dict[str, object] = {}
     for key in ("rest_ball", "rest_box", "cap_ball", "cap_box"):
         v = np.where(ok, f[key], np.nan)
+        if np.isnan(v).all():  # no ratings: no capability
+            out[key] = {"min": float("nan"), "pose": None}
+            continue
         i = int(np.nanargmin(v))
         out[key] = {"min": float(v[i]), "pose": i + 1}
     axes: dict[str, dict] = {}
-    for k, d in enumerate(DOFS):
+    for k, d in enumerate(result.spec.coords.names):
         axes[d] = {}
         for when in ("rest", "cap"):
             hi = np.where(ok, f[f"{when}_axis_max"][:, k], np.nan)
@@ -197,7 +208,8 @@ def summary(result: EnvelopeResult) -> dict:
     spec = result.spec
     counts = {s: int((result.status == k).sum()) for k, s in enumerate(STATUS)}
     viol = result.violations()
-    P = poses(result)
+    P, C = poses(result), spec.coords
+    key = "pose_xyz_rpy" if _platform(result) else "pose_coordinates"
     acts = []
     for a in result.actuators:
         acts.append({
@@ -206,20 +218,23 @@ def summary(result: EnvelopeResult) -> dict:
             "max_effort": a.effort, "effort_rating": a.effort_limit,
             "effort_margin": a.effort_margin, "static_effort": a.effort_at_rest,
             "effort_at": {"pose": a.effort_pose + 1,
-                          "pose_xyz_rpy": P[a.effort_pose], "sign": a.effort_sign,
-                          "velocity": dict(zip(VELOCITY_COLUMNS, a.effort_velocity)),
-                          "acceleration": dict(zip(ACCELERATION_COLUMNS,
+                          key: P[a.effort_pose], "sign": a.effort_sign,
+                          "velocity": dict(zip(C.velocity_columns, a.effort_velocity)),
+                          "acceleration": dict(zip(C.acceleration_columns,
                                                    a.effort_acceleration))},
             "max_rate": a.rate, "rate_rating": a.rate_limit, "rate_margin": a.rate_margin,
-            "rate_at": {"pose": a.rate_pose + 1, "pose_xyz_rpy": P[a.rate_pose],
-                        "velocity": dict(zip(VELOCITY_COLUMNS, a.rate_velocity))},
+            "rate_at": {"pose": a.rate_pose + 1, key: P[a.rate_pose],
+                        "velocity": dict(zip(C.velocity_columns, a.rate_velocity))},
         })
     envelope = {d: {"excursion": spec.excursion[k].tolist(), "velocity": spec.velocity[k],
                     "acceleration": spec.acceleration[k],
-                    "units": list(UNITS[bool(ANGULAR[k])])}
-                for k, d in enumerate(DOFS)}
+                    "units": list(UNITS[bool(C.angular[k])])}
+                for k, d in enumerate(C.names)}
+    extra = {} if _platform(result) else {"coordinates": list(C.columns),
+                                          "task": result.task}
     return _clean({
         "format": "loopdyn-envelope/1", "loopdyn": __version__, "robot": result.robot_name,
+        **extra,
         "title": spec.title, "spec": spec.source, "platform_mass": result.mass,
         "payload": None if spec.payload is None else {
             "mass": spec.payload.mass, "com": spec.payload.com,
@@ -261,12 +276,13 @@ def _axis_values(x: Array, spec_method: str) -> tuple[Array, Array]:
     return edges, np.clip(np.searchsorted(edges, x, side="right") - 1, 0, 11)
 
 
-def _shown(k: int, v: Array) -> Array:
-    return np.degrees(v) if ANGULAR[k] else v
+def _shown(result: EnvelopeResult, k: int, v: Array) -> Array:
+    return np.degrees(v) if result.spec.coords.angular[k] else v
 
 
-def _label(k: int) -> str:
-    return f"{DOFS[k]} from home [{'deg' if ANGULAR[k] else 'm'}]"
+def _label(result: EnvelopeResult, k: int) -> str:
+    C = result.spec.coords
+    return f"{C.names[k]} from home [{'deg' if C.angular[k] else 'm'}]"
 
 
 def _at_home(X: Array, k: int) -> Array:
@@ -289,8 +305,9 @@ def _map_figure(result: EnvelopeResult, value: Array, title: str, label: str,
     from matplotlib.colors import Normalize
     from matplotlib.figure import Figure
 
-    moving = [k for k in range(6) if result.spec.moving[k]]
-    pairs = [p for p in PAIRS if p[0] in moving and p[1] in moving][:6]
+    moving = [k for k in range(result.spec.coords.size) if result.spec.moving[k]]
+    order = PAIRS if _platform(result) else bounds.pairs(result.spec.coords.size)
+    pairs = [p for p in order if p[0] in moving and p[1] in moving][:6]
     n_panels = max(1, len(pairs))
     cols = min(3, n_panels)
     rows = (n_panels + cols - 1) // cols
@@ -323,9 +340,9 @@ def _map_figure(result: EnvelopeResult, value: Array, title: str, label: str,
                 line = np.full(len(edges) - 1, np.nan)
                 np.fmin.at(line, idx[good], value[good])
                 mids = (edges[1:] + edges[:-1]) / 2
-                ax.plot(_shown(k, mids), line, "o-")
+                ax.plot(_shown(result, k, mids), line, "o-")
                 ax.axhline(centre, color="k", ls="--", lw=0.8)
-                ax.set_xlabel(_label(k))
+                ax.set_xlabel(_label(result, k))
                 ax.set_ylabel(label)
             else:
                 ax.text(0.5, 0.5, f"one pose: {label} = {np.nanmin(value):.4g}",
@@ -349,12 +366,13 @@ def _map_figure(result: EnvelopeResult, value: Array, title: str, label: str,
         np.minimum.at(cells, cell[use], value[use])
         grid = np.where(np.isinf(cells), np.nan, cells).reshape(nb, na)
         ax.set_facecolor("#bdbdbd")
-        image = ax.pcolormesh(_shown(a, ea), _shown(b, eb), np.ma.masked_invalid(grid),
+        image = ax.pcolormesh(_shown(result, a, ea), _shown(result, b, eb),
+                              np.ma.masked_invalid(grid),
                               cmap="RdYlGn", norm=norm, shading="flat")
         ax.set_title("slice through home" if slice_ else "worst over the others",
                      fontsize=9)
-        ax.set_xlabel(_label(a))
-        ax.set_ylabel(_label(b))
+        ax.set_xlabel(_label(result, a))
+        ax.set_ylabel(_label(result, b))
     for ax in axes[len(panels):]:
         ax.set_axis_off()
     if image is not None:
@@ -391,8 +409,8 @@ def figure_requirements(result: EnvelopeResult):
     ax_f, ax_r = fig.subplots(2, 1)
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.06, top=0.92, hspace=0.25)
     fig.suptitle(f"{result.robot_name}: what each actuator must deliver over the envelope")
-    x = np.arange(1, 7)
     acts = result.actuators
+    x = np.arange(1, len(acts) + 1)
     ax_f.bar(x - 0.2, [a.effort for a in acts], 0.4, label="worst case |effort|")
     ax_f.bar(x + 0.2, [a.effort_at_rest for a in acts], 0.4, label="largest static |effort|")
     ax_r.bar(x, [a.rate for a in acts], 0.5, label="worst case |rate|", color="#2ca02c")
@@ -401,7 +419,8 @@ def figure_requirements(result: EnvelopeResult):
             if np.isfinite(lim):
                 ax.hlines(lim, j + 0.55, j + 1.45, colors="k", linestyles="--",
                           label="rating" if j == 0 else None)
-        ax.set_xticks(x, [f"leg {j}" for j in x])
+        ax.set_xticks(x, [f"leg {j}" for j in x] if _platform(result) else
+                      list(result.columns[0]))
         ax.legend(fontsize=8, loc="lower right")
     ax_f.set_ylabel(f"effort [{acts[0].units[0]}]")
     ax_r.set_ylabel(f"rate [{acts[0].units[1]}]")
@@ -462,8 +481,14 @@ def _pct(m: float) -> str:
     return f'<span class="{cls}">{100 * m:.1f} %</span>'
 
 
-def _vec(v: Array, accel: bool = False) -> str:
-    """A velocity (or acceleration) in DOFS order: linear part and angular part in deg."""
+def _vec(v: Array, accel: bool = False, result: EnvelopeResult | None = None) -> str:
+    """A velocity (or acceleration) in DOFS order: linear part and angular part in deg
+    (a mechanism's coordinates: each by its column, angles in deg)."""
+    if result is not None and not _platform(result):
+        C = result.spec.coords
+        names = C.acceleration_columns if accel else C.velocity_columns
+        return html.escape(", ".join(
+            f"{n} {np.degrees(x) if ang else x:.3g}" for n, x, ang in zip(names, v, C.angular)))
     lin = ", ".join(f"{x:.3g}" for x in v[:3])
     ang = ", ".join(f"{np.degrees(x):.3g}" for x in v[3:])
     if accel:
@@ -474,10 +499,10 @@ def _vec(v: Array, accel: bool = False) -> str:
 def report_html(result: EnvelopeResult, pngs: dict[str, bytes]) -> str:
     spec, s = result.spec, summary(result)
     title = spec.title or f"{result.robot_name}: motion envelope"
-    P = poses(result)
+    P, C = poses(result), spec.coords
     env_rows = []
-    for k, d in enumerate(DOFS):
-        ang = bool(ANGULAR[k])
+    for k, d in enumerate(C.names):
+        ang = bool(C.angular[k])
         conv = np.degrees if ang else (lambda x: x)
         unit = ("deg", "deg/s", "deg/s²") if ang else ("m", "m/s", "m/s²")
         lo, hi = conv(spec.excursion[k])
@@ -494,15 +519,15 @@ def report_html(result: EnvelopeResult, pngs: dict[str, bytes]) -> str:
                          _rating(a.effort_limit, fu), _pct(a.effort_margin),
                          f"{a.effort_at_rest:.5g} {fu}", f"{a.rate:.4g} {ru}",
                          _rating(a.rate_limit, ru), _pct(a.rate_margin),
-                         html.escape(_pose_text(P[a.effort_pose])),
-                         _vec(a.effort_velocity), _vec(a.effort_acceleration, accel=True)])
+                         html.escape(_pose_text(P[a.effort_pose], result)),
+                         _vec(a.effort_velocity, result=result),
+                         _vec(a.effort_acceleration, accel=True, result=result)])
     cap = s["capability"]
     cap_rows = []
-    for d in DOFS:
+    for k, d in enumerate(C.names):
         ax = cap["axes"][d]
-        k = DOFS.index(d)
-        acc_unit = "deg/s²" if ANGULAR[k] else "m/s²"
-        deg = bool(ANGULAR[k])
+        acc_unit = "deg/s²" if C.angular[k] else "m/s²"
+        deg = bool(C.angular[k])
 
         def conv(x, deg=deg):
             return None if x is None else (math.degrees(x) if deg else x)
@@ -511,7 +536,7 @@ def report_html(result: EnvelopeResult, pngs: dict[str, bytes]) -> str:
                          acc_unit, _fmt(conv(spec.acceleration[k]))])
     viol = result.violations()
     shown = viol[:50]
-    viol_rows = [[v.pose + 1, html.escape(_pose_text(P[v.pose])), v.kind,
+    viol_rows = [[v.pose + 1, html.escape(_pose_text(P[v.pose], result)), v.kind,
                   html.escape(v.message)] for v in shown]
     imgs = "\n".join(f'<h3>{html.escape(caption)}</h3><img alt="{html.escape(name)}" '
                      f'src="data:image/png;base64,{base64.b64encode(pngs[name]).decode()}">'
@@ -526,21 +551,18 @@ def report_html(result: EnvelopeResult, pngs: dict[str, bytes]) -> str:
 <html lang="en"><head><meta charset="utf-8"><title>{html.escape(title)}</title>
 <style>{_CSS}</style></head><body>
 <h1>{html.escape(title)}</h1>
-<p>Robot <b>{html.escape(result.robot_name)}</b>, platform mass {result.mass:.5g} kg{
-'' if spec.payload is None else f' (with a payload of {spec.payload.mass:.5g} kg)'};
+<p>Robot <b>{html.escape(result.robot_name)}</b>, {_mass_text(result)};
 envelope <code>{html.escape(str(spec.source))}</code>; loopdyn {__version__}.</p>
 <h2>Motion envelope</h2>
-<p class="note">Excursions about home (x, y, z of the platform-frame origin; roll, pitch,
-yaw added to home's), velocities and accelerations as ± half-ranges: the platform-frame
-origin's velocity and acceleration and the angular velocity and acceleration, world axes.
+<p class="note">{_envelope_note(result)}
 Every combination within these boxes is covered.</p>
-{_table(["degree of freedom", "excursion", "velocity", "acceleration"], env_rows, 4)}
+{_table([C.what, "excursion", "velocity", "acceleration"], env_rows, 4)}
 <p>Sampling: {spec.method}, {n} poses; reachable {counts['ok']} of {n}.</p>
 {_table(["poses", "count"], pose_rows)}
 <h2>Actuator requirements</h2>
 <p class="note">{html.escape(EXACTNESS)} Margin = 1 − requirement / rating.</p>
 {_table(["actuator", "max |effort|", "rating", "margin", "max static", "max |rate|",
-         "rating", "margin", "max |effort| at pose (x y z m, r p y deg)",
+         "rating", "margin", f"max |effort| at pose ({_pose_units(result)})",
          "velocity there", "acceleration vertex there"], req_rows)}
 <h2>Dynamic capability</h2>
 <p class="note">At each pose the accelerations the effort ratings allow form a polytope
@@ -560,7 +582,7 @@ available at every reachable pose:</p>
 <p>{len(viol)} of {n} poses out of reach or past a rating{'' if len(viol) <= 50
                                                            else '; the first 50'}.
 The full list is in <code>violations.csv</code>.</p>
-{_table(["pose", "pose (x y z m, r p y deg)", "kind", "what"], viol_rows, 4)
+{_table(["pose", f"pose ({_pose_units(result)})", "kind", "what"], viol_rows, 4)
  if viol_rows else ""}
 <h2>Run</h2>
 <p class="note">{timing['tasks']} tasks of up to {spec.chunk} poses on {html.escape(
@@ -571,7 +593,43 @@ of work per pose.</p>
     return body
 
 
-def _pose_text(p: Array) -> str:
+def _mass_text(result: EnvelopeResult) -> str:
+    payload = result.spec.payload
+    if not math.isfinite(result.mass):
+        return "no task frame"
+    word = "platform" if _platform(result) and result.task is None else "task body"
+    return (f"{word} mass {result.mass:.5g} kg"
+            + ("" if payload is None else f" (with a payload of {payload.mass:.5g} kg)"))
+
+
+def _envelope_note(result: EnvelopeResult) -> str:
+    if result.task is None and _platform(result):
+        return ("Excursions about home (x, y, z of the platform-frame origin; roll, pitch,\n"
+                "yaw added to home's), velocities and accelerations as ± half-ranges: the "
+                "platform-frame\norigin's velocity and acceleration and the angular "
+                "velocity and acceleration, world axes.")
+    if result.task is not None:
+        return html.escape(
+            f"Excursions of the task frame {result.task} about home (x, y, z of its origin; "
+            "roll, pitch, yaw added to home's), velocities and accelerations as ± "
+            "half-ranges: its origin's velocity and acceleration and its angular velocity "
+            "and acceleration, world axes.")
+    return ("Excursions of the actuated joints about home, their rates and accelerations, "
+            "as ± half-ranges (angles in degrees).")
+
+
+def _pose_units(result: EnvelopeResult) -> str:
+    if _platform(result):
+        return "x y z m, r p y deg"
+    C = result.spec.coords
+    return " ".join(C.columns) + ": " + ", ".join(sorted({"deg" if a else "m"
+                                                          for a in C.angular}))
+
+
+def _pose_text(p: Array, result: EnvelopeResult | None = None) -> str:
+    if result is not None and not _platform(result):
+        return " ".join(f"{math.degrees(x) if a else x:+.3f}"
+                        for x, a in zip(p, result.spec.coords.angular))
     return (f"{p[0]:+.3f} {p[1]:+.3f} {p[2]:+.3f}  {math.degrees(p[3]):+.1f} "
             f"{math.degrees(p[4]):+.1f} {math.degrees(p[5]):+.1f}")
 

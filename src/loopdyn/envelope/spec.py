@@ -1,10 +1,12 @@
 """The motion envelope file (``SPEC.toml``) of ``loopdyn envelope``: read and checked.
 
-The format is documented in docs/ENVELOPE.md. In short: one table per platform degree
-of freedom (``surge`` x, ``sway`` y, ``heave`` z, ``roll``, ``pitch``, ``yaw``), each with
-the excursion about home, the velocity and the acceleration (datasheet ± values;
-angles in radians, or in degrees with the ``_deg`` keys); ``[sampling]`` (a grid or a
-Sobol sample of the excursion box); optional ``[payload]`` and ``[limits]``.
+The format is documented in docs/ENVELOPE.md. In short: one table per coordinate the
+envelope moves (:class:`Coordinates`: a platform's or a task frame's degrees of freedom
+``surge`` x, ``sway`` y, ``heave`` z, ``roll``, ``pitch``, ``yaw``, or a mechanism's
+actuated joints by name), each with the excursion about home, the velocity and the
+acceleration (datasheet ± values; angles in radians, or in degrees with the ``_deg``
+keys); ``[sampling]`` (a grid or a Sobol sample of the excursion box); optional
+``[payload]`` and ``[limits]``.
 
 Every error is an :class:`~loopdyn.errors.InputError` naming the file and the key.
 """
@@ -29,7 +31,7 @@ ANGULAR = np.array([False, False, False, True, True, True])
 QUANTITIES = ("excursion", "velocity", "acceleration")
 UNITS = {False: ("m", "m/s", "m/s^2"), True: ("rad", "rad/s", "rad/s^2")}
 
-_TOP_KEYS = set(DOFS) | {"title", "sampling", "payload", "limits"}
+_OTHER_TABLES = {"title", "sampling", "payload", "limits"}
 _LINEAR_KEYS = set(QUANTITIES)
 _ANGULAR_KEYS = _LINEAR_KEYS | {f"{q}_deg" for q in QUANTITIES}
 _SAMPLING_KEYS = {"method", "points", "samples", "seed", "chunk"}
@@ -47,6 +49,54 @@ SHIPPED_SPECS = ("flight-simulator-envelope",)  # shipped examples, by name
 
 
 @dataclass(frozen=True)
+class Coordinates:
+    """What an envelope moves: the tables' names, which of them are angles, the names of
+    their columns in the output files (positions, velocities, accelerations), and the
+    actuators' count (for the ``[limits]`` lists). ``platform``: the six degrees of
+    freedom of a pose (x y z roll pitch yaw, velocities v and ω), as a Stewart
+    platform's or a task frame's."""
+
+    names: tuple[str, ...]
+    angular: np.ndarray
+    columns: tuple[str, ...]
+    velocity_columns: tuple[str, ...]
+    acceleration_columns: tuple[str, ...]
+    actuators: int = 6
+    what: str = "degree of freedom"
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+
+POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
+VELOCITY_COLUMNS = ("vx", "vy", "vz", "wx", "wy", "wz")
+ACCELERATION_COLUMNS = ("ax", "ay", "az", "dwx", "dwy", "dwz")
+
+
+def task_coordinates(indices, actuators: int) -> Coordinates:
+    """The masked degrees of freedom (indices into x y z roll pitch yaw) of a task frame."""
+    k = list(indices)
+    return Coordinates(tuple(DOFS[i] for i in k), ANGULAR[k].copy(),
+                       tuple(POSE_COLUMNS[i] for i in k),
+                       tuple(VELOCITY_COLUMNS[i] for i in k),
+                       tuple(ACCELERATION_COLUMNS[i] for i in k), actuators)
+
+
+def joint_coordinates(names, angular, actuators: int) -> Coordinates:
+    """A mechanism's actuated joints as the envelope's coordinates (velocity and
+    acceleration columns ``<name>_d``, ``<name>_dd``, as in joint trajectories)."""
+    names = tuple(names)
+    return Coordinates(names, np.asarray(angular, dtype=bool), names,
+                       tuple(f"{n}_d" for n in names), tuple(f"{n}_dd" for n in names),
+                       actuators, "actuated joint")
+
+
+PLATFORM = task_coordinates(range(6), 6)
+"""A Stewart platform's six degrees of freedom and six actuators (version 1)."""
+
+
+@dataclass(frozen=True)
 class Payload:
     """A rigid payload fixed to the platform: mass [kg], its mass center [m] in platform
     axes, its inertia about that center [kg m^2] in platform axes."""
@@ -61,17 +111,19 @@ class Payload:
 
 @dataclass(frozen=True)
 class EnvelopeSpec:
-    """A motion envelope, SI units, arrays in :data:`DOFS` order.
+    """A motion envelope, SI units, arrays in the order of ``coords`` (d coordinates;
+    a platform's: :data:`DOFS`).
 
     Attributes:
-        excursion: (6, 2) lowest and highest offset from home of each degree of
-            freedom [m, rad] (position added to home's, angles added to home's rpy).
-        velocity, acceleration: (6,) half-ranges: every velocity (acceleration) with
+        excursion: (d, 2) lowest and highest offset from home of each coordinate
+            [m, rad] (position added to home's, angles added to home's rpy).
+        velocity, acceleration: (d,) half-ranges: every velocity (acceleration) with
             |component k| <= velocity[k] (acceleration[k]) is in the envelope.
-        method: ``grid`` or ``sobol``; ``points``: grid points per axis (6,);
+        method: ``grid`` or ``sobol``; ``points``: grid points per axis (d,);
             ``samples``/``seed``: the Sobol sample; ``chunk``: poses per task.
-        payload: Added to the platform, or None.
-        effort_limit, velocity_limit: (6,) ratings replacing the robot's, or None.
+        payload: Added to the platform (the task frame's body), or None.
+        effort_limit, velocity_limit: (actuators,) ratings replacing the robot's, or
+            None.
         max_condition: Poses where the scaled condition number of T is larger are
             reported as near-singular.
     """
@@ -91,6 +143,7 @@ class EnvelopeSpec:
     title: str = ""
     source: str = ""
     text: str = field(default="", repr=False)
+    coords: Coordinates = PLATFORM
 
     @property
     def moving(self) -> np.ndarray:
@@ -178,24 +231,28 @@ def _dof(top: _Table, name: str, angular: bool) -> tuple[np.ndarray, float, floa
     return values["excursion"], values["velocity"], values["acceleration"]
 
 
-def parse_spec(text: str, source: str = "SPEC.toml") -> EnvelopeSpec:
-    """An envelope from the text of its TOML file.
+def parse_spec(text: str, source: str = "SPEC.toml", coords: Coordinates = PLATFORM
+               ) -> EnvelopeSpec:
+    """An envelope from the text of its TOML file, for the coordinates ``coords`` (its
+    tables; by default a platform's six degrees of freedom).
 
     Raises:
         InputError: Malformed TOML, an unknown key (with the nearest known one), a
             negative or reversed range, a value of the wrong type or too large.
     """
     data = read_toml(text, source)
-    top = _Table(source, "", data, _TOP_KEYS)
+    names, d = coords.names, coords.size
+    _other_coordinates(data, source, coords)
+    top = _Table(source, "", data, set(names) | _OTHER_TABLES)
     title = data.get("title", "")
     if not isinstance(title, str):
         raise top.error("title", f"expected a string, got {title!r}")
-    exc, vel, acc = np.zeros((6, 2)), np.zeros(6), np.zeros(6)
-    for k, name in enumerate(DOFS):
-        exc[k], vel[k], acc[k] = _dof(top, name, bool(ANGULAR[k]))
-    if not any(name in data for name in DOFS):
-        raise InputError(source, None, "no degree of freedom given: expected tables "
-                         + ", ".join(f"[{d}]" for d in DOFS))
+    exc, vel, acc = np.zeros((d, 2)), np.zeros(d), np.zeros(d)
+    for k, name in enumerate(names):
+        exc[k], vel[k], acc[k] = _dof(top, name, bool(coords.angular[k]))
+    if not any(name in data for name in names):
+        raise InputError(source, None, f"no {coords.what} given: expected tables "
+                         + ", ".join(f"[{n}]" for n in names))
     kwargs: dict[str, Any] = {}
     s = _Table(source, "sampling", data.get("sampling", {}), _SAMPLING_KEYS)
     method = s.data.get("method", "grid")
@@ -209,13 +266,13 @@ def parse_spec(text: str, source: str = "SPEC.toml") -> EnvelopeSpec:
                 raise s.error(key, "is for method = \"sobol\"; a grid takes points "
                               "(per axis)")
         if "points" in s.data:
-            pts = s.numbers("points", 6, limit=MAX_GRID)
+            pts = s.numbers("points", d, limit=MAX_GRID)
             if np.any(pts != np.round(pts)) or np.any(pts < 1):
                 raise s.error("points", f"expected whole numbers from 1 to {MAX_GRID}, got "
                               f"{s.data['points']!r}")
             kwargs["points"] = tuple(int(p) for p in pts)
         count = math.prod(p if m else 1 for p, m in
-                          zip(kwargs.get("points", (5,) * 6), exc[:, 1] > exc[:, 0]))
+                          zip(kwargs.get("points", (5,) * d), exc[:, 1] > exc[:, 0]))
     else:
         if "points" in s.data:
             raise s.error("points", "is for method = \"grid\"; a Sobol sample takes "
@@ -235,7 +292,7 @@ def parse_spec(text: str, source: str = "SPEC.toml") -> EnvelopeSpec:
         lim = _Table(source, "limits", data["limits"], _LIMIT_KEYS)
         for key, name in (("effort", "effort_limit"), ("velocity", "velocity_limit")):
             if key in lim.data:
-                values = lim.numbers(key, 6, nonneg=True)
+                values = lim.numbers(key, coords.actuators, nonneg=True)
                 if np.any(values <= 0):
                     raise lim.error(key, f"must be positive, got {lim.data[key]!r}")
                 kwargs[name] = values
@@ -244,7 +301,22 @@ def parse_spec(text: str, source: str = "SPEC.toml") -> EnvelopeSpec:
             if not c >= 1:
                 raise lim.error("max_condition", f"must be at least 1, got {c!r}")
             kwargs["max_condition"] = c
-    return EnvelopeSpec(exc, vel, acc, title=title, source=source, text=text, **kwargs)
+    kwargs.setdefault("points", (5,) * d)
+    return EnvelopeSpec(exc, vel, acc, title=title, source=source, text=text,
+                        coords=coords, **kwargs)
+
+
+def _other_coordinates(data: dict, source: str, coords: Coordinates) -> None:
+    """A table of a platform's degree of freedom that these coordinates do not have
+    (a task mask without it, a joint-space envelope), refused as such."""
+    if not isinstance(data, dict):
+        return
+    for key in data:
+        if key in DOFS and key not in coords.names:
+            have = ", ".join(f"[{n}]" for n in coords.names)
+            raise InputError(source, f"key {key}", f"this envelope moves {have}: [{key}] "
+                             "is not among them (a task mask without it, or a joint-space "
+                             "envelope: give --task FRAME[:MASK] for a task-space one)")
 
 
 def _payload(t: _Table) -> Payload:
@@ -276,9 +348,9 @@ def _payload(t: _Table) -> Payload:
     return Payload(mass, com, inertia)
 
 
-def read_spec(path: str | Path) -> EnvelopeSpec:
+def read_spec(path: str | Path, coords: Coordinates = PLATFORM) -> EnvelopeSpec:
     """The envelope in the file ``path`` (or a shipped example by name, e.g.
-    ``flight-simulator-envelope``).
+    ``flight-simulator-envelope``), for the coordinates ``coords``.
 
     Raises:
         InputError: As :func:`parse_spec`, or the file cannot be read.
@@ -287,9 +359,9 @@ def read_spec(path: str | Path) -> EnvelopeSpec:
     if text_path in SHIPPED_SPECS and not Path(text_path).exists():
         from ..description.shipped import shipped_text  # (the same folder of .toml files)
 
-        return parse_spec(shipped_text(text_path), f"{text_path}.toml")
+        return parse_spec(shipped_text(text_path), f"{text_path}.toml", coords)
     if Path(text_path).suffix.lower() != ".toml":
         raise InputError(text_path, None, "an envelope is a .toml file (or a shipped "
                          "example: " + ", ".join(SHIPPED_SPECS) + ")"
                          + did_you_mean(Path(text_path).name, SHIPPED_SPECS))
-    return parse_spec(read_input_text(path), text_path)
+    return parse_spec(read_input_text(path), text_path, coords)

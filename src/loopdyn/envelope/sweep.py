@@ -4,8 +4,9 @@ this machine (processes), or on a Dask cluster.
 A task (:class:`Task`) is a chunk of poses and everything needed to evaluate them: the
 ROBOT argument (each worker loads the robot once and keeps it), the payload, the
 envelope's half-ranges and the actuators' ratings. :func:`run_task` evaluates one chunk,
-34 batched inverse-dynamics samples per pose (:data:`loopdyn.envelope.bounds.SAMPLES`),
-and returns plain NumPy arrays. The chunks, and so the results, are the same however
+34 batched inverse-dynamics samples per pose (:data:`loopdyn.envelope.bounds.SAMPLES`)
+for a Stewart platform (a mechanism's chunk: :mod:`loopdyn.envelope.mechanism`), and
+returns plain NumPy arrays. The chunks, and so the results, are the same however
 they are run: one process, several, or a cluster.
 """
 
@@ -43,7 +44,7 @@ anything else the dynamics refused)."""
 # --- the poses ------------------------------------------------------------------------
 
 def pose_offsets(spec: EnvelopeSpec) -> Array:
-    """The poses of the sweep (n, 6) as offsets from home, DOFS order.
+    """The poses of the sweep (n, d) as offsets from home, in the coordinates' order.
 
     ``grid``: ``points[k]`` evenly spaced values over each moving degree of freedom's
     excursion (its ends included; one point: the middle), every combination, the last
@@ -55,7 +56,7 @@ def pose_offsets(spec: EnvelopeSpec) -> Array:
     fixed = np.where(moving, 0.0, lo)
     if spec.method == "grid":
         axes = []
-        for k in range(6):
+        for k in range(len(lo)):
             if not moving[k]:
                 axes.append(np.array([lo[k]]))
             elif spec.points[k] == 1:
@@ -74,7 +75,7 @@ def pose_offsets(spec: EnvelopeSpec) -> Array:
         u = engine.random_base2(m)[: spec.samples]  # the first n of 2^m: balanced prefix
         out[:, moving] = lo[moving] + u * (hi - lo)[moving]
     if np.all((lo <= 0) & (hi >= 0)):
-        out = np.vstack([np.zeros(6), out])
+        out = np.vstack([np.zeros(len(lo)), out])
     return out
 
 
@@ -90,6 +91,9 @@ class Task:
     acceleration: Array  # (6,)
     effort_limit: Array  # (6,) NaN: no rating
     max_condition: float
+    mechanism: bool = False  # the robot as a mechanism (loopdyn.envelope.mechanism)
+    task: str | None = None  # its --task FRAME[:MASK]
+    loops: str | None = None  # its --loops file
 
 
 def robot_argument(robot: str | os.PathLike[str]) -> str:
@@ -100,12 +104,12 @@ def robot_argument(robot: str | os.PathLike[str]) -> str:
     return str(path.resolve()) if path.exists() else text
 
 
-def make_tasks(robot: str, spec: EnvelopeSpec, offsets: Array, effort_limit: Array
-               ) -> list[Task]:
+def make_tasks(robot: str, spec: EnvelopeSpec, offsets: Array, effort_limit: Array,
+               **mechanism) -> list[Task]:
     """The sweep's poses in chunks of ``spec.chunk`` (the same chunks for every way of
-    running them)."""
+    running them); ``mechanism``: the :class:`Task` fields of a mechanism's sweep."""
     return [Task(robot, spec.payload, s, offsets[s:s + spec.chunk], spec.velocity,
-                 spec.acceleration, effort_limit, spec.max_condition)
+                 spec.acceleration, effort_limit, spec.max_condition, **mechanism)
             for s in range(0, len(offsets), spec.chunk)]
 
 
@@ -288,6 +292,15 @@ def run_task(task: Task) -> dict[str, object]:
 
 
 def _run_task(task: Task, start: float) -> dict[str, object]:
+    if task.mechanism:
+        from .mechanism import evaluate
+
+        status, messages, phi, qd, cond, _ = evaluate(task)
+        vel_step = np.where(task.velocity > 0, task.velocity, 1.0)
+        acc_step = np.where(task.acceleration > 0, task.acceleration, 1.0)
+        ok = np.flatnonzero(status == 0)
+        parts = bounds.split(phi[ok], qd[ok], vel_step, acc_step)
+        return _tables(task, start, parts, ok, status, messages, cond, vel_step, acc_step)
     from ..kinematics.crossing import orientation
     from ..spatial import rotation_from_rpy
 
@@ -302,7 +315,6 @@ def _run_task(task: Task, start: float) -> dict[str, object]:
     vel, acc = bounds.design(vel_step, acc_step)
     phi, qd = _evaluate(robot, xyz, rpy, R, theta, vel, acc, status, messages)
     ok = np.flatnonzero(status == 0)
-    out: dict[str, object] = {"first": task.first, "n": n}
     parts = bounds.split(phi[ok], qd[ok], vel_step, acc_step)
     cond = np.full(n, np.nan)
     if len(ok):
@@ -319,6 +331,15 @@ def _run_task(task: Task, start: float) -> dict[str, object]:
         keep = status[ok] == 0
         parts = {k: v[keep] for k, v in parts.items()}
         ok = ok[keep]
+    return _tables(task, start, parts, ok, status, messages, cond, vel_step, acc_step)
+
+
+def _tables(task: Task, start: float, parts: dict[str, Array], ok: Array, status: Array,
+            messages: list[str], cond: Array, vel_step: Array, acc_step: Array
+            ) -> dict[str, object]:
+    """A chunk's result from the efforts' parts at its reachable poses ``ok``."""
+    n = len(task.offsets)
+    out: dict[str, object] = {"first": task.first, "n": n}
     req = bounds.requirements(parts, task.velocity, task.acceleration, vel_step)
     limit = task.effort_limit[None, :]
     rest = bounds.capability(parts["A"], parts["g"], parts["g"], limit, acc_step)
@@ -334,7 +355,7 @@ def _run_task(task: Task, start: float) -> dict[str, object]:
     out["status"] = status
     out["messages"] = messages
     out["seconds"] = time.perf_counter() - start
-    out["samples"] = len(ok) * bounds.SAMPLES
+    out["samples"] = len(ok) * bounds.samples(len(task.velocity))
     out["pid"] = os.getpid()
     return out
 

@@ -110,15 +110,17 @@ def _largest_coordinates(mech: Mechanism, motion: Array) -> str:
 
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
                    weights: Array | None = None, idle_rates: Array | None = None,
-                   wrench: tuple[int, Array] | None = None) -> SampleEfforts:
+                   wrench: tuple[int, Array] | None = None,
+                   shp: Shaping | None = None) -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
     accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
-    modes; zero by default) is the idle modes' motion at this instant.
+    modes; zero by default) is the idle modes' motion at this instant; ``shp``: the
+    shaping at q, if the caller has it (several states at one configuration).
 
     Raises:
         LoopdynError: The coordinates or the actuators do not determine the motion here.
     """
-    shp = shaping(mech, s, q)
+    shp = shaping(mech, s, q) if shp is None else shp
     if shp.rank_UN < shp.UN.shape[0]:
         raise LoopdynError("singular configuration: the independent coordinates fix only "
                            f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here")

@@ -99,14 +99,13 @@ from .kinematics import (
     solve_positions,
 )
 from .conditioning import Conditioning
-from .model import Mechanism
+from .model import Mechanism, position_limits
 
 if TYPE_CHECKING:
     from ..simulation import EffortSamples
 
 REPROJECT_TOL = 1e-9  # [m, rad] a step whose loops cannot be closed to this has diverged
 CROSSED = -50.0  # the log conditioning margin of a state past a singularity
-FINITE_LIMIT = 1e30  # joint limits at or beyond this (Pinocchio's default ±DBL_MAX) are none
 
 
 # --- forward dynamics at one state ---------------------------------------------------------
@@ -302,22 +301,9 @@ class _Run:
         self.slack = slack
         self.max_condition = 1.0 / RANK_TOL if max_condition is None else max_condition
         self.measure = Conditioning(self.joints, 0, None)  # κ (the rule's measure)
-        model = mech.model
-        idx, lo, hi, names = [], [], [], []
-        for j in range(1, model.njoints):
-            if model.nqs[j] != 1 or model.nvs[j] != 1:
-                continue
-            i = model.idx_qs[j]
-            a, b = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
-            if not a < b:  # an empty range (URDF's 0, 0 when lower and upper are left
-                continue  # out, as in example-parallel-robots) is no limit
-            if abs(a) < FINITE_LIMIT or abs(b) < FINITE_LIMIT:
-                idx.append(i)
-                lo.append(a if abs(a) < FINITE_LIMIT else -np.inf)
-                hi.append(b if abs(b) < FINITE_LIMIT else np.inf)
-                names.append(model.names[j])
-        self.lim_idx, self.lim_names = np.array(idx, dtype=int), names
-        self.lower, self.upper = np.array(lo), np.array(hi)
+        limits = position_limits(mech.model)
+        self.lim_idx, self.lim_names = limits.index, list(limits.names)
+        self.lower, self.upper = limits.lower, limits.upper
         self.mobility = -1  # set at the start
         self.rank_ref = 0
         self.ref: tuple[Array, Array, Array] | None = None  # this step's reference state

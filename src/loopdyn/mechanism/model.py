@@ -224,3 +224,47 @@ def build(spec: MechanismSpec) -> Mechanism:
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
                      armature, damping, q_guess, spec.home, source, tuple(spec.notes),
                      friction)
+
+
+FINITE_LIMIT = 1e30  # joint limits at or beyond this (Pinocchio's default ±DBL_MAX) are none
+
+
+@dataclass(frozen=True)
+class PositionLimits:
+    """The tree's one-coordinate joints that have position limits: their indices in q,
+    lower and upper bounds (±inf for a side without one) and names."""
+
+    index: Array
+    lower: Array
+    upper: Array
+    names: tuple[str, ...]
+
+    def first_past(self, q: Array, slack: float = 0.0) -> int | None:
+        """The first of these joints past its limits by more than ``slack`` at q, or
+        None."""
+        if not self.index.size:
+            return None
+        x = np.asarray(q)[self.index]
+        bad = np.flatnonzero((x < self.lower - slack) | (x > self.upper + slack))
+        return int(bad[0]) if bad.size else None
+
+
+def position_limits(model: pin.Model) -> PositionLimits:
+    """The position limits of a tree's one-coordinate joints (an empty range, URDF's 0,
+    0 when lower and upper are left out as in example-parallel-robots, is no limit;
+    nor are Pinocchio's ±DBL_MAX defaults)."""
+    idx, lo, hi, names = [], [], [], []
+    for j in range(1, model.njoints):
+        if model.nqs[j] != 1 or model.nvs[j] != 1:
+            continue
+        i = model.idx_qs[j]
+        a, b = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+        if not a < b:
+            continue
+        if abs(a) < FINITE_LIMIT or abs(b) < FINITE_LIMIT:
+            idx.append(i)
+            lo.append(a if abs(a) < FINITE_LIMIT else -np.inf)
+            hi.append(b if abs(b) < FINITE_LIMIT else np.inf)
+            names.append(model.names[j])
+    return PositionLimits(np.array(idx, dtype=int), np.array(lo, dtype=float),
+                          np.array(hi, dtype=float), tuple(names))

@@ -38,9 +38,19 @@ def stewart_spec(robot: ParallelRobot) -> MechanismSpec:
     closures, actuated, damping = [], [], [np.zeros(6)]
     for leg in robot.legs:
         parent = 0
-        for j in range(1, 7):
-            parent = model.addJoint(parent, leg.model.joints[j], leg.model.jointPlacements[j],
-                                    leg_joint_name(leg.name, leg.model.names[j]))
+        for j in range(1, 7):  # with the leg's limits and ratings (the URDF's)
+            k = j - 1
+            name = leg_joint_name(leg.name, leg.model.names[j])
+            if leg.model.nqs[j] == 1:
+                parent = model.addJoint(parent, leg.model.joints[j],
+                                        leg.model.jointPlacements[j], name,
+                                        np.array([leg.effort_limit[k]], dtype=float),
+                                        np.array([leg.velocity_limit[k]], dtype=float),
+                                        np.array([leg.lower[k]], dtype=float),
+                                        np.array([leg.upper[k]], dtype=float))
+            else:
+                parent = model.addJoint(parent, leg.model.joints[j],
+                                        leg.model.jointPlacements[j], name)
             model.appendBodyToJoint(parent, leg.model.inertias[j], pin.SE3.Identity())
             model.addJointFrame(parent)
         tip = f"{leg.name}/tip"
