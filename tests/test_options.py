@@ -264,6 +264,35 @@ def test_simulate_starts_where_start_and_start_twist_put_the_task(cases, tmp_pat
     assert "y is not a coordinate of the task" in capsys.readouterr().err
 
 
+def test_simulate_with_a_task_writes_its_pose(cases, tmp_path, capsys) -> None:
+    """``simulate MODEL --task`` writes the task frame's masked pose too (``tip0.x``,
+    ``tip0.z``): the simulated motion of a task path's efforts follows that path (1e-6
+    m), and the file is still a joint trajectory ``inverse`` reads back (its efforts
+    those of the path, 1e-4 relative)."""
+    model = cases["task"][0]
+    t, u, _, _ = straight(np.array([0.01, 0.33]), np.array([0.03, 0.28]), 41)
+    traj = tmp_path / "path.csv"
+    traj.write_text("t,x,z\n" + "".join(f"{a:.17g},{x:.17g},{z:.17g}\n"
+                                         for a, (x, z) in zip(t, u)))
+    efforts, moved = tmp_path / "e.csv", tmp_path / "moved.csv"
+    assert main(["inverse", model, str(traj), "--task", "tip0:xz", "-o", str(efforts),
+                 "--quiet"]) == 0
+    assert main(["simulate", model, str(efforts), "--task", "tip0:xz", "-o", str(moved),
+                 "--quiet"]) == 0, capsys.readouterr().err
+    table = np.genfromtxt(moved, delimiter=",", names=True)
+    assert table.dtype.names[-2:] == ("tip0x", "tip0z")  # (genfromtxt drops the dot)
+    header = moved.read_text().splitlines()[0].split(",")
+    assert header[-2:] == ["tip0.x", "tip0.z"]
+    for k, name in enumerate(("tip0x", "tip0z")):
+        assert np.abs(np.interp(table["t"], t, u[:, k]) - table[name]).max() < 1e-6
+    again = tmp_path / "again.csv"
+    assert main(["inverse", model, str(moved), "-o", str(again), "--quiet"]) == 0
+    a, b = (np.genfromtxt(p, delimiter=",", names=True) for p in (efforts, again))
+    for j in ("motor0", "motor1"):
+        scale = np.abs(a[j]).max()
+        assert np.abs(np.interp(b["t"], a["t"], a[j]) - b[j])[2:-2].max() < 1e-4 * scale
+
+
 def mechanism_home_pose(model: str) -> np.ndarray:
     """The tip's x y z roll pitch yaw at home."""
     import pinocchio as pin

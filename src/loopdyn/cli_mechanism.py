@@ -256,7 +256,8 @@ def simulate(args: argparse.Namespace) -> int:
     ``<joint>.q`` and ``<joint>.qd`` columns say at its first row (the start of the motion
     the efforts were computed for), or at home at rest without them. TRAJ.csv has ``t``,
     the actuated joints' values and their ``<joint>_d``, ``<joint>_dd``: a joint
-    trajectory that ``loopdyn inverse MODEL`` reads back.
+    trajectory that ``loopdyn inverse MODEL`` reads back; with a task frame, its masked
+    pose too (:func:`task_pose_columns`).
     """
     import numpy as np
 
@@ -308,8 +309,11 @@ def simulate(args: argparse.Namespace) -> int:
                       args.efforts)
     if len(res.t) and (res.stopped is None or args.keep_partial):
         header = ["t", *names, *(f"{n}_d" for n in names), *(f"{n}_dd" for n in names)]
-        _write_table(out, header, [res.t[:, None], res.joints, res.joint_rates,
-                                   res.joint_accelerations])
+        columns = [res.t[:, None], res.joints, res.joint_rates, res.joint_accelerations]
+        if mech.task is not None and res.task is not None:  # the task frame's pose too
+            header += task_pose_columns(mech)
+            columns.append(res.task)
+        _write_table(out, header, columns)
     if res.stopped is not None:
         raise res.stopped.at_source(args.efforts)
     say(args, f"wrote {shown(out)} ({len(res.t)} rows, {res.t[-1] - res.t[0]:g} s "
@@ -317,6 +321,15 @@ def simulate(args: argparse.Namespace) -> int:
                                          zip(names, res.joints[-1]))
         + f"; loop-closure error {res.closure_error:.2g}")
     return 0
+
+
+def task_pose_columns(mech) -> list[str]:
+    """The columns of a simulated motion's task pose: ``<frame>.x`` … ``<frame>.yaw``
+    of the mask (named apart from a task trajectory's own columns, so that the file
+    stays a joint trajectory ``inverse MODEL`` reads back)."""
+    from .io.csvfiles import POSE_COLUMNS
+
+    return [f"{mech.task.frame}.{POSE_COLUMNS[1 + k]}" for k in mech.task_rows]
 
 
 def _task_start(args: argparse.Namespace, asm):
