@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import loopdyn
-from loopdyn.cli_util import Progress as _Progress
+from loopdyn.cli.util import Progress as _Progress
 from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
 from loopdyn.io.csvfiles import Trajectory

@@ -36,13 +36,13 @@ def test_a_stop_in_a_second_run_names_none_of_the_first_runs_outputs(
         monkeypatch: pytest.MonkeyPatch) -> None:
     """An output written by a first call, then SIGTERM inside a second call: the second
     says it wrote nothing (the first call's file is not its own)."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     out = tmp_path / "efforts.csv"
     assert main(["inverse", "servo-rus", str(TRAJECTORY), "-o", str(out)]) == 0
     assert out.is_file()
     capsys.readouterr()
-    monkeypatch.setattr(cli, "_cmd_info", _stopped)
+    monkeypatch.setattr(info_command, "run", _stopped)
     assert main(["info", "servo-rus"]) == 143
     assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
 
@@ -52,11 +52,11 @@ def test_library_writes_outside_a_run_are_not_counted(tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
     """A file written by library code (no command running), then a stop inside a
     command: the command wrote nothing. Outside a run nothing is recorded at all."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     fileutil.write_atomic(tmp_path / "by-the-library.txt", "x\n")
     assert fileutil.written() == []
-    monkeypatch.setattr(cli, "_cmd_info", _stopped)
+    monkeypatch.setattr(info_command, "run", _stopped)
     assert main(["info", "servo-rus"]) == 143
     assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
 
@@ -111,13 +111,13 @@ def test_a_warning_is_shown_by_every_run(capsys: pytest.CaptureFixture[str],
     """The same warning from the same line in two calls: both show it (Python shows a
     warning once per place by default; each run starts afresh), as loopdyn's one line;
     the caller's filters and ``showwarning`` are as before afterwards."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     def warns(args) -> int:
         warnings.warn("the same words from the same line")
         return 0
 
-    monkeypatch.setattr(cli, "_cmd_info", warns)
+    monkeypatch.setattr(info_command, "run", warns)
     shown = warnings.showwarning
     filters = list(warnings.filters)
     for _ in range(3):
@@ -131,10 +131,10 @@ def test_the_callers_signal_handlers_are_back_after_a_stop(
         capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
     """After a run that a signal stopped (its handler ignores the signals once it has
     fired), the caller's handlers are back, and the next run is stopped cleanly too."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     before = [signal.getsignal(s) for s in STOP]
-    monkeypatch.setattr(cli, "_cmd_info", _stopped)
+    monkeypatch.setattr(info_command, "run", _stopped)
     for _ in range(2):
         assert main(["info", "servo-rus"]) == 143
         assert [signal.getsignal(s) for s in STOP] == before
@@ -148,7 +148,7 @@ def test_a_stop_that_a_library_turns_into_its_own_error_is_still_the_stop(
     an internal error, exit 1): whatever error follows a stop signal, the run says it was
     stopped, 143 and the one line. The next run, with no signal, reports its own error as
     usual: the stop belongs to the run it came in."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     def import_stopped(args) -> int:
         try:
@@ -158,13 +158,13 @@ def test_a_stop_that_a_library_turns_into_its_own_error_is_still_the_stop(
             raise ImportError("Importing the numpy C-extensions failed") from err
         raise AssertionError("the signal was not turned into an exception")
 
-    monkeypatch.setattr(cli, "_cmd_info", import_stopped)
+    monkeypatch.setattr(info_command, "run", import_stopped)
     assert main(["info", "servo-rus"]) == 143
     assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
 
     def broken(args) -> int:
         raise ImportError("a real one")
 
-    monkeypatch.setattr(cli, "_cmd_info", broken)
+    monkeypatch.setattr(info_command, "run", broken)
     assert main(["info", "servo-rus"]) == 1
     assert "internal error" in capsys.readouterr().err

@@ -160,12 +160,12 @@ def test_massless_link_with_a_negative_inertia(tmp_path: Path, traj: Path) -> No
 def test_a_defect_is_exit_1_with_one_line_and_debug_shows_it(
         tmp_path: Path, traj: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     def broken(args) -> int:
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(cli, "_cmd_info", broken)
+    monkeypatch.setattr(info_command, "run", broken)
     assert main(["info", "servo-rus"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "internal error" in err[0] and "--debug" in err[0]

@@ -172,14 +172,14 @@ def test_main_in_process_restores_the_signal_handlers(tmp_path: Path) -> None:
 def test_a_signal_inside_main_becomes_its_exit_status(capsys: pytest.CaptureFixture[str],
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
     """SIGTERM delivered while a command runs: 143 and the one line, in process too."""
-    import loopdyn.cli as cli
+    import loopdyn.cli.info as info_command
 
     def stopped(args) -> int:
         os.kill(os.getpid(), signal.SIGTERM)
         time.sleep(5)  # the handler raises before this ends
         raise AssertionError("the signal was not turned into an exception")
 
-    monkeypatch.setattr(cli, "_cmd_info", stopped)
+    monkeypatch.setattr(info_command, "run", stopped)
     assert main(["info", "servo-rus"]) == 143
     assert capsys.readouterr().err == "loopdyn: interrupted by SIGTERM; no output written\n"
 

@@ -24,7 +24,7 @@ def entry_point() -> None:
 
         status = main(exiting=True)
     except KeyboardInterrupt as err:  # during the imports, before main catches them
-        from .cli_util import interrupted_status
+        from .cli.util import interrupted_status
 
         status = interrupted_status(err)
     sys.exit(status)

@@ -172,7 +172,7 @@ def evaluate(task) -> tuple[Array, Array, list[str], Array, Array, Array]:
     asm = load_model(task.robot, task.payload, task.task, task.loops)
     mech = asm.mech
     walk = _Walk(asm)
-    n, d = len(task.offsets), len(walk.u_home)
+    n = len(task.offsets)
     m = len(mech.actuated)
     vel_step = np.where(task.velocity > 0, task.velocity, 1.0)
     acc_step = np.where(task.acceleration > 0, task.acceleration, 1.0)

@@ -11,9 +11,9 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .cli_util import MAX_SPEED, nonnegative, positive, rate, relative_tolerance, within
-from .defaults import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE
-from .errors import InputError, TrajectoryError
+from ..defaults import DEFAULT_CASTER_ANGLE, DEFAULT_SLIP_TOLERANCE
+from ..errors import InputError, TrajectoryError
+from .util import MAX_SPEED, nonnegative, positive, rate, relative_tolerance, within
 
 if TYPE_CHECKING:
     import numpy as np
@@ -70,7 +70,7 @@ def _check_plot(args: argparse.Namespace, inputs: list[str]) -> Path | None:
     an input or the ``-o`` file)."""
     if args.plot is None:
         return None
-    from .viz.plots import check_png_target
+    from ..viz.plots import check_png_target
 
     plot = check_png_target(args.plot)
     for other in inputs + [args.output]:
@@ -99,11 +99,11 @@ def _rates_columns(rates: np.ndarray, angles: np.ndarray, psi: np.ndarray | None
 
 
 def _cmd_inverse(args: argparse.Namespace) -> int:
-    from .cli_util import check_output, number, say, shown
-    from .fileutil import write_atomic
-    from .rolling.description import load_rolling
-    from .rolling.motion import inverse_path
-    from .rolling.paths import read_path, torques_text
+    from ..fileutil import write_atomic
+    from ..rolling.description import load_rolling
+    from ..rolling.motion import inverse_path
+    from ..rolling.paths import read_path, torques_text
+    from .util import check_output, number, say, shown
 
     out = Path(args.output)
     check_output(out, [args.path, args.robot])
@@ -116,7 +116,7 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
     write_atomic(out, torques_text(result.t, result.tau,
                                    _rates_columns(result.rates, result.angles, result.psi)))
     if plot is not None:
-        from .viz.plots import save_png
+        from ..viz.plots import save_png
 
         save_png(rolling_figure(robot, path.t, path.x, path.y, path.sigma, result.t,
                                 result.tau, "inverse dynamics"), plot)
@@ -130,11 +130,11 @@ def _cmd_inverse(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .cli_util import check_output, output_times, say, shown
-    from .fileutil import write_atomic
-    from .rolling.description import load_rolling
-    from .rolling.motion import simulate, torque_function
-    from .rolling.paths import path_text, read_torques
+    from ..fileutil import write_atomic
+    from ..rolling.description import load_rolling
+    from ..rolling.motion import simulate, torque_function
+    from ..rolling.paths import path_text, read_torques
+    from .util import check_output, output_times, say, shown
 
     out = Path(args.output)
     check_output(out, [args.torques, args.robot])
@@ -158,7 +158,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     p = result.path
     write_atomic(out, path_text(p, _rates_columns(result.rates, result.angles, result.psi)))
     if plot is not None:
-        from .viz.plots import save_png
+        from ..viz.plots import save_png
 
         tau_of = torque_function(torques, args.interpolation)
         tau = np.array([tau_of(s) for s in p.t])

@@ -2,8 +2,7 @@
 the closing line on stderr.
 
 It imports nothing heavy at module level (the parser and ``--help`` need none of it).
-The command modules (:mod:`loopdyn.cli`, :mod:`loopdyn.cli_rolling`,
-:mod:`loopdyn.cli_preview`) import from here, never from each other.
+Every module of :mod:`loopdyn.cli` imports from here; this module imports none of them.
 """
 
 from __future__ import annotations
@@ -21,9 +20,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from .errors import STOP_SIGNALS as SIGNAL_NAMES
-from .errors import InputError, raise_interrupted
-from .fileutil import output_target
+from ..errors import STOP_SIGNALS as SIGNAL_NAMES
+from ..errors import InputError, raise_interrupted
+from ..fileutil import output_target
 
 STOP_SIGNALS = tuple(getattr(signal, n) for n in SIGNAL_NAMES if hasattr(signal, n))
 
@@ -33,7 +32,7 @@ def catch_stop_signals() -> dict[int, object]:
     main thread (so ``finally`` blocks remove temporary files and stop child processes);
     a signal that whoever started us ignores (``nohup``, a background job) stays
     ignored. Returns the handlers replaced (none outside the main thread)."""
-    from .errors import forget_stop
+    from ..errors import forget_stop
 
     old: dict[int, object] = {}
     if threading.current_thread() is not threading.main_thread():
@@ -62,7 +61,7 @@ def restore_signals(old: dict[int, object]) -> None:
 
 def interrupted_status(err: BaseException) -> int:
     """Print the one line for a stop signal and return the exit status 128 + signal."""
-    from .fileutil import written
+    from ..fileutil import written
 
     signum = getattr(err, "signum", signal.SIGINT)
     name = signal.Signals(signum).name
@@ -97,7 +96,7 @@ class Progress:
 
 def report_limits(args: argparse.Namespace, found: list, source: object) -> None:
     """Ratings exceeded: a warning line, or with ``--strict`` a refusal naming the first."""
-    from .errors import TrajectoryError
+    from ..errors import TrajectoryError
 
     if not found:
         return
@@ -146,7 +145,7 @@ def output_times(t: Sequence[float], rate: float | None) -> object:
 def check_output_folder(out: Path) -> None:
     """Refuse an output folder DIR whose parent does not exist (DIR itself is made, as an
     output file would be, not its folder) or that exists and is not a folder."""
-    from .errors import InputError
+    from ..errors import InputError
 
     parent = out.parent if str(out.parent) else Path(".")
     if not parent.is_dir():
@@ -278,7 +277,7 @@ def plot_target(args: argparse.Namespace) -> Path | None:
     """
     if getattr(args, "plot", None) is None:
         return None
-    from .viz.plots import check_png_target
+    from ..viz.plots import check_png_target
 
     path = check_png_target(args.plot)
     for name in ("output", "trajectory", "efforts", "robot"):
@@ -286,3 +285,41 @@ def plot_target(args: argparse.Namespace) -> Path | None:
         if other and Path(other).resolve() == path.resolve():
             raise InputError(path, None, f"--plot names the same file as {name}")
     return path
+
+
+def late(module: str, name: str):
+    """A command function looked up in ``module`` when the command runs (the parser is
+    built once per process; a test may replace a command)."""
+    def run(args: argparse.Namespace) -> int:
+        return getattr(sys.modules[module], name)(args)
+    return run
+
+
+def check_limits(args: argparse.Namespace, robot, t, efforts, rates, source) -> None:
+    """A version-1 robot's efforts and rates against its actuators' ratings: a warning
+    line, or with ``--strict`` a refusal naming the first time (nothing is written)."""
+    from ..limits import limit_violations
+
+    report_limits(args, limit_violations(robot, t, efforts, rates), source)
+
+
+def say_if_compiling(args: argparse.Namespace, samples: int | None = None) -> None:
+    """Say on stderr that the kernels are about to be compiled, the first time after
+    installing (whether or not stderr is a terminal: a silent minute looks like a hang);
+    called once the inputs are read, so that a bad file still gets its one line. An
+    inverse run of ``samples`` samples that the kernels built ahead of time serve
+    compiles nothing (:mod:`loopdyn.dynamics.compiled`)."""
+    if getattr(args, "quiet", False):
+        return
+    from ..dynamics import aot, compiled
+
+    built = compiled.aot_module() is not None  # the kernels built at install
+    if args.command == "inverse" and built and samples is not None:
+        if samples <= compiled.AOT_SAMPLES:
+            return  # nothing to compile, and numba not even imported
+        built = False  # a long run: the JIT's threads
+    from ..dynamics.kernels import cache_missing
+
+    if cache_missing(args.command, served=aot.EXPORTED if built else ()):
+        say(args, "compiling the numerical kernels (first run after installing; the "
+            "next runs load them from the cache)")

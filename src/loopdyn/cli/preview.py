@@ -1,7 +1,7 @@
 """``loopdyn preview`` and the ``--plot FILE.png`` option of ``inverse`` and ``simulate``.
 
-``register(sub)`` adds the ``preview`` subcommand to the parser of :mod:`loopdyn.cli`;
-``save_inverse_plot`` / ``save_simulation_plot`` (and ``cli_util.plot_target``) are what
+``register(sub)`` adds the ``preview`` subcommand to the parser of :mod:`loopdyn.cli.app`;
+``save_inverse_plot`` / ``save_simulation_plot`` (and ``loopdyn.cli.util.plot_target``) are what
 those commands call for ``--plot``. Every bad input raises a :class:`~loopdyn.LoopdynError`
 before anything is drawn or written (the CLI turns it into exit status 2, one line).
 """
@@ -13,9 +13,10 @@ import sys
 import time
 from pathlib import Path
 
-from .cli_util import check_output, nonnegative, port, rate, say
-from .defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
-from .errors import InputError
+from ..defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
+from ..errors import InputError
+from .models import RATING_HELP, add_model_options, is_mechanism, load_model, samples_of
+from .util import check_output, nonnegative, port, rate, say
 
 ROBOT_HELP = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
               "assembly .json file; or a mechanism: an MJCF file (.xml), a URDF with loop "
@@ -30,7 +31,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "local meshcat server (the URL is printed; Ctrl-C stops it), or as one "
         "self-contained page with --html. The motion plays at true speed and loops; "
         "play, pause, time scrubber and speed are under Open Controls -> Animations.")
-    from .cli_mechanism import RATING_HELP, add_model_options
 
     pv.add_argument("robot", metavar="MODEL", help=ROBOT_HELP)
     pv.add_argument("trajectory", metavar="TRAJ.csv", nargs="?",
@@ -59,14 +59,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_preview(args: argparse.Namespace) -> int:
-    from . import cli_mechanism
-
-    if cli_mechanism.is_mechanism(args):
+    if is_mechanism(args):
         return _preview_mechanism(args)
-    from .fileutil import write_atomic
-    from .io.csvfiles import read_efforts, read_trajectory
-    from .loading import load
-    from .viz.scene import build_scene
+    from ..fileutil import write_atomic
+    from ..io.csvfiles import read_efforts, read_trajectory
+    from ..loading import load
+    from ..viz.scene import build_scene
 
     html_path = None if args.html is None else Path(args.html)
     inputs = [args.robot, args.trajectory, args.efforts]
@@ -80,7 +78,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     traj = None if args.trajectory is None else read_trajectory(args.trajectory)
     efforts = None if args.efforts is None else read_efforts(args.efforts)
     robot = load(args.robot)
-    from .limits import rate_robot, rating_option
+    from ..limits import rate_robot, rating_option
 
     rate_robot(robot, rating_option(args.rating, [f"f{i + 1}" for i in range(len(robot.legs))],
                                     [leg.joint_names[leg.k] for leg in robot.legs]))
@@ -88,7 +86,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
         check_output(html_path, robot.description.files())
     scene = build_scene(robot, traj, efforts, rate=args.rate)  # refuses unreachable poses
     if html_path is not None:
-        from .viz.meshcat_view import static_html
+        from ..viz.meshcat_view import static_html
 
         write_atomic(html_path, static_html(scene, loop=not args.no_loop))
         say(args, f"wrote {html_path} (open it in a browser; no network needed)")
@@ -100,9 +98,8 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
     """``loopdyn preview MODEL [TRAJ.csv]`` for a mechanism: the model's own visuals,
     posed by the tree's configuration from its inverse dynamics along TRAJ.csv (every
     sample solved before anything is drawn), actuated links coloured by the efforts."""
-    from . import cli_mechanism
-    from .fileutil import write_atomic
-    from .viz.mechanism_scene import mechanism_scene, model_visuals
+    from ..fileutil import write_atomic
+    from ..viz.mechanism_scene import mechanism_scene, model_visuals
 
     html_path = None if args.html is None else Path(args.html)
     loops = getattr(args, "loops", None)
@@ -114,19 +111,19 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
         raise InputError(args.efforts, None, "--efforts is for Stewart platforms: a "
                          "mechanism's efforts come from its inverse dynamics along TRAJ.csv "
                          "(leave --efforts out)")
-    asm = cli_mechanism._load(args)
+    asm = load_model(args)
     import dataclasses
 
-    from .limits import rated_mechanism, rating_option
+    from ..limits import rated_mechanism, rating_option
 
     names = list(asm.mech.actuated)
     asm = dataclasses.replace(asm, mech=rated_mechanism(asm.mech, rating_option(
         args.rating, names, names)))
     result = None
     if args.trajectory is not None:  # refuses a bad file or sample before any warning
-        from .mechanism.dynamics import inverse_trajectory
+        from ..mechanism.dynamics import inverse_trajectory
 
-        use, s = cli_mechanism._samples(args.trajectory, asm.mech)
+        use, s = samples_of(args.trajectory, asm.mech)
         result = inverse_trajectory(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home,
                                     source=s.source)
     visuals = model_visuals(args.robot, loops=loops)
@@ -136,7 +133,7 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
     for note in scene.notes:
         say(args, f"note: {note}")
     if html_path is not None:
-        from .viz.meshcat_view import static_html
+        from ..viz.meshcat_view import static_html
 
         write_atomic(html_path, static_html(scene, loop=not args.no_loop))
         say(args, f"wrote {html_path} (open it in a browser; no network needed)")
@@ -145,7 +142,7 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
 
 
 def _serve(scene, args: argparse.Namespace) -> int:
-    from .viz.meshcat_view import serve
+    from ..viz.meshcat_view import serve
 
     served = serve(scene, port=args.port, loop=not args.no_loop, open_browser=args.open)
     try:
@@ -158,7 +155,7 @@ def _serve(scene, args: argparse.Namespace) -> int:
         while end is None or time.monotonic() < end:
             time.sleep(0.2 if end is None else max(0.0, min(0.2, end - time.monotonic())))
             if served.process.poll() is not None:
-                from .errors import PreviewError
+                from ..errors import PreviewError
 
                 raise PreviewError("the meshcat server stopped")
     finally:  # Ctrl-C (or SIGTERM, SIGHUP) ends serving: the server is stopped, and the
@@ -191,7 +188,7 @@ def save_inverse_plot(path: Path | None, result, robot, traj=None, *, sizing=Non
     the run's sizing figures, its ratings and margins (efforts: those drawn)."""
     if path is None:
         return
-    from .viz.plots import figure_inverse, save_png
+    from ..viz.plots import figure_inverse, save_png
 
     save_png(figure_inverse(result, robot, traj, sizing=sizing, efforts=efforts), path)
 
@@ -200,6 +197,6 @@ def save_simulation_plot(path: Path | None, result, robot, efforts=None) -> None
     """Write the figure of a ``simulate`` run to ``path`` (nothing when ``None``)."""
     if path is None or result.trajectory is None:
         return
-    from .viz.plots import figure_simulation, save_png
+    from ..viz.plots import figure_simulation, save_png
 
     save_png(figure_simulation(result, robot, efforts), path)

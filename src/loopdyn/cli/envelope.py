@@ -14,9 +14,9 @@ import argparse
 import contextlib
 from pathlib import Path
 
-from .cli_util import Progress, check_output_folder, say, whole
-from .defaults import SHIPPED
-from .errors import InputError
+from ..defaults import SHIPPED
+from ..errors import InputError
+from .util import Progress, check_output_folder, say, whole
 
 _jobs = whole(1, 256)
 
@@ -62,9 +62,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_envelope(args: argparse.Namespace) -> int:
-    from .envelope import default_jobs, read_spec, run_envelope, write_report
-    from .envelope.report import FILES
-    from .envelope.run import coordinates
+    from ..envelope import default_jobs, read_spec, run_envelope, write_report
+    from ..envelope.report import FILES
+    from ..envelope.run import coordinates
 
     out = Path(args.output)
     check_output_folder(out)

@@ -1,0 +1,254 @@
+"""``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv``: the actuator efforts along a
+trajectory (Eq. 12.31), for a version-1 robot (the Stewart engine) or any mechanism
+(the general core).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..defaults import DEFAULT_MAX_CONDITION
+from ..errors import InputError
+from ..fileutil import write_together
+from .models import (
+    MODEL_HELP,
+    RATING_HELP,
+    add_model_options,
+    gear_option,
+    is_mechanism,
+    load_model,
+    report_target,
+    samples_of,
+    say_if_compiling_mechanism,
+    unit_of,
+    weights_of,
+)
+from .util import (
+    MAX_WRENCH,
+    Progress,
+    check_limits,
+    check_output,
+    condition_bound,
+    late,
+    number,
+    report_limits,
+    say,
+    say_if_compiling,
+    shown,
+    within,
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``inverse`` to the subparsers ``sub``."""
+    inv = sub.add_parser("inverse", help="actuator efforts along a trajectory (Eq. 12.31)")
+    inv.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
+    inv.add_argument("trajectory", metavar="TRAJ.csv", help="trajectory CSV: the platform pose, or a mechanism's actuated joints or task frame")
+    inv.add_argument("-o", "--output", required=True, metavar="EFFORTS.csv")
+    wrench = within(MAX_WRENCH, "N or N m")
+    inv.add_argument("--wrench", nargs=6, type=wrench, metavar=("FX", "FY", "FZ", "MX", "MY",
+                     "MZ"), help="constant external wrench at the platform mass center, "
+                     "world axes [N, N m]; for a mechanism at the mass centre of the body "
+                     "that carries the task frame (or --wrench-frame)")
+    inv.add_argument("--wrench-frame", metavar="FRAME", help="mechanisms: the frame (link, "
+                     "MJCF body or site) whose body --wrench acts on (default: the task "
+                     "frame)")
+    inv.add_argument("--method", choices=("textbook", "recursive"), default="recursive",
+                     help="recursive (default): batched RNEA per leg, or the compiled "
+                     "mechanism engine; textbook: Eqs. 12.27-12.31 sample by sample, or "
+                     "the mechanism reference (the reference)")
+    inv.add_argument("--max-condition", type=condition_bound, default=DEFAULT_MAX_CONDITION,
+                     help="refuse poses whose scaled condition number exceeds this "
+                     f"(default {DEFAULT_MAX_CONDITION:g})")
+    inv.add_argument("--strict", action="store_true", help="an effort or rate beyond the "
+                     "actuators' URDF <limit effort/velocity> is an error (exit 2), not a "
+                     "warning")
+    inv.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help=RATING_HELP)
+    inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
+                     "the scaled condition number of T at each sample")
+    inv.add_argument("--report", metavar="FILE.json", help="also write the actuators' "
+                     "sizing figures (peak and RMS effort, peak rate, power, energy, motor "
+                     "side, margins to the ratings, first exceedance; docs/REPORT.md) and "
+                     "name the worst margin in the closing line")
+    inv.add_argument("--gear", metavar="RATIO|NAME=RATIO,...", help="version-1 robots: the "
+                     "gear or screw ratio of the actuators for the report's motor side "
+                     "(motor torque = effort / ratio, motor speed = rate x ratio; a screw "
+                     "of lead l m: 2*pi/l; default: the URDF <transmission> "
+                     "mechanicalReduction, else 1); a mechanism's is its model's")
+    inv.add_argument("--quiet", action="store_true", help="no progress or closing line on "
+                     "stderr (errors still)")
+    inv.add_argument("--plot", metavar="FILE.png", help="also draw efforts, actuated joint "
+                     "travel and platform pose against time to this PNG")  # viz
+    add_model_options(inv)
+    inv.add_argument("--weights", metavar="NAME=W,...", help="redundant actuation: weights "
+                     "of the least-norm efforts (default 1 each)")
+    inv.set_defaults(func=late(__name__, 'run'))
+
+
+def run(args: argparse.Namespace) -> int:
+    if is_mechanism(args):
+        return mechanism_inverse(args)
+    import numpy as np
+
+    from ..fileutil import write_atomic
+    from ..io.csvfiles import read_trajectory, write_efforts
+    from ..limits import (
+        rate_robot,
+        rating_option,
+        stewart_friction,
+        stewart_has_friction,
+        stewart_sizing,
+    )
+    from ..loading import load
+    from ..platform_inverse import inverse_trajectory
+    from .preview import save_inverse_plot  # viz: --plot
+    from .util import plot_target
+
+    out = Path(args.output)
+    check_output(out, [args.trajectory, args.robot])
+    plot = plot_target(args)  # viz: --plot
+    report = report_target(args, [args.trajectory, args.robot])
+    traj = read_trajectory(args.trajectory)
+    robot = load(args.robot)
+    check_output(out, robot.description.files())  # not a leg URDF the robot is built from
+    if report is not None:
+        check_output(report, robot.description.files())
+    names = [f"f{i + 1}" for i in range(len(robot.legs))]
+    rate_robot(robot, rating_option(args.rating, names,
+                                    [leg.joint_names[leg.k] for leg in robot.legs]))
+    gear = gear_option(getattr(args, "gear", None), names,
+                                     [leg.joint_names[leg.k] for leg in robot.legs])
+    if getattr(args, "wrench_frame", None) is not None:
+        raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
+                         "robot's wrench acts at its platform's mass centre")
+    if getattr(args, "weights", None) is not None:
+        raise InputError(None, "--weights", "applies to redundant actuation: a Stewart "
+                         "platform's legs drive its degrees of freedom one each (the "
+                         "efforts are unique)")
+    wrench = None if args.wrench is None else np.array(args.wrench, dtype=float)
+    say_if_compiling(args, len(traj))
+    passive = stewart_has_friction(robot)[1]  # needs every leg joint's values
+    result = inverse_trajectory(robot, traj, wrench=wrench, method=args.method,
+                                max_condition=args.max_condition,
+                                progress=Progress("inverse", args.quiet),
+                                keep_theta=plot is not None or passive,
+                                condition=args.report_condition or plot is not None)
+    extra = {"cond": result.condition} if args.report_condition else None
+    friction = stewart_friction(robot, result.qd, result.theta if passive else None)
+    total = result.efforts  # what the actuators supply: rigid-body efforts + friction
+    if friction is not None:
+        total = result.efforts + friction
+        extra = (extra or {}) | {f"{n}.friction": friction[:, i] for i, n in enumerate(names)}
+    check_limits(args, robot, result.t, total, result.qd, traj.source)
+    sizing = stewart_sizing(robot, result.t, result.efforts, result.qd, friction, gear=gear,
+                            trajectory=str(traj.source))  # for the closing line too
+    with write_together():  # the efforts, the report and the figure, or none of them
+        write_efforts(out, result.t, result.efforts, result.q, result.qd, extra)
+        if report is not None:
+            write_atomic(report, sizing.to_json())
+        save_inverse_plot(plot, result, robot, traj, sizing=sizing,
+                          efforts=total)  # viz: --plot
+    peak = np.abs(total).max(axis=0)
+    units = ["N" if leg.prismatic[leg.k] else "N m" for leg in robot.legs]
+    also = [str(p) for p in (plot, report) if p is not None]
+    say(args, f"wrote {shown(out)} ({len(result.t)} rows, t {result.t[0]:g} to {result.t[-1]:g} s)"
+        + "".join(f" and {shown(p)}" for p in also)
+        + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
+        + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units)))
+        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
+    return 0
+
+
+def mechanism_inverse(args: argparse.Namespace) -> int:
+    """``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv`` for a mechanism.
+
+    EFFORTS.csv: ``t``, the actuators' efforts φ (actuator side: MJCF joint effort =
+    gear × φ), ``<name>.q``, ``<name>.qd``, and when the model has Coulomb friction the
+    term apart that overcomes it, ``<name>.friction`` (:func:`loopdyn.limits.
+    mechanism_friction`). ``--report`` and ``--plot`` are of φ + friction.
+    """
+    import numpy as np
+
+    from ..fileutil import write_atomic, write_together
+    from ..io.csvfiles import write_joint_efforts
+    from ..limits import (
+        mechanism_friction,
+        mechanism_ratings,
+        mechanism_sizing,
+        rated_mechanism,
+        rating_option,
+        violations,
+    )
+    from ..mechanism import wrench_on
+    from ..mechanism.dynamics import inverse_trajectory
+    from ..mechanism.fast import inverse_trajectory_fast
+    from ..mechanism.kinematics import joint_values
+    from .util import plot_target
+
+    out = Path(args.output)
+    inputs = [args.trajectory, args.robot, getattr(args, "loops", None)]
+    check_output(out, inputs)
+    plot = plot_target(args)
+    report = report_target(args, inputs)
+    if getattr(args, "gear", None) is not None:
+        raise InputError(None, "--gear", "applies to a version-1 robot: a mechanism's gear "
+                         "is its model's (MJCF actuator gear, the mechanism file's gear)")
+    asm = load_model(args)
+    mech = rated_mechanism(asm.mech, rating_option(getattr(args, "rating", None),
+                                                   list(asm.mech.actuated),
+                                                   list(asm.mech.actuated)))
+    check_output(out, [mech.source])
+    if report is not None:
+        check_output(report, [mech.source])
+    weights = weights_of(getattr(args, "weights", None), mech.actuated)
+    wrench = wrench_on(mech, args.wrench, getattr(args, "wrench_frame", None))
+    use, s = samples_of(args.trajectory, mech)
+    if weights is not None and not (use.task is not None
+                                    and len(use.actuated) > len(use.task_rows)):
+        raise InputError(None, "--weights", "applies to redundant actuation (more actuators "
+                         "than independent coordinates): here the efforts are unique")
+    if args.method == "textbook":  # the reference, sample by sample (Sect. 12.2)
+        engine = inverse_trajectory
+    else:
+        say_if_compiling_mechanism(args, use, len(s.t))
+        engine = inverse_trajectory_fast
+    res = engine(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
+                 max_condition=args.max_condition, wrench=wrench, source=s.source)
+    q = np.array([joint_values(mech, qq) for qq in res.q])
+    qd = res.v[:, mech.act_v]
+    units = [unit_of(mech, j) for j in mech.act_j]
+    friction = mechanism_friction(use, res.q, res.v, weights=weights)
+    total = res.phi if friction is None else res.phi + friction
+
+    # the joints' ratings (URDF <limit effort velocity>, MJCF forcerange x gear) against
+    # the joint efforts (gear x actuator effort, friction included) and rates
+    report_limits(args, violations(list(mech.actuated), [u == "N" for u in units], res.t,
+                                   total * mech.gear, qd, *mechanism_ratings(mech)),
+                  s.source)
+    sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
+                              prismatic=[u == "N" for u in units],
+                              trajectory=str(s.source))  # for the closing line too
+    geared = bool(np.any(np.asarray(mech.gear) != 1.0))
+    with write_together():  # the efforts, the report and the figure, or none of them
+        write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,
+                            joint=res.phi * mech.gear if geared else None,
+                            extra={"cond": res.condition} if args.report_condition else None)
+        if report is not None:
+            write_atomic(report, sizing.to_json())
+        if plot is not None:
+            from ..viz.plots import figure_actuators, save_png
+
+            save_png(figure_actuators(sizing, res.t, total * mech.gear, qd, q,
+                                      title=f"{mech.name}: inverse dynamics"), plot)
+    peak = np.abs(total).max(axis=0)
+    also = [str(p) for p in (plot, report) if p is not None]
+    say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
+        + "".join(f" and {shown(p)}" for p in also)
+        + ("; redundant actuation: the least-norm efforts" if res.redundant else "")
+        + ("; efforts actuator side (MuJoCo's ctrl of a motor), the joints' (gear × effort) "
+           "in <name>.joint" if geared else "")
+        + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
+        + ", ".join(f"{n} {number(f)} {u}" for n, f, u in zip(mech.actuated, peak, units))
+        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
+    return 0

@@ -1,0 +1,159 @@
+"""MODEL arguments for every command: the kinds of model (a version-1 robot the Stewart
+engine takes, or a mechanism), the options that say which (``--task``, ``--loops``), the
+mechanism's loading and its shared options (``--weights``, ``--gear``, ``--report``).
+Nothing heavy is imported until a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import InputError
+from .util import check_output, say
+
+RATING_HELP = ("NAME=EFFORT[:VELOCITY],...: the actuators' ratings, joint side [N or N m; "
+               "m/s or rad/s] (NAME an efforts column or its actuated joint), in place of "
+               "the model's (URDF <limit effort velocity>, MJCF forcerange)")
+
+
+MODEL_HELP = ("an MJCF file (.xml), a URDF with loop closures (robot.yaml beside it, or "
+              "--loops), a mechanism file (.json), or a shipped robot, .toml or assembly")
+
+
+def add_model_options(p: argparse.ArgumentParser) -> None:
+    """``--task`` and ``--loops``, for every command that takes a MODEL."""
+    p.add_argument("--task", metavar="FRAME[:MASK]", help="the task frame (a link, frame, "
+                   "MJCF body or site) and its mask (xyz, xy, xyzrpy, ...): the trajectory "
+                   "gives its pose")
+    p.add_argument("--loops", metavar="FILE.yaml", help="the loop closures of a URDF, in "
+                   "the convention of example-parallel-robots (default: robot.yaml beside "
+                   "the URDF)")
+
+
+def is_mechanism(args: argparse.Namespace) -> bool:
+    """Whether MODEL goes to the general mechanism core."""
+    from ..loading import model_kind
+
+    return bool(getattr(args, "task", None) or getattr(args, "loops", None)) or model_kind(
+        args.robot, getattr(args, "loops", None)) != "robot"
+
+
+def load_model(args: argparse.Namespace):
+    from ..mechanism.loading import load_mechanism, parse_task
+
+    task = parse_task(args.task) if getattr(args, "task", None) else None
+    return load_mechanism(args.robot, loops=getattr(args, "loops", None), task=task)
+
+
+def say_if_compiling_mechanism(args: argparse.Namespace, mech, samples: int) -> None:
+    """Say on stderr that the compiled mechanism engine is about to be compiled (a first
+    run after installing that the kernels built at install do not serve: some 40 s
+    here), unless ``--quiet``."""
+    if getattr(args, "quiet", False):
+        return
+    from ..dynamics import compiled
+    from ..mechanism.fast import can_run_fast, kernels
+
+    if not can_run_fast(mech) or not compiled.is_jit(kernels(samples).chain):
+        return
+    from ..dynamics.kernels import not_cached
+    from ..mechanism import tree_kernels
+
+    if not_cached([tree_kernels.chain, tree_kernels.efforts]):
+        say(args, "compiling the mechanism kernels (first run after installing, about a "
+            "minute; the next runs load them from the cache)")
+
+
+def weights_of(text: str | None, actuated: tuple[str, ...]):
+    if text is None:
+        return None
+    import numpy as np
+
+    from ..errors import did_you_mean
+
+    w = np.ones(len(actuated))
+    for part in text.split(","):
+        name, _, value = part.partition("=")
+        name = name.strip()
+        if name not in actuated:
+            raise InputError(None, "--weights", f"'{name}' is not an actuated joint"
+                             + did_you_mean(name, actuated))
+        try:
+            w[actuated.index(name)] = float(value)
+        except ValueError:
+            raise InputError(None, "--weights", f"{part!r}: expected name=weight") from None
+        if not (np.isfinite(w[actuated.index(name)]) and w[actuated.index(name)] > 0):
+            raise InputError(None, "--weights", f"{part!r}: a weight is positive and finite")
+    return w
+
+
+def samples_of(path: str, mech):
+    """The trajectory's independent coordinates for ``mech``: (mechanism to use, samples
+    with derivatives) (:func:`loopdyn.mechanism.trajectory.read_coordinates`)."""
+    from ..mechanism.trajectory import read_coordinates
+
+    return read_coordinates(path, mech)
+
+
+def report_target(args: argparse.Namespace, inputs: list) -> Path | None:
+    """The ``--report`` file of ``args``, checked before the run (None without it): not
+    an input, not the efforts file or the figure, in an existing folder.
+
+    Raises:
+        InputError: A missing folder, a folder, an input, the same file as another output.
+    """
+    name = getattr(args, "report", None)
+    if name is None:
+        return None
+    if str(name) == "-" and str(args.output) == "-":
+        raise InputError(None, "--report", "the efforts go to stdout (-o -): write the "
+                         "report to a file")
+    check_output(name, inputs)
+    path = Path(name)
+    if str(name) != "-":
+        for option, other in (("-o", args.output), ("--plot", getattr(args, "plot", None))):
+            if other is not None and str(other) != "-" and \
+                    Path(other).resolve() == path.resolve():
+                raise InputError(path, None, f"--report names the same file as {option}")
+    return path
+
+
+def gear_option(text: str | None, names: list[str], joints: list[str]):
+    """``--gear``: one ratio for every actuator, or ``NAME=RATIO,...`` (NAME an efforts
+    column such as ``f3`` or the actuated joint's name; the others keep theirs); None
+    without the option.
+
+    Raises:
+        InputError: Not a number, zero or not finite, an unknown name.
+    """
+    if text is None:
+        return None
+    import math
+
+    import numpy as np
+
+    from ..limits import actuator_index
+
+    def ratio(part: str) -> float:
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError(None, "--gear", f"{part!r}: expected a ratio or "
+                             "NAME=RATIO,...") from None
+        if not math.isfinite(value) or value == 0.0:
+            raise InputError(None, "--gear", f"{part!r}: a ratio is finite and non-zero")
+        return value
+
+    if "=" not in text:
+        return np.full(len(names), ratio(text.strip()))
+    out = np.full(len(names), np.nan)
+    for part in text.split(","):
+        name, _, value = part.partition("=")
+        out[actuator_index(name.strip(), names, joints, "--gear")] = ratio(value.strip())
+    return out  # NaN: that actuator's own ratio
+
+
+def unit_of(mech, j: int) -> str:
+    return "N" if "P" in mech.model.joints[int(j)].shortname().replace("Spherical", "") \
+        else "N m"
