@@ -156,14 +156,29 @@ def _worst(values: Array, limits: Array) -> tuple[Array, Array]:
 def ratings(robot, spec: EnvelopeSpec) -> tuple[Array, Array]:
     """The actuators' effort and rate ratings: the SPEC's ``[limits]``, else the leg
     URDFs' ``<limit effort velocity>`` (NaN where there is none)."""
-    eff = np.array([leg.effort_limit[leg.k] for leg in robot.legs], dtype=float)
-    vel = np.array([leg.velocity_limit[leg.k] for leg in robot.legs], dtype=float)
+    return _ratings([leg.effort_limit[leg.k] for leg in robot.legs],
+                    [leg.velocity_limit[leg.k] for leg in robot.legs], spec)
+
+
+def _ratings(effort, rate, spec: EnvelopeSpec, option: str | None = None,
+             names: list[str] | None = None, joints: list[str] | None = None
+             ) -> tuple[Array, Array]:
+    """The model's ratings ``effort``, ``rate`` (NaN where none: not positive, or
+    Pinocchio's no-limit value), replaced by the SPEC's ``[limits]``, then by
+    ``--rating`` (``option``, its NAMEs among ``names`` or ``joints``)."""
+    from ..limits import rating_option
+
+    eff, vel = np.asarray(effort, dtype=float), np.asarray(rate, dtype=float)
     eff = np.where((eff > 0) & (eff < NO_RATING), eff, np.nan)
     vel = np.where((vel > 0) & (vel < NO_RATING), vel, np.nan)
     if spec.effort_limit is not None:
         eff = spec.effort_limit.astype(float)
     if spec.velocity_limit is not None:
         vel = spec.velocity_limit.astype(float)
+    for k, e, r in rating_option(option, names or [], joints or []) or ():
+        eff[k] = e
+        if r is not None:
+            vel[k] = r
     return eff, vel
 
 
@@ -231,15 +246,11 @@ def run_envelope(robot: str, spec: EnvelopeSpec, *, jobs: int = 1, dask: str | N
         raise InputError(spec.source or "SPEC", None, "this envelope was read for a "
                          "mechanism's coordinates, not a platform's")
     model = sweep.load_robot(argument, spec.payload)  # refuses a bad robot before any work
-    eff_limit, vel_limit = ratings(model, spec)
-    from ..limits import rating_option
-
-    for k, effort, rate in rating_option(rating, [f"f{i + 1}" for i in range(len(model.legs))],
-                                         [leg.joint_names[leg.k] for leg in model.legs]
-                                         ) or ():
-        eff_limit[k] = effort
-        if rate is not None:
-            vel_limit[k] = rate
+    eff_limit, vel_limit = _ratings(
+        [leg.effort_limit[leg.k] for leg in model.legs],
+        [leg.velocity_limit[leg.k] for leg in model.legs], spec, rating,
+        [f"f{i + 1}" for i in range(len(model.legs))],
+        [leg.joint_names[leg.k] for leg in model.legs])
     offsets = sweep.pose_offsets(spec)
     tasks = sweep.make_tasks(argument, spec, offsets, eff_limit)
     results, seconds, workers = _run(tasks, jobs, dask, client, progress)
@@ -266,7 +277,7 @@ def _run(tasks, jobs, dask, client, progress) -> tuple[list[dict], float, str]:
 def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progress,
                    rating: str | None, task: str | None, loops: str | None
                    ) -> EnvelopeResult:
-    from ..limits import mechanism_ratings, rating_option
+    from ..limits import mechanism_ratings
     from ..mechanism.conditioning import linear_velocities
     from ..mechanism.kinematics import Scratch, coordinates as coords_at
     from .mechanism import body_mass, coordinates_of, load_model
@@ -278,17 +289,7 @@ def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progre
         raise InputError(spec.source or "SPEC", None, "this envelope was read for other "
                          f"coordinates than the model's ({', '.join(want.names)})")
     names = list(mech.actuated)
-    eff, vel = mechanism_ratings(mech)
-    eff = np.where((eff > 0) & (eff < NO_RATING), eff, np.nan)
-    vel = np.where((vel > 0) & (vel < NO_RATING), vel, np.nan)
-    if spec.effort_limit is not None:
-        eff = spec.effort_limit.astype(float)
-    if spec.velocity_limit is not None:
-        vel = spec.velocity_limit.astype(float)
-    for k, effort, rate in rating_option(rating, names, names) or ():
-        eff[k] = effort
-        if rate is not None:
-            vel[k] = rate
+    eff, vel = _ratings(*mechanism_ratings(mech), spec, rating, names, names)
     offsets = sweep.pose_offsets(spec)
     tasks = sweep.make_tasks(argument, spec, offsets, eff, mechanism=True, task=task,
                              loops=loops)
