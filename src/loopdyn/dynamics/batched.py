@@ -97,7 +97,8 @@ class BatchedRobot:
                 q0[i] = value
         zero = np.zeros((n, 6))
         try:
-            res = inverse_trajectory_fast(mech, t, u, zero, zero, q_start=q0, rule=False)
+            res = inverse_trajectory_fast(mech, t, u, zero, zero, q_start=q0, rule=False,
+                                          efforts=False)
         except TrajectoryError as err:
             index = None if err.index is None else first_index + err.index
             raise type(err)(err.t, err.message, index=index) from None

@@ -385,8 +385,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             max_condition: float | None = DEFAULT_MAX_CONDITION,
                             wrench: tuple[int, Array] | None = None,
                             source: object | None = None, block: int | None = None,
-                            threads: int | None = None, rule: bool = True
-                            ) -> MechanismInverse:
+                            threads: int | None = None, rule: bool = True,
+                            efforts: bool = True) -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
     docstring): the same arguments, result and errors. ``block``: samples per block
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
@@ -394,7 +394,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     efforts of the previous one are computed). Neither changes the results, to the bit.
     ``rule=False`` leaves the conditioning rule out (``condition`` None): for a caller
     that applies its own, as the Stewart engine does when it follows general legs
-    with this engine (:func:`loopdyn.dynamics.batched.leg_joints`).
+    with this engine (:func:`loopdyn.dynamics.batched.leg_joints`); ``efforts=False``
+    the closure solve only (``q`` and ``v``; ``phi`` NaN but at samples the reference
+    took), for a caller that needs the tree's positions alone (the same caller).
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -427,7 +429,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     workers = nthreads - 1 if pipelined else nthreads  # for the RNEA and the efforts
     Q = np.empty((n, nq))
     V = np.empty((n, nv))
-    phi = np.empty((n, n_a))
+    phi = np.empty((n, n_a)) if efforts else np.full((n, n_a), np.nan)
     idle_full: Array | None = None
     width = 0
     nb = min(block, max(n, 1))
@@ -486,6 +488,10 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         efforts flag (in order: the first error raised), then the chain's own error; the
         conditioning rule on the samples before any error (the first in time is
         raised)."""
+        if not efforts:  # the positions only
+            if blk.error is not None:
+                raise blk.error
+            return
         try:
             _finish(blk)
         except LoopdynError as err:
@@ -565,7 +571,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                 end = blk.stop - base
                 m = int(blk.nid[:end].max()) if end > 0 else 0
                 extra = max((len(f) for f in blk.refs.values()), default=0)
-                if m or extra:  # (the reference's idle modes number at most dmax too)
+                if efforts and (m or extra):  # (the reference's at most dmax too)
                     if idle_full is None:
                         idle_full = np.zeros((n, dmax))
                     idle_full[base:stop] = np.where(
