@@ -259,6 +259,20 @@ def test_results_do_not_depend_on_threads_or_blocks(name: str, monkeypatch) -> N
                 np.testing.assert_array_equal(getattr(other, field), getattr(runs[0], field))
 
 
+@pytest.mark.parametrize("name", ["stewart", "delta"])
+def test_the_closure_solve_alone_gives_the_same_configurations(name: str) -> None:
+    """``efforts=False`` (what the Stewart engine's general legs use): the tree's q and v
+    of the whole run, to the bit, blocks pipelined or not; no efforts."""
+    mech, t, u, ud, udd, q0, options = case(name)
+    whole = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, **options)
+    for threads, block in ((1, None), (2, 7)):
+        alone = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, efforts=False,
+                                        threads=threads, block=block, **options)
+        np.testing.assert_array_equal(alone.q, whole.q)
+        np.testing.assert_array_equal(alone.v, whole.v)
+        assert np.isnan(alone.phi).all()
+
+
 def test_ahead_of_time_and_jit_builds_agree(monkeypatch) -> None:
     """One source (tree_kernels.py), two builds: the module compiled at install (short
     runs, the stream) and numba's JIT (long runs) give the same efforts to round-off on
