@@ -20,9 +20,14 @@ import numpy as np
 import pinocchio as pin
 from scipy import integrate, interpolate
 
+import sys
+from pathlib import Path as _Path
+
+sys.path.insert(0, str(_Path(__file__).resolve().parent.parent / "tests"))
+from tree_model import build_tree  # noqa: E402 (the tests' cross-check tree)
+
 import loopdyn
 from loopdyn.io.csvfiles import Efforts
-from loopdyn.model.tree import build_tree
 from loopdyn.samples import sample_trajectory
 from loopdyn.simulation import simulate
 
@@ -86,7 +91,7 @@ def main() -> None:
         dq = np.concatenate([R @ v[:3], dquat, v[6:]])
         return np.concatenate([dq, ddq])
 
-    from loopdyn.model.tree import tree_state
+    from tree_model import tree_state
 
     q0, v0 = tree_state(tree, robot.home, np.zeros(3), np.zeros(3), robot.q_home,
                         np.zeros((6, 6)))

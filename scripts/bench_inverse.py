@@ -34,11 +34,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+from tree_model import KKTInverse, build_tree  # noqa: E402 (the tests' cross-checks)
+
 import loopdyn
 from loopdyn.dynamics.batched import inverse_chunks
 from loopdyn.dynamics.combined import InverseStream
 from loopdyn.io.csvfiles import write_trajectory
-from loopdyn.model.tree import KKTInverse, build_tree
 from loopdyn.samples import sample_trajectory
 
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")

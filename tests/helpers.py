@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 import loopdyn
-from loopdyn.model.tree import (
+from tree_model import (
     actuation_vector,
     build_tree,
     constrained_forward,

@@ -149,7 +149,7 @@ def test_batched_errors_name_the_sample(robots) -> None:
 def test_efforts_equal_the_lagrange_multiplier_solution(robots) -> None:
     """Pinocchio's closed-loop tree, solved for actuator efforts and the 36 constraint
     forces by Lagrange multipliers ([S J_cᵀ][u; λ] = RNEA), gives the batched efforts."""
-    from loopdyn.model.tree import KKTInverse, build_tree
+    from tree_model import KKTInverse, build_tree
 
     for name, robot in robots.items():
         traj = _short(name, robot, 25)

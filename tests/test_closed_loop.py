@@ -23,7 +23,7 @@ import pytest
 import loopdyn
 from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
-from loopdyn.model import tree as treemod
+import tree_model as treemod
 
 from helpers import anchor_points, random_pose, random_state, toml_dumps
 

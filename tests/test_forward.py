@@ -30,7 +30,7 @@ from loopdyn.dynamics.parallel import (
     platform_twist,
 )
 from loopdyn.io.csvfiles import Efforts, efforts_text, read_trajectory, trajectory_text
-from loopdyn.model.tree import (
+from tree_model import (
     actuation_vector,
     build_tree,
     constrained_forward,

@@ -12,7 +12,7 @@ The references are independent of loopdyn's URDF parsing:
 - the platform's total inertia (declared platform + the links after the last
   joint, which Pinocchio keeps in its last body) is summed here from that model;
 - the dynamics are checked twice with Pinocchio's closed-loop constrained forward
-  dynamics: on loopdyn's own tree (``loopdyn.model.tree``) and on a tree built
+  dynamics: on the tests' tree (``tests/tree_model.py``) and on a tree built
   here from the Pinocchio URDF models of the arms (last bodies as in the URDF,
   the platform body carrying only the declared 2 kg): loopdyn's efforts applied
   to it must reproduce the prescribed platform acceleration.

@@ -1,4 +1,5 @@
-"""The robot as one Pinocchio tree with loop-closure constraints (for cross-checks).
+"""The robot as one Pinocchio tree with loop-closure constraints, for the tests' (and the
+benchmarks') cross-checks only: not part of loopdyn.
 
 The platform hangs from the world on a free-flyer joint; each leg is a chain from the
 world; a 6-D ``RigidConstraintModel`` ties every leg's end frame to the platform.
@@ -13,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..spatial import Array, Pose, quaternion_from_rotation
-from .robot import ParallelRobot
+from loopdyn.model.robot import ParallelRobot
+from loopdyn.spatial import Array, Pose, quaternion_from_rotation
 
 
 @dataclass
