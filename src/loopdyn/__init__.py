@@ -45,6 +45,7 @@ _WHERE = {
     "Jacobians": ".kinematics.jacobians",
     "jacobians": ".kinematics.jacobians",
     "inverse": ".api",
+    "Stream": ".api",
     "load": ".api",
     "load_description": ".loading",
     "ParallelRobot": ".model.robot",
@@ -95,7 +96,7 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         TrajectoryError,
         WorkspaceError,
     )
-    from .api import inverse, load, read_trajectory
+    from .api import Stream, inverse, load, read_trajectory
     from .platform_inverse import InverseResult, inverse_trajectory
     from .io.csvfiles import Efforts, Trajectory, read_efforts
     from .kinematics.ik import forward_kinematics, solve_legs

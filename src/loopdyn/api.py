@@ -104,3 +104,71 @@ def inverse(model: ParallelRobot | Assembled, trajectory: Trajectory | Mechanism
     from .platform_inverse import inverse_trajectory
 
     return inverse_trajectory(model, trajectory, **options)
+
+
+class Stream:
+    """Efforts one sample at a time, for any model (control loops):
+    ``step(t, u, ud, udd)`` with u the independent coordinates at time t and their rates
+    and accelerations, as a trajectory file has them:
+
+    - a Stewart robot (a ``ParallelRobot``): u the platform's x y z roll pitch yaw, ud
+      its origin's velocity and angular velocity [vx vy vz wx wy wz] (world axes), udd
+      [ax ay az dwx dwy dwz] (the Stewart engine's :class:`~loopdyn.InverseStream`);
+    - a mechanism (an ``Assembled``): u its actuated joints, or its task frame's masked
+      pose with the rates of the same mask (:class:`~loopdyn.mechanism.MechanismStream`).
+
+    ``options``: a mechanism's ``q_start``, ``weights``, ``max_condition``; a Stewart
+    robot's ``wrench`` (f, m) at the platform's mass centre, applied at every step.
+    ``step`` returns the efforts (one per actuator) and raises the engines' errors.
+
+    >>> stream = loopdyn.Stream(loopdyn.load("flight-simulator"))
+    >>> phi = stream.step(t, u, ud, udd)
+    """
+
+    def __init__(self, model: ParallelRobot | Assembled, **options) -> None:
+        from .errors import InputError
+        from .mechanism.loading import Assembled
+
+        self.model = model
+        self._wrench = None
+        if isinstance(model, Assembled):
+            from .mechanism.stream import MechanismStream
+
+            self._engine = MechanismStream(model, **options)
+            self._platform = False
+            return
+        from .dynamics.combined import InverseStream
+
+        unknown = set(options) - {"wrench"}
+        if unknown:
+            raise InputError(None, sorted(unknown)[0], "applies to a mechanism: a Stewart "
+                             "robot's stream takes wrench= only")
+        if options.get("wrench") is not None:
+            import numpy as np
+
+            w = np.asarray(options["wrench"], dtype=float).reshape(-1)
+            if w.shape != (6,) or not np.all(np.isfinite(w)):
+                raise InputError(None, "wrench", "six finite numbers FX FY FZ MX MY MZ")
+            self._wrench = w
+        self._engine = InverseStream(model)
+        self._platform = True
+
+    def step(self, t: float, u, ud, udd):
+        """The efforts at time ``t`` for coordinates ``u``, rates ``ud``, accelerations
+        ``udd`` (see the class)."""
+        if not self._platform:
+            return self._engine.step(t, u, ud, udd)
+        import numpy as np
+
+        from .errors import InputError
+        from .spatial import Pose
+
+        parts = [np.asarray(x, dtype=float).reshape(-1) for x in (u, ud, udd)]
+        for name, x in zip(("u", "ud", "udd"), parts):
+            if x.shape != (6,) or not np.all(np.isfinite(x)):
+                raise InputError(None, name, f"six finite numbers at t={t!r} (a platform's "
+                                 "x y z roll pitch yaw, its rates, its accelerations)")
+        u, ud, udd = parts
+        pose = Pose.from_xyz_rpy(u[:3], u[3:])
+        return self._engine.step(pose, ud[3:], ud[:3], udd[3:], udd[:3], wrench=self._wrench,
+                                 t=float(t))
