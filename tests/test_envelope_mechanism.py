@@ -211,7 +211,8 @@ def test_the_command_writes_a_joint_space_envelope(delta_file, tmp_path, capsys)
 @pytest.mark.parametrize("text, task, words", [
     ("[surge]\nexcursion = 0.01\n", None, ["key surge", "[motor0], [motor1], [motor2]"]),
     ("[motr0]\nexcursion = 0.01\n", None, ["key motr0", "motor0"]),
-    ("[heave]\nexcursion = 0.01\n", "tcp:xy", ["key heave", "[surge], [sway]"]),
+    ("[roll]\nexcursion = 0.01\n", "tcp:xyz", ["key roll", "[surge], [sway], [heave]"]),
+    ("[surge]\nexcursion = 0.01\n", "tcp:xy", ["task tcp:xy", "undetermined"]),
     ("[motor0]\nexcursion = 0.01\n[payload]\nmass = 1.0\n", None, ["payload", "--task"]),
     ("[surge]\nexcursion = 0.01\n[limits]\neffort = [1, 2]\n", "tcp:xyz",
      ["limits.effort", "list of 3"]),

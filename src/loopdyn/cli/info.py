@@ -114,9 +114,9 @@ def mechanism_summary(asm) -> str:
         f"idle modes: {shp.idle.shape[1]}",
     ]
     for k in range(shp.idle.shape[1]):
-        from ..mechanism.dynamics import _largest_coordinates
+        from ..mechanism.kinematics import largest_coordinates
 
-        lines.append(f"  {k + 1}: along {_largest_coordinates(mech, shp.idle[:, k])}")
+        lines.append(f"  {k + 1}: along {largest_coordinates(mech, shp.idle[:, k])}")
     if shp.rank_UN == len(shp.UN) and shp.rank_UN:
         from ..mechanism.conditioning import Conditioning, characteristic_length
 

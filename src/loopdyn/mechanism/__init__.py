@@ -30,6 +30,7 @@ from .fast import inverse_trajectory_fast
 from .forward import MechanismSimulation, simulate_mechanism
 from .kinematics import Scratch
 from .kinematics import assemble as _assemble
+from .kinematics import check_task
 from .loading import Assembled, load_mechanism
 from .model import Closure, Mechanism, MechanismSpec, Task, build
 from .stream import MechanismStream
@@ -49,7 +50,9 @@ def load(model: str, *, loops: str | None = None, task: Task | None = None) -> A
 def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -> Assembled:
     """Close every loop from ``q0`` (default: the file's start pose), holding the
     independent coordinates at ``u`` if given."""
-    q, correction = _assemble(mech, Scratch.of(mech), q0, u)
+    s = Scratch.of(mech)
+    q, correction = _assemble(mech, s, q0, u)
+    check_task(mech, s, q)
     return Assembled(mech, q, correction)
 
 

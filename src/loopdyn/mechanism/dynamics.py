@@ -41,6 +41,7 @@ from .kinematics import (
     Scratch,
     Shaping,
     closure_accelerations,
+    largest_coordinates,
     shaping,
     solve_positions,
 )
@@ -84,7 +85,7 @@ def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
     if rank < n_u:
         y = Uq[:, rank] if rank < Uq.shape[1] else Uq[:, -1]
         motion = shp.T @ y
-        names = _largest_coordinates(mech, motion)
+        names = largest_coordinates(mech, motion)
         raise LoopdynError(f"{mech.source}: the actuators ({', '.join(mech.actuated)}) do "
                            f"not drive every motion: no actuator moves the motion along "
                            f"{names}")
@@ -94,18 +95,6 @@ def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
     Winv = 1.0 / w
     AW = A * Winv[None, :]
     return Winv * (A.T @ np.linalg.solve(AW @ A.T, b)), True
-
-
-def _largest_coordinates(mech: Mechanism, motion: Array) -> str:
-    """The joints that move most in a motion of the tree, for messages."""
-    model = mech.model
-    share = []
-    for j in range(1, model.njoints):
-        i, n = model.idx_vs[j], model.nvs[j]
-        share.append((float(np.abs(motion[i:i + n]).max()) if n else 0.0, model.names[j]))
-    share.sort(reverse=True)
-    top = [name for size, name in share[:3] if size > 1e-6 * max(share[0][0], 1e-300)]
-    return ", ".join(f"'{n}'" for n in top)
 
 
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,

@@ -96,4 +96,5 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
         q, corr = kin.assemble(mech, s, u=u)
     else:
         q, corr = kin.assemble(mech, s)
+    kin.check_task(mech, s, q)
     return Assembled(mech, q, corr)
