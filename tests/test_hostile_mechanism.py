@@ -54,3 +54,82 @@ def test_a_task_that_fixes_every_actuated_motion_is_taken(delta_file) -> None:
     shp = shaping(asm.mech, Scratch.of(asm.mech), asm.q_home)
     assert shp.idle.shape[1] == 6
     assert np.abs(shp.idle[asm.mech.act_v]).max() < 1e-12
+
+
+def _rising(robot, height: float, n: int = 101):
+    """The flight simulator's platform rising ``height`` from home in 1 s (cosine
+    profile): the platform pose and its rates as a trajectory."""
+    from loopdyn.io.csvfiles import Trajectory
+    from loopdyn.io.derivatives import with_derivatives
+
+    t = np.linspace(0.0, 1.0, n)
+    s = (1 - np.cos(np.pi * t)) / 2
+    xyz = robot.home.p + np.outer(s, [0.0, 0.0, height])
+    rpy = np.tile(robot.home.rpy, (n, 1))
+    return with_derivatives(Trajectory(t, xyz, rpy, source="rising", first_line=2))
+
+
+def test_a_leg_past_its_stroke_is_refused_on_every_engine_at_the_same_sample() -> None:
+    """The platform rising 0.8 m: leg 1's slide passes its 2.35 m stroke. The Stewart
+    engine refuses it; the same robot as a mechanism (task platform) refuses it at the
+    same sample, naming the same joint, on the compiled engine, the reference and the
+    stream."""
+    from loopdyn import mechanism
+    from loopdyn.errors import JointLimitError
+
+    robot = loopdyn.load("flight-simulator")
+    traj = _rising(robot, 0.8)
+    with pytest.raises(JointLimitError) as stewart:
+        loopdyn.inverse(robot, traj)
+    asm = loopdyn.load("flight-simulator", task="platform")
+    u = np.concatenate([traj.xyz, traj.rpy], axis=1)
+    ud = np.concatenate([traj.v, traj.omega], axis=1)
+    udd = np.concatenate([traj.a, traj.domega], axis=1)
+    found = []
+    for method in ("recursive", "textbook"):
+        with pytest.raises(JointLimitError) as err:
+            mechanism.inverse(asm, traj.t, u, ud, udd, method=method)
+        found.append(err.value)
+    stream = loopdyn.Stream(asm)
+    with pytest.raises(JointLimitError) as err:
+        for i in range(len(traj.t)):
+            stream.step(traj.t[i], u[i], ud[i], udd[i])
+    found.append(err.value)
+    for e in found:
+        assert e.index == stewart.value.index
+        assert e.t == stewart.value.t
+        assert "'leg1/leg1_slide' = 2.361" in str(e) and "[1.55, 2.35]" in str(e)
+    assert stream._engine.count == stewart.value.index  # it stays at the last good one
+    # below the stroke: no refusal, and the efforts of both engines agree
+    low = _rising(robot, 0.4)
+    a = loopdyn.inverse(robot, low).efforts
+    b = mechanism.inverse(asm, low.t, np.concatenate([low.xyz, low.rpy], axis=1),
+                          np.concatenate([low.v, low.omega], axis=1),
+                          np.concatenate([low.a, low.domega], axis=1)).phi
+    assert np.abs(a - b).max() < 1e-8 * np.abs(a).max()
+
+
+def test_the_command_refuses_a_joint_past_its_mjcf_range(delta_file, tmp_path,
+                                                         capsys) -> None:
+    """An MJCF hinge's ``range``: a joint trajectory past it is refused, one line
+    naming the time and the joint; nothing is written (with or without --strict)."""
+    limited = tmp_path / "delta-limited.xml"
+    limited.write_text(delta_file.read_text().replace(
+        'name="motor0" type="hinge"', 'name="motor0" type="hinge" range="-10 10" '
+        'limited="true"'))  # degrees, MuJoCo's default
+    t = np.linspace(0.0, 1.0, 41)
+    q0 = 0.3 * np.sin(np.pi * t / 2)
+    traj = tmp_path / "joints.csv"
+    traj.write_text("t,motor0,motor1,motor2\n" + "".join(
+        f"{a:.17g},{b:.17g},0,0\n" for a, b in zip(t, q0)))
+    out = tmp_path / "e.csv"
+    for extra in ([], ["--strict"]):
+        assert main(["inverse", str(limited), str(traj), "-o", str(out), *extra]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1, err
+        first = int(np.argmax(q0 > np.radians(10.0) + 1e-9))
+        assert f"t={t[first]:.6g}" in err and "'motor0'" in err
+        assert "[-0.174533, 0.174533]" in err
+        assert not out.exists()
+    ok = tmp_path / "ok.csv"
+    assert main(["inverse", str(delta_file), str(traj), "-o", str(ok), "--quiet"]) == 0

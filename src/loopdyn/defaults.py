@@ -21,3 +21,4 @@ DEFAULT_PORT = 7000  # first port tried by the served preview
 DEFAULT_RATE = 50.0  # [Hz] frames kept for a preview animation (the motion is sampled finer)
 DEFAULT_CASTER_ANGLE = math.pi / 2  # [rad] diff-drive caster straight behind its swivel
 DEFAULT_SLIP_TOLERANCE = 1e-3  # diff-drive sideways speed allowed, relative to max |ċ| + (l/2)|ω|
+LIMIT_SLACK = 1e-9  # [rad or m] a joint this far past a position limit is still within it

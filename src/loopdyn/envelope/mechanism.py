@@ -28,8 +28,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..defaults import LIMIT_SLACK
 from ..errors import InputError, LoopdynError
-from ..kinematics.ik import LIMIT_SLACK
 from ..spatial import Array
 from . import bounds
 from .spec import Coordinates, Payload, joint_coordinates, task_coordinates

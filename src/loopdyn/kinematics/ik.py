@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import LIMIT_SLACK
 from ..errors import JointLimitError, WorkspaceError
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose
@@ -19,7 +20,6 @@ from ..spatial import Array, Pose
 IK_TOL = 1e-12  # [m, rad] norm of the closure residual
 MAX_JUMP = 0.25  # [rad or m] largest joint change accepted in one Newton continuation step
 MAX_DEPTH = 10
-LIMIT_SLACK = 1e-9
 
 
 def interpolate(a: Pose, b: Pose, s: float) -> Pose:

@@ -29,12 +29,13 @@ import pinocchio as pin
 
 from ..errors import (
     BranchLostError,
+    JointLimitError,
     LoopdynError,
     SingularConfigurationError,
     TrajectoryError,
     WorkspaceError,
 )
-from ..defaults import DEFAULT_MAX_CONDITION
+from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..spatial import Array
 from .kinematics import (
     RANK_TOL,
@@ -45,7 +46,7 @@ from .kinematics import (
     shaping,
     solve_positions,
 )
-from .model import Mechanism
+from .model import Mechanism, position_limits
 
 if TYPE_CHECKING:
     from .conditioning import Conditioning
@@ -223,7 +224,9 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     assembly branch followed from ``q_start`` (an assembled
     configuration, e.g. home): each sample's closure solve starts from the previous
     one, moved on by its rates (first-order prediction). ``wrench``: (frame, w), a
-    constant external wrench on a frame's body (:func:`external_forces`). A sample whose scaled
+    constant external wrench on a frame's body (:func:`external_forces`). A sample with a
+    tree joint past its position limits (URDF ``<limit>``, MJCF ``range``) is refused,
+    as the Stewart engine refuses a leg joint past its limits. A sample whose scaled
     condition number of T exceeds ``max_condition`` (None: no bound), or a singular
     configuration crossed between two samples, is refused
     (:mod:`loopdyn.mechanism.conditioning`).
@@ -231,6 +234,7 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     Raises:
         WorkspaceError: The loops do not close at a sample (none reachable).
         BranchLostError: A tree coordinate jumps by more than ``MAX_JUMP``.
+        JointLimitError: A tree joint past its limits at a sample.
         SingularConfigurationError: The coordinates or the actuators do not determine
             the motion at a sample, or do so only badly (the rule above).
     """
@@ -245,11 +249,16 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     redundant = False
     q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
     vdot_prev = np.zeros(model.nv)
+    limits = position_limits(model)
     for i in range(n):
         res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
                                 t_prev, weights, source, wrench)
         q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
+        past = limits.first_past(q, LIMIT_SLACK)
+        if past is not None:
+            raise JointLimitError(float(t[i]), limits.message(q, past), index=i,
+                                  source=source)
         cond.check(t, res.T[None], i, source)
         idle_left.append(res.idle_force)
         redundant = res.redundant

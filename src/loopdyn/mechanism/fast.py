@@ -76,11 +76,9 @@ import sys
 import numpy as np
 import pinocchio as pin
 
-from ..defaults import DEFAULT_MAX_CONDITION
+from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..dynamics import aot, compiled
-from ..errors import (
-    LoopdynError,
-)
+from ..errors import JointLimitError, LoopdynError
 from ..spatial import Array, orthonormal_from_z
 from .dynamics import (
     MechanismInverse,
@@ -91,7 +89,7 @@ from .dynamics import (
     trajectory_sample,
 )
 from .kinematics import Scratch, shaping
-from .model import Mechanism
+from .model import Mechanism, position_limits
 
 BLOCK = 1024  # samples per block: bounds the work buffers
 
@@ -392,7 +390,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
     (default: the cores; with two or more, the closure solves of a block run while the
     efforts of the previous one are computed). Neither changes the results, to the bit.
-    ``rule=False`` leaves the conditioning rule out (``condition`` None): for a caller
+    ``rule=False`` leaves the conditioning rule and the joint limits out (``condition``
+    None): for a caller
     that applies its own, as the Stewart engine does when it follows general legs
     with this engine (:func:`loopdyn.dynamics.batched.leg_joints`); ``efforts=False``
     the closure solve only (``q`` and ``v``; ``phi`` NaN but at samples the reference
@@ -440,6 +439,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
     cond = conditioning_of(mech, scratch[1], t, u, q_start, max_condition, lambda i: Q[i]) \
         if rule else None
+    limits = position_limits(mech.model)
     # the chain's state: the last sample's q, v, v̇, [t, 1 if any] and the factorization
     # of its [K; U]
     sq = np.array(q_start, dtype=float).reshape(nq)
@@ -503,12 +503,19 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             raise blk.error
 
     def conditioned(blk: _Block, done: int) -> None:
-        """The conditioning rule on the block's samples [base, done)."""
+        """The joint limits and the conditioning rule on the block's samples [base,
+        done), the first in time raised."""
         for j, T in blk.Ts.items():
             if j < done:
                 blk.TB[j - blk.base] = T
-        if cond is not None:
-            cond.check(t, blk.TB[:done - blk.base], blk.base, source, tkn.modes)
+        if cond is None:
+            return
+        hit = limits.first_row_past(Q[blk.base:done], LIMIT_SLACK)
+        upto = done if hit is None else blk.base + hit[0]
+        cond.check(t, blk.TB[:upto - blk.base], blk.base, source, tkn.modes)
+        if hit is not None:
+            raise JointLimitError(float(t[upto]), limits.message(Q[upto], hit[1]),
+                                  index=upto, source=source)
 
     def _finish(blk: _Block) -> None:
         base = blk.base

@@ -242,11 +242,26 @@ class PositionLimits:
     def first_past(self, q: Array, slack: float = 0.0) -> int | None:
         """The first of these joints past its limits by more than ``slack`` at q, or
         None."""
-        if not self.index.size:
+        hit = self.first_row_past(np.asarray(q)[None], slack)
+        return None if hit is None else hit[1]
+
+    def first_row_past(self, Q: Array, slack: float = 0.0) -> tuple[int, int] | None:
+        """(row, joint) of the first row of configurations Q (m, nq) with one of these
+        joints past its limits by more than ``slack``, or None."""
+        if not self.index.size or not len(Q):
             return None
-        x = np.asarray(q)[self.index]
-        bad = np.flatnonzero((x < self.lower - slack) | (x > self.upper + slack))
-        return int(bad[0]) if bad.size else None
+        x = np.asarray(Q)[:, self.index]
+        bad = (x < self.lower - slack) | (x > self.upper + slack)
+        rows = np.flatnonzero(bad.any(axis=1))
+        if not rows.size:
+            return None
+        r = int(rows[0])
+        return r, int(np.flatnonzero(bad[r])[0])
+
+    def message(self, q: Array, k: int) -> str:
+        """What joint k of these (its value at q) is past."""
+        return (f"joint '{self.names[k]}' = {float(np.asarray(q)[self.index[k]]):.6g} is "
+                f"past its limits [{self.lower[k]:.6g}, {self.upper[k]:.6g}]")
 
 
 def position_limits(model: pin.Model) -> PositionLimits:

@@ -26,12 +26,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..defaults import DEFAULT_MAX_CONDITION
-from ..errors import LoopdynError, TrajectoryError
+from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
+from ..errors import JointLimitError, LoopdynError, TrajectoryError
 from ..spatial import Array
 from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
+from .model import position_limits
 
 if TYPE_CHECKING:
     from .loading import Assembled
@@ -75,6 +76,7 @@ class MechanismStream:
             raise LoopdynError(f"q_start must have {nq} values, got {q0.shape}")
         self._scratch = Scratch.of(mech)
         self._cond = start_conditioning(mech, self._scratch, q0, max_condition)
+        self._limits = position_limits(mech.model)
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
@@ -175,9 +177,14 @@ class MechanismStream:
         return self._done(t, self._phi[0].copy())
 
     def _conditioned(self, t: float, T: Array, kernel=None) -> None:
-        """The conditioning rule (:mod:`loopdyn.mechanism.conditioning`) on this
-        sample (T (1, nv, n_u)); refused, the stream goes back to the last good one."""
+        """The joint limits and the conditioning rule (:mod:`loopdyn.mechanism.
+        conditioning`) on this sample (T (1, nv, n_u)); refused, the stream goes back to
+        the last good one."""
         try:
+            past = self._limits.first_past(self._sq, LIMIT_SLACK)
+            if past is not None:
+                raise JointLimitError(t, self._limits.message(self._sq, past),
+                                      index=self.count)
             self.condition = self._cond.one(t, T, self.count, kernel)
         except LoopdynError:
             np.copyto(self._state, self._before)
