@@ -133,3 +133,58 @@ def test_the_command_refuses_a_joint_past_its_mjcf_range(delta_file, tmp_path,
         assert not out.exists()
     ok = tmp_path / "ok.csv"
     assert main(["inverse", str(delta_file), str(traj), "-o", str(ok), "--quiet"]) == 0
+
+
+FIVEBAR = REPO / "tests" / "data" / "example-parallel-robots" / "5bar_linkage"
+
+
+def _fivebar_with(tmp_path: Path, old: str, new: str) -> Path:
+    folder = tmp_path / "model"
+    folder.mkdir(exist_ok=True)
+    text = (FIVEBAR / "robot.urdf").read_text()
+    assert old in text
+    (folder / "robot.urdf").write_text(text.replace(old, new, 1))
+    (folder / "robot.yaml").write_text((FIVEBAR / "robot.yaml").read_text())
+    return folder / "robot.urdf"
+
+
+def _first_mass() -> str:
+    import re
+
+    return re.search(r'<mass value="[^"]*"', (FIVEBAR / "robot.urdf").read_text()).group(0)
+
+
+def _first_inertia() -> str:
+    import re
+
+    return re.search(r'ixx="[^"]*"', (FIVEBAR / "robot.urdf").read_text()).group(0)
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("mass", '<mass value="nan"', "invalid mass nan"),
+    ("mass", '<mass value="inf"', "invalid mass inf"),
+    ("mass", '<mass value="2.0abc"', "invalid mass 2.0abc"),
+    ("mass", '<mass value="-1"', "invalid mass -1"),
+    ("inertia", 'ixx="-5"', "inertia is not physical"),
+    ("inertia", 'ixx="nan"', "invalid <inertia>"),
+])
+def test_a_urdf_inertial_the_parser_would_drop_is_refused(old, new, words, tmp_path,
+                                                          capsys) -> None:
+    """A link whose inertial urdfdom cannot read is dropped by it (the model computed
+    without that mass); loopdyn reads every inertial itself first and refuses it, one
+    line naming the link."""
+    found = _first_mass() if old == "mass" else _first_inertia()
+    path = _fivebar_with(tmp_path, found, new)
+    assert main(["info", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "link '" in err and words in err, err
+
+
+def test_the_urdf_parsers_own_lines_stay_out_of_stderr(tmp_path, capfd) -> None:
+    """urdfdom writes its errors to the process's stderr (C++): one line only, which
+    says what it said."""
+    path = _fivebar_with(tmp_path, 'type="revolute"', 'type="spinning"')
+    assert main(["info", str(path)]) == 2
+    err = capfd.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "no known type [spinning]" in err and "joint.cpp" not in err

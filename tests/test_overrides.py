@@ -21,7 +21,7 @@ FIVE_BAR = Path(__file__).parent / "data" / "example-parallel-robots" / "5bar_li
 ARM = """<robot name="arm">
   <link name="base"/>
   <link name="a"><inertial><origin xyz="0.1 0.02 0.3" rpy="0.1 0.2 0.3"/><mass value="2"/>
-    <inertia ixx="0.03" ixy="0.001" ixz="0" iyy="0.02" iyz="0.002" izz="0.01"/></inertial></link>
+    <inertia ixx="0.028" ixy="0.001" ixz="0" iyy="0.02" iyz="0.002" izz="0.01"/></inertial></link>
   <link name="b"><inertial><origin xyz="0 0.2 0.1" rpy="0 0 0"/><mass value="1.5"/>
     <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.015"/></inertial></link>
   <link name="c"><inertial><origin xyz="0.05 0 0.2" rpy="0 0 0"/><mass value="0.7"/>

@@ -380,7 +380,7 @@ def test_missing_files_and_a_broken_urdf(tmp_path: Path) -> None:
     (tmp_path / "robot.yaml").write_text((DATA / "5bar_linkage" / "robot.yaml").read_text())
     assert load_urdf_loops(urdf).name == tmp_path.name  # robot.yaml found beside it
     urdf.write_text("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(InputError, match="not a URDF") as err:
+    with pytest.raises(InputError, match="not a URDF|malformed XML") as err:
         load_urdf_loops(urdf)
     assert "\n" not in str(err.value)
     with pytest.raises(InputError, match="no such file"):

@@ -300,3 +300,27 @@ def read_json_document(path: str | os.PathLike[str], fmt: str) -> dict:
     if data.get("format") != fmt:
         raise InputError(path, "format", f"expected '{fmt}', got {data.get('format')!r}")
     return data
+
+
+@contextlib.contextmanager
+def captured_stderr() -> Iterator[list[str]]:
+    """The process's standard error (file descriptor 2, where C++ parsers write) sent to
+    a temporary file for the block; yields a list that holds what was written once the
+    block ends. For the parsers of model files only (a line of theirs would come before
+    loopdyn's one line, or after a success)."""
+    said: list[str] = []
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no descriptor 2: nothing to keep out
+        yield said
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            said.append(sink.read(1 << 16).decode("utf-8", "replace"))

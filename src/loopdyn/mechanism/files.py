@@ -36,12 +36,29 @@ def _numbers(path: Path, where: str, value: Any, n: int | None = None) -> Array:
 
 
 def tree_from_urdf(text: str, source: object) -> pin.Model:
-    """Pinocchio's tree of a URDF text, the root fixed to the world."""
-    try:
-        return pin.buildModelFromXML(text)
-    except (ValueError, RuntimeError) as err:
-        raise InputError(source, None, f"not a URDF Pinocchio can read: "
-                         f"{' '.join(str(err).split())[:200]}") from None
+    """Pinocchio's tree of a URDF text, the root fixed to the world; the text checked by
+    loopdyn first (well-formed, every link's inertial a body's:
+    :func:`loopdyn.model.urdf_chain.link_inertials`), the parser's own lines on stderr
+    kept out of the terminal (the one line of an error says what they said).
+
+    Raises:
+        InputError: The file and the element named.
+    """
+    from ..fileutil import captured_stderr
+    from ..model.urdf_chain import _read_urdf, link_inertials
+
+    _, _, robot = _read_urdf(text, str(source))
+    link_inertials(robot, str(source))
+    with captured_stderr() as said:
+        try:
+            return pin.buildModelFromXML(text)
+        except (ValueError, RuntimeError) as err:
+            failure = err
+    import re
+
+    parser = re.sub(r"\s*at line \d+ in \S+", "", "".join(said))  # (urdfdom's sources)
+    words = " ".join((str(failure) + " " + parser).split())[:240]
+    raise InputError(source, None, f"not a URDF Pinocchio can read: {words}") from None
 
 
 def read_mechanism_file(path: str | Path) -> MechanismSpec:

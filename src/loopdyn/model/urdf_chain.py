@@ -294,6 +294,20 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
                 in_body[j.child] = np.eye(4)
             stack.append(j.child)
     joint_in_parent = tuple(in_body[j.parent] @ j.origin for j in joints)
+    inertials = link_inertials(robot, source)
+    return ParsedChain(root, end_frame, tuple(joints), body_of, in_body, inertials, friction,
+                       joint_in_parent)
+
+
+def link_inertials(robot, source: str | Path) -> dict[str, LinkInertial]:
+    """Every link's ``<inertial>`` of a URDF's ``<robot>`` element, checked by loopdyn
+    itself (a parser that drops a block it cannot read would compute without it): a
+    finite mass from 0 to 1e6 kg, a finite inertia tensor of a body (positive, the
+    triangle inequality; a massless link's too) and a finite origin.
+
+    Raises:
+        InputError: The link and what is wrong named.
+    """
     inertials = {}
     for element in robot.findall("link"):
         name = element.get("name")
@@ -329,5 +343,4 @@ def parse_leg_urdf(text: str, source: str | Path, end_frame: str) -> ParsedChain
                 raise InputError(source, where, "inertia is not physical "
                                  f"(principal moments {np.round(ev, 12).tolist()})")
         inertials[name] = LinkInertial(mass, origin, inertia)
-    return ParsedChain(root, end_frame, tuple(joints), body_of, in_body, inertials, friction,
-                       joint_in_parent)
+    return inertials
