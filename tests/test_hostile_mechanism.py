@@ -188,3 +188,71 @@ def test_the_urdf_parsers_own_lines_stay_out_of_stderr(tmp_path, capfd) -> None:
     err = capfd.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert "no known type [spinning]" in err and "joint.cpp" not in err
+
+
+# --- every file a model reads is an input ---------------------------------------------------
+
+def _delta_joints(tmp_path: Path) -> Path:
+    t = np.linspace(0.0, 1.0, 21)
+    traj = tmp_path / "joints.csv"
+    traj.write_text("t,motor0,motor1,motor2\n" + "".join(
+        f"{a:.17g},{0.05 * np.sin(np.pi * a):.17g},0,0\n" for a in t))
+    return traj
+
+
+def _split_delta(tmp_path: Path) -> tuple[Path, Path]:
+    """The Delta's MJCF with its actuators in an <include>d file."""
+    text = delta_xml()
+    start, end = text.index("<actuator>"), text.index("</actuator>") + len("</actuator>")
+    (tmp_path / "motors.xml").write_text(f"<mujoco>{text[start:end]}</mujoco>")
+    main_file = tmp_path / "delta.xml"
+    main_file.write_text(text[:start] + '<include file="motors.xml"/>' + text[end:])
+    return main_file, tmp_path / "motors.xml"
+
+
+def test_no_output_replaces_a_file_the_model_reads(tmp_path, capsys) -> None:
+    """An MJCF <include>, a mechanism file's URDF, a URDF's implicit robot.yaml: each is
+    an input; -o or --report naming one (or a link to one) is refused, the file kept."""
+    model, include = _split_delta(tmp_path)
+    traj = _delta_joints(tmp_path)
+    before = include.read_bytes()
+    assert main(["inverse", str(model), str(traj), "-o", str(include)]) == 2
+    assert "is also an input" in capsys.readouterr().err
+    link = tmp_path / "link.csv"
+    link.symlink_to(include)
+    assert main(["inverse", str(model), str(traj), "-o", str(link)]) == 2
+    assert "is also an input" in capsys.readouterr().err
+    assert include.read_bytes() == before
+    ok = tmp_path / "e.csv"
+    assert main(["inverse", str(model), str(traj), "-o", str(ok), "--quiet"]) == 0
+    # the five-bar URDF and its robot.yaml beside it
+    urdf = _fivebar_with(tmp_path, "<robot", "<robot")
+    yaml = urdf.parent / "robot.yaml"
+    motors = tmp_path / "motors.csv"
+    motors.write_text((FIVEBAR / "motors.csv").read_text())
+    kept = yaml.read_bytes()
+    assert main(["inverse", str(urdf), str(motors), "-o", str(tmp_path / "f.csv"),
+                 "--report", str(yaml)]) == 2
+    assert "is also an input" in capsys.readouterr().err
+    assert yaml.read_bytes() == kept
+
+
+def test_an_mjcf_include_that_is_a_fifo_is_refused_not_waited_on(tmp_path, capsys) -> None:
+    import os
+
+    model, include = _split_delta(tmp_path)
+    include.unlink()
+    os.mkfifo(include)
+    assert main(["info", str(model)]) == 2  # (MuJoCo would wait for a writer forever)
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not a regular file" in err and "motors.xml" in err
+
+
+def test_an_mjcf_mesh_that_is_missing_is_named(tmp_path, capsys) -> None:
+    text = delta_xml().replace("<worldbody>", '<asset><mesh name="m" file="parts/arm.stl"/>'
+                               "</asset><worldbody>", 1)
+    model = tmp_path / "delta.xml"
+    model.write_text(text)
+    assert main(["info", str(model)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "mesh file" in err and "arm.stl" in err and "no such file" in err

@@ -32,11 +32,14 @@ class CommandRun:
             words on a stop signal name them as complete).
         stdin: What stdin held, once an input named ``-`` has been read (a pipe cannot
             be read twice, and a command may read an input twice), else ``None``.
+        inputs: Every file read so far (:func:`read_input`, :func:`note_input`): the
+            command's own and every file its model reads; no output may replace one.
     """
 
     def __init__(self) -> None:
         self.written: list[Path] = []
         self.stdin: bytes | None = None
+        self.inputs: list[tuple[Path, os.stat_result]] = []
 
 
 _RUN: contextvars.ContextVar[CommandRun | None] = contextvars.ContextVar("loopdyn_run",
@@ -62,6 +65,34 @@ def written() -> list[Path]:
     library code is not told of files it wrote before)."""
     run = _RUN.get()
     return list(run.written) if run is not None else []
+
+
+def note_input(path: Path, info: os.stat_result | None = None) -> None:
+    """Record a file the current command run reads (a model's URDF, an MJCF
+    ``<include>``, a mesh): no output of the run may replace it (:func:`write_atomic`)."""
+    run = _RUN.get()
+    if run is None:
+        return
+    try:
+        info = os.stat(path) if info is None else info
+    except (OSError, ValueError):
+        return
+    run.inputs.append((Path(path), info))
+
+
+def _an_input(path: Path) -> Path | None:
+    """The input of the current run that ``path`` (an output's target) is, if any."""
+    run = _RUN.get()
+    if run is None or not run.inputs:
+        return None
+    try:
+        info = os.stat(path)
+    except (OSError, ValueError):
+        return None  # not there yet: no input
+    for name, seen in run.inputs:
+        if (seen.st_dev, seen.st_ino) == (info.st_dev, info.st_ino):
+            return name
+    return None
 
 
 def _count_written(path: Path) -> None:
@@ -147,6 +178,10 @@ def write_atomic(path: str | os.PathLike[str],
         sys.stdout.buffer.flush()
         return
     path = output_target(path)
+    source = _an_input(path)
+    if source is not None:
+        raise InputError(path, None, f"is also an input of this run ({source}); refusing "
+                         "to overwrite it")
     tmp = None
     try:
         with stops_held():  # a stop comes after the name is known, not before
@@ -198,25 +233,48 @@ def read_input(path: str | os.PathLike[str]) -> bytes:
     if str(path) == "-":
         return _read_stdin()
     p = Path(path)
+    info = _input_stat(p)
+    try:
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_INPUT_BYTES + 1)
+    except OSError as err:
+        raise InputError(p, None, f"cannot read: {_reason(err)}") from None
+    note_input(p, info)
+    return data
+
+
+def _input_stat(p: Path, what: str = "") -> os.stat_result:
+    """The stat of an input file, refused unless a regular file within the size bound
+    (``what``: how the message names it, e.g. ``mesh file``)."""
+    name = f"{what} {p}".strip() if what else p
     try:
         info = os.stat(p)
     except FileNotFoundError:
-        raise InputError(p, None, "no such file") from None
+        raise InputError(name, None, "no such file") from None
     except (OSError, ValueError) as err:  # permission, a name too long, a NUL byte
-        raise InputError(p, None, f"cannot read: {_reason(err)}") from None
+        raise InputError(name, None, f"cannot read: {_reason(err)}") from None
     if stat.S_ISDIR(info.st_mode):
-        raise InputError(p, None, "is a folder, expected a file")
+        raise InputError(name, None, "is a folder, expected a file")
     if not stat.S_ISREG(info.st_mode):
-        raise InputError(p, None, "is not a regular file (a device, FIFO or socket); "
+        raise InputError(name, None, "is not a regular file (a device, FIFO or socket); "
                          "inputs are read from files, or from stdin as '-'")
     if info.st_size > MAX_INPUT_BYTES:
-        raise InputError(p, None, f"is {info.st_size / 2**20:.0f} MiB, more than the "
+        raise InputError(name, None, f"is {info.st_size / 2**20:.0f} MiB, more than the "
                          f"{MAX_INPUT_BYTES // 2**20} MiB inputs may be")
-    try:
-        with open(p, "rb") as fh:
-            return fh.read(MAX_INPUT_BYTES + 1)
-    except OSError as err:
-        raise InputError(p, None, f"cannot read: {_reason(err)}") from None
+    return info
+
+
+def check_input(path: str | os.PathLike[str], what: str = "") -> Path:
+    """An input another library will open (MuJoCo's includes and meshes): checked as
+    :func:`read_input` checks one (a regular file within the size bound, never a FIFO
+    that would block) and recorded as an input of the run; not read.
+
+    Raises:
+        InputError: As :func:`read_input`.
+    """
+    p = Path(path)
+    note_input(p, _input_stat(p, what))
+    return p
 
 
 def _read_stdin() -> bytes:
