@@ -256,3 +256,49 @@ def test_an_mjcf_mesh_that_is_missing_is_named(tmp_path, capsys) -> None:
     assert main(["info", str(model)]) == 2
     err = capsys.readouterr().err.strip()
     assert "mesh file" in err and "arm.stl" in err and "no such file" in err
+
+
+# --- resource bounds ------------------------------------------------------------------------
+
+def _pendulums(path: Path, n: int) -> Path:
+    bodies = "".join(f'<body name="b{i}" pos="{0.3 * i} 0 0"><joint name="j{i}" '
+                     'type="hinge" axis="0 1 0"/><geom type="capsule" fromto="0 0 0 0 0 -0.2" '
+                     'size="0.02" mass="0.1"/></body>' for i in range(n))
+    motors = "".join(f'<motor joint="j{i}"/>' for i in range(n))
+    path.write_text(f"<mujoco><worldbody>{bodies}</worldbody><actuator>{motors}</actuator>"
+                    "</mujoco>")
+    return path
+
+
+def test_a_model_beyond_the_size_bound_is_refused_before_its_memory(tmp_path,
+                                                                   capsys) -> None:
+    """1000 pendulums grew to 23.5 GB (Pinocchio's work space of a tree grows as joints ×
+    velocities²): beyond 128 velocities a model is refused, one line, before any."""
+    from loopdyn.mechanism.model import MAX_VELOCITIES
+
+    model = _pendulums(tmp_path / "many.xml", MAX_VELOCITIES + 1)
+    assert main(["info", str(model)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"{MAX_VELOCITIES + 1} joint velocities" in err
+    assert loopdyn.load(str(_pendulums(tmp_path / "fine.xml", 8))).mech.nv == 8
+
+
+def test_the_fast_engines_blocks_stay_within_their_memory_bound() -> None:
+    from loopdyn.mechanism.fast import BLOCK_BYTES, block_bound
+
+    for nv, n_u, dmax, n_k in ((8, 8, 0, 0), (42, 6, 36, 36), (128, 128, 0, 0)):
+        nb = block_bound(nv, n_u, dmax, n_k)
+        m = n_k + n_u
+        assert nb >= 1 and nb * 8 * (nv * n_u + m * m) <= BLOCK_BYTES
+
+
+def test_a_simulation_span_beyond_the_bound_is_refused_at_once(tmp_path, capsys) -> None:
+    """Two effort rows spanning 0 to 1e6 s made simulate integrate for hours."""
+    model = _pendulums(tmp_path / "one.xml", 1)
+    efforts = tmp_path / "e.csv"
+    efforts.write_text("t,j0\n0,0.01\n1000000,0.01\n")
+    out = tmp_path / "motion.csv"
+    assert main(["simulate", str(model), str(efforts), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "1e+06 s" in err and "3600 s" in err
+    assert not out.exists()

@@ -71,6 +71,7 @@ INTEGRATORS = tuple(ADAPTIVE) + ("rk4",)
 STEPS_PER_SECOND = 2_000  # adaptive steps per simulated second (the shipped robots take ~100)
 MIN_STEPS = 5_000  # and never fewer: an adaptive run stops within about half a minute
 MAX_RK4_STEPS = 200_000  # fixed steps (duration / dt), refused beyond: about a minute's work
+MAX_SPAN = 3_600.0  # [s] the motion one simulation may cover (the budget grows with it)
 MAX_SPEED = 1e4  # [rad/s, m/s] a platform beyond this has diverged: the run stops
 
 
@@ -91,7 +92,16 @@ def step_within_budget(solver, steps: int, budget: int) -> int:
 
 
 def step_budget(duration: float) -> int:
-    """The most adaptive integration steps a run of ``duration`` seconds may take."""
+    """The most adaptive integration steps a run of ``duration`` seconds may take.
+
+    Raises:
+        InputError: A run longer than :data:`MAX_SPAN` (its work would be unbounded:
+            simulate a long motion in parts).
+    """
+    if not duration <= MAX_SPAN:
+        raise InputError(None, "efforts", f"span {duration:.6g} s: more than the "
+                         f"{MAX_SPAN:g} s of motion one simulation may cover (its work grows "
+                         "with the span: simulate a longer motion in parts)")
     return max(MIN_STEPS, int(np.ceil(STEPS_PER_SECOND * max(duration, 0.0))))
 
 WrenchInput = Array | Callable[[float, PlatformState], Array] | None

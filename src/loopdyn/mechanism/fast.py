@@ -378,6 +378,18 @@ class _Block:
         self.error: LoopdynError | None = None  # the reference's error, at self.stop
 
 
+BLOCK_BYTES = 64 * 2**20  # a block's work buffers at most (two blocks when pipelined)
+
+
+def block_bound(nv: int, n_u: int, dmax: int, n_k: int) -> int:
+    """The most samples a block may hold for its work buffers (:class:`_Block`: per
+    sample the tree's v̇ and τ, T, the idle basis, the LU of [K; U]) to stay within
+    :data:`BLOCK_BYTES`: memory linear in the samples, whatever the model."""
+    m = n_k + n_u
+    per_sample = 8 * (3 * nv + nv * n_u + nv * dmax + dmax + m * m + m + 4)
+    return max(1, BLOCK_BYTES // per_sample)
+
+
 def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array,
                             *, q_start: Array, weights: Array | None = None,
                             max_condition: float | None = DEFAULT_MAX_CONDITION,
@@ -420,7 +432,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         threads = compiled.threads() if compiled.is_jit(tkn.chain) else 1
     nthreads = max(1, int(threads))
     if block is None:
-        block = min(BLOCK, max(256, -(-n // 4)))
+        block = min(BLOCK, max(256, -(-n // 4)), block_bound(nv, n_u, fm.dmax, fm.n_k))
     block = max(1, int(block))
     edges = list(range(0, n, block)) + [n]
     blocks = list(itertools.pairwise(edges))

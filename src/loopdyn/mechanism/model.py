@@ -18,6 +18,7 @@ from ..errors import InputError, ModelError, did_you_mean
 from ..spatial import Array
 
 CLOSURE_ROWS = {"point": 3, "weld": 6, "hinge": 5}
+MAX_VELOCITIES = 128  # joint velocities a mechanism may have (memory: see build)
 TASK_AXES = "xyzrpy"
 
 
@@ -147,9 +148,15 @@ def build(spec: MechanismSpec) -> Mechanism:
 
     Raises:
         InputError: An unknown frame or joint (the nearest names given), an actuated
-            joint that is not a one-dof joint, a bad closure kind, axis or task mask.
+            joint that is not a one-dof joint, a bad closure kind, axis or task mask;
+            more than :data:`MAX_VELOCITIES` joint velocities.
     """
     model, source = spec.model, spec.source or spec.name
+    if model.nv > MAX_VELOCITIES:
+        raise InputError(source, None, f"{model.nv} joint velocities: more than the "
+                         f"{MAX_VELOCITIES} a mechanism may have (Pinocchio's work space of a "
+                         "tree grows as its joints times its velocities squared: some 140 MB "
+                         f"a copy at {MAX_VELOCITIES})")
     frame_ids = []
     for k, c in enumerate(spec.closures):
         where = f"closure {k + 1} ({c.frame_a}, {c.frame_b})"
