@@ -302,3 +302,53 @@ def test_a_simulation_span_beyond_the_bound_is_refused_at_once(tmp_path, capsys)
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "1e+06 s" in err and "3600 s" in err
     assert not out.exists()
+
+
+# --- bad models and options: exit 2 and the model blamed, not exit 1 ------------------------
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t: t.replace("</mujoco>", '<keyframe><key name="home" qpos="'
+                         + " ".join(["nan"] * 34) + '"/></keyframe></mujoco>'),
+     "keyframe 'home': qpos is not finite"),
+    (lambda t: t.replace('gear="3.0"', 'gear="1e200"', 1), "gear of 'motor0': 1e+200"),
+    (lambda t: t.replace('gear="3.0"', 'gear="1e-9"', 1), "gear of 'motor0': 1e-09"),
+])
+def test_a_bad_mjcf_value_is_named_not_blamed_on_the_motion(edit, words, tmp_path,
+                                                            capsys) -> None:
+    model = tmp_path / "delta.xml"
+    model.write_text(edit(delta_xml()))
+    traj = _delta_joints(tmp_path)
+    for argv in (["info", str(model)], ["inverse", str(model), str(traj), "-o",
+                                        str(tmp_path / "e.csv"), "--report",
+                                        str(tmp_path / "r.json")]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and words in err, err
+    assert not (tmp_path / "e.csv").exists() and not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("option, words", [
+    (["--gear", "1e300"], "a drive's ratio"),
+    (["--gear", "f1=2,f1=3"], "'f1' is given twice"),
+])
+def test_a_bad_gear_option_is_one_line(option, words, tmp_path, capsys) -> None:
+    out = tmp_path / "e.csv"
+    argv = ["inverse", "servo-rus", str(REPO / "urdf" / "servo-rus" / "trajectory.csv"),
+            "-o", str(out), "--report", str(tmp_path / "r.json"), *option]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err, err
+    assert not out.exists()
+
+
+def test_a_weight_given_twice_is_refused(tmp_path, capsys) -> None:
+    import json
+
+    model = REPO / "urdf" / "two-arms" / "two-arms.json"
+    first = json.loads(model.read_text())["actuated"][0]
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(model), str(REPO / "urdf" / "two-arms" / "trajectory.csv"),
+                 "-o", str(out), "--weights", f"{first}=1,{first}=2"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"'{first}' is given twice" in err
+    assert not out.exists()

@@ -73,12 +73,16 @@ def weights_of(text: str | None, actuated: tuple[str, ...]):
     from ..errors import did_you_mean
 
     w = np.ones(len(actuated))
+    seen: set[str] = set()
     for part in text.split(","):
         name, _, value = part.partition("=")
         name = name.strip()
         if name not in actuated:
             raise InputError(None, "--weights", f"'{name}' is not an actuated joint"
                              + did_you_mean(name, actuated))
+        if name in seen:
+            raise InputError(None, "--weights", f"'{name}' is given twice")
+        seen.add(name)
         try:
             w[actuated.index(name)] = float(value)
         except ValueError:
@@ -133,6 +137,7 @@ def gear_option(text: str | None, names: list[str], joints: list[str]):
 
     import numpy as np
 
+    from ..defaults import MAX_GEAR
     from ..limits import actuator_index
 
     def ratio(part: str) -> float:
@@ -143,6 +148,9 @@ def gear_option(text: str | None, names: list[str], joints: list[str]):
                              "NAME=RATIO,...") from None
         if not math.isfinite(value) or value == 0.0:
             raise InputError(None, "--gear", f"{part!r}: a ratio is finite and non-zero")
+        if not 1.0 / MAX_GEAR <= abs(value) <= MAX_GEAR:
+            raise InputError(None, "--gear", f"{part!r}: a drive's ratio is from "
+                             f"{1.0 / MAX_GEAR:g} to {MAX_GEAR:g} in size")
         return value
 
     if "=" not in text:
@@ -150,7 +158,10 @@ def gear_option(text: str | None, names: list[str], joints: list[str]):
     out = np.full(len(names), np.nan)
     for part in text.split(","):
         name, _, value = part.partition("=")
-        out[actuator_index(name.strip(), names, joints, "--gear")] = ratio(value.strip())
+        k = actuator_index(name.strip(), names, joints, "--gear")
+        if not np.isnan(out[k]):
+            raise InputError(None, "--gear", f"'{name.strip()}' is given twice")
+        out[k] = ratio(value.strip())
     return out  # NaN: that actuator's own ratio
 
 

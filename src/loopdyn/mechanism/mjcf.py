@@ -428,6 +428,8 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     for k in range(m.nkey):
         if name_of(obj.mjOBJ_KEY, k) == HOME_KEY:
             qpos = np.array(m.key_qpos[k], dtype=float)
+            if not np.all(np.isfinite(qpos)):
+                raise InputError(source, f"keyframe '{HOME_KEY}'", "qpos is not finite")
             home = {actuated[i]: float(qpos[int(m.jnt_qposadr[jid])])
                     for i, jid in enumerate(by_joint)}
             break

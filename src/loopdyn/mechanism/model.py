@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import MAX_GEAR
 from ..errors import InputError, ModelError, did_you_mean
 from ..spatial import Array
 
@@ -193,6 +194,11 @@ def build(spec: MechanismSpec) -> Mechanism:
     gear = np.ones(n_a) if spec.gear is None else np.asarray(spec.gear, dtype=float)
     if gear.shape != (n_a,) or not np.all(np.isfinite(gear)) or np.any(gear == 0):
         raise InputError(source, "gear", "one finite, non-zero gear per actuated joint")
+    bad = np.flatnonzero(~((np.abs(gear) >= 1.0 / MAX_GEAR) & (np.abs(gear) <= MAX_GEAR)))
+    if bad.size:
+        k = int(bad[0])
+        raise InputError(source, f"gear of '{spec.actuated[k]}'", f"{gear[k]:g} is not a "
+                         f"drive's ratio (from {1.0 / MAX_GEAR:g} to {MAX_GEAR:g} in size)")
     S = np.zeros((model.nv, n_a))
     S[act_v, np.arange(n_a)] = gear
     task_id = -1

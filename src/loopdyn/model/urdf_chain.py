@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..defaults import MAX_GEAR
 from ..errors import InputError
 
 MOVABLE = ("revolute", "continuous", "prismatic")
@@ -171,6 +172,9 @@ def _reductions(robot, source) -> dict[str, float]:
         if not np.isfinite(value) or value == 0.0:
             raise InputError(source, where, f"mechanicalReduction {element.text!r}: expected "
                              "a finite, non-zero number")
+        if not 1.0 / MAX_GEAR <= abs(value) <= MAX_GEAR:
+            raise InputError(source, where, f"mechanicalReduction {element.text!r}: a "
+                             f"drive's ratio is from {1.0 / MAX_GEAR:g} to {MAX_GEAR:g} in size")
         for joint in tr.findall("joint"):
             if joint.get("name"):
                 out[str(joint.get("name"))] = value
