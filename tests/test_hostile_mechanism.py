@@ -352,3 +352,66 @@ def test_a_weight_given_twice_is_refused(tmp_path, capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"'{first}' is given twice" in err
     assert not out.exists()
+
+
+# --- the Python API: LoopdynError subclasses for every bad argument ---------------------------
+
+@pytest.fixture(scope="module")
+def delta_asm(delta_file):
+    return loopdyn.load(str(delta_file))
+
+
+def _samples(n: int = 5):
+    t = np.linspace(0.0, 1.0, n)
+    z = np.zeros((n, 3))
+    return t, z, z.copy(), z.copy()
+
+
+@pytest.mark.parametrize("method", ["recursive", "textbook"])
+@pytest.mark.parametrize("change, words", [
+    (lambda t, u, ud, udd: (t, np.zeros((5, 2)), ud, udd), r"u: expected \(5, 3\)"),
+    (lambda t, u, ud, udd: ("abc", u, ud, udd), "t: expected numbers"),
+    (lambda t, u, ud, udd: (t[::-1].copy(), u, ud, udd), "times must increase"),
+    (lambda t, u, ud, udd: (np.array([0, np.nan, 2, 3, 4.0]), u, ud, udd), "t: sample 2"),
+    (lambda t, u, ud, udd: (t, u, np.full((5, 3), 1e150), udd), "ud: sample 1"),
+    (lambda t, u, ud, udd: (t, u, ud, [["x"] * 3] * 5), "udd: expected numbers"),
+])
+def test_bad_samples_are_input_errors(delta_asm, method, change, words) -> None:
+    from loopdyn import mechanism
+
+    args = change(*_samples())
+    with pytest.raises(InputError, match=words):
+        mechanism.inverse(delta_asm, *args, method=method)
+
+
+@pytest.mark.parametrize("weights", [[-1.0, 1.0, 1.0], [1.0, 1.0], [1.0, np.inf, 1.0]])
+def test_bad_weights_are_input_errors(delta_asm, weights) -> None:
+    from loopdyn import mechanism
+
+    with pytest.raises(InputError, match="weights: expected 3 positive"):
+        mechanism.inverse(delta_asm, *_samples(), weights=weights)
+
+
+def test_a_task_may_be_given_as_text_and_nothing_else(delta_file) -> None:
+    from loopdyn import mechanism
+
+    assert mechanism.load(str(delta_file), task="tcp:xyz").mech.task.mask == "xyz"
+    with pytest.raises(InputError, match="task: expected a Task"):
+        mechanism.load(str(delta_file), task=3)
+
+
+def test_the_stream_numbers_samples_as_the_engines_do(delta_asm) -> None:
+    """1-based in every error (the engines' errors say "sample k" for index k - 1)."""
+    from loopdyn.errors import LoopdynError
+    from loopdyn.mechanism import MechanismStream
+
+    stream = MechanismStream(delta_asm)
+    z = np.zeros(3)
+    stream.step(0.0, z, z, z)
+    with pytest.raises(LoopdynError, match="sample 2: u must have 3 values"):
+        stream.step(0.1, np.zeros(2), z, z)
+    with pytest.raises(LoopdynError, match="sample 2: time 'x' is not a number"):
+        stream.step("x", z, z, z)
+    with pytest.raises(LoopdynError, match="sample 2: u, ud or udd is not finite, or beyond"):
+        stream.step(0.1, z, np.full(3, 1e150), z)  # (it returned 5e298)
+    assert stream.count == 1

@@ -41,8 +41,10 @@ __all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSi
            "build", "export_mjcf", "inverse", "load", "read_trajectory", "simulate"]
 
 
-def load(model: str, *, loops: str | None = None, task: Task | None = None) -> Assembled:
-    """MODEL (a path, or a shipped robot's name) as an assembled mechanism: see
+def load(model: str, *, loops: str | None = None, task: Task | str | None = None
+         ) -> Assembled:
+    """MODEL (a path, or a shipped robot's name) as an assembled mechanism (``task`` a
+    :class:`Task` or ``"FRAME[:MASK]"``): see
     :func:`loopdyn.mechanism.loading.load_mechanism`."""
     return load_mechanism(model, loops=loops, task=task)
 

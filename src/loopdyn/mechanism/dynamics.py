@@ -232,12 +232,18 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     (:mod:`loopdyn.mechanism.conditioning`).
 
     Raises:
+        InputError: Samples that are not numbers of the coordinates' shape, not finite,
+            times that do not increase, bad weights
+            (:func:`loopdyn.mechanism.trajectory.checked_samples`).
         WorkspaceError: The loops do not close at a sample (none reachable).
         BranchLostError: A tree coordinate jumps by more than ``MAX_JUMP``.
         JointLimitError: A tree joint past its limits at a sample.
         SingularConfigurationError: The coordinates or the actuators do not determine
             the motion at a sample, or do so only badly (the rule above).
     """
+    from .trajectory import checked_samples
+
+    t, u, udot, uddot, weights = checked_samples(mech, t, u, udot, uddot, weights, source)
     n = len(t)
     s = Scratch.of(mech)
     cond = conditioning_of(mech, s, t, u, q_start, max_condition, lambda i: Q[i])

@@ -418,14 +418,13 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
                                   max_condition=max_condition, wrench=wrench,
                                   source=source)
+    from .trajectory import checked_samples
+
+    t, u, ud, udd, weights = checked_samples(mech, t, u, udot, uddot, weights, source)
     c = np.ascontiguousarray
-    t = c(t, dtype=float).reshape(-1)
     n = len(t)
     tkn = kernels(n)
     n_u, nv, nq, n_a = fm.n_u, fm.nv, fm.nq, fm.n_a
-    u = c(np.asarray(u, dtype=float).reshape(n, n_u))
-    ud = c(np.asarray(udot, dtype=float).reshape(n, n_u))
-    udd = c(np.asarray(uddot, dtype=float).reshape(n, n_u))
     w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
     winv = c(1.0 / w)
     if threads is None:

@@ -67,7 +67,7 @@ def parse_task(text: str) -> Task:
 
 
 def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | None = None,
-                   task: Task | None = None) -> Assembled:
+                   task: Task | str | None = None) -> Assembled:
     """MODEL as a mechanism, checked and assembled at its home.
 
     The home: the actuated joints' values the file gives (or the task pose), the other
@@ -78,6 +78,10 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
         InputError: A malformed file; unknown names (the nearest ones given).
         ClosureError: The loops cannot be closed (the closure and its distance named).
     """
+    if isinstance(task, str):
+        task = parse_task(task)
+    elif task is not None and not isinstance(task, Task):
+        raise InputError(None, "task", f"expected a Task or 'FRAME[:MASK]', got {task!r}")
     spec = model if isinstance(model, MechanismSpec) else mechanism_spec(model, loops=loops)
     if task is not None:
         spec = dataclasses.replace(spec, task=task)

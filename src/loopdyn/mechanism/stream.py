@@ -32,6 +32,7 @@ from ..spatial import Array
 from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
+from ..io.csvfiles import MAX_MAGNITUDE
 from .model import position_limits
 
 if TYPE_CHECKING:
@@ -149,11 +150,15 @@ class MechanismStream:
             WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
                 the sample cannot be followed (the stream stays at the last good one).
         """
-        t = float(t)
+        number = self.count + 1  # as the engines' errors number it
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise LoopdynError(f"sample {number}: time {t!r} is not a number") from None
         if not self._t_last < t < math.inf:
-            raise LoopdynError(f"sample {self.count}: time {t!r} does not come after the "
+            raise LoopdynError(f"sample {number}: time {t!r} does not come after the "
                                f"last ({self._t_last!r})" if self.count else
-                               f"sample 0: time {t!r} is not finite")
+                               f"sample 1: time {t!r} is not finite")
         n = self.n_u
         try:
             if len(u) != n or len(ud) != n or len(udd) != n:
@@ -161,6 +166,9 @@ class MechanismStream:
             self._u[0], self._ud[0], self._udd[0] = u, ud, udd
         except (TypeError, ValueError):
             self._refuse(u, ud, udd)
+        if not np.abs(self._in).max(initial=0.0) <= MAX_MAGNITUDE:
+            raise LoopdynError(f"sample {number}: u, ud or udd is not finite, or beyond "
+                               f"{MAX_MAGNITUDE:g} in size")
         self._t[0] = t
         np.copyto(self._before, self._state)
         if self._fm is None:
@@ -195,16 +203,16 @@ class MechanismStream:
         """Raise the error that says what is wrong with these inputs."""
         for name, x in (("u", u), ("ud", ud), ("udd", udd)):
             if np.shape(x) != (self.n_u,):
-                raise LoopdynError(f"sample {self.count}: {name} must have {self.n_u} "
+                raise LoopdynError(f"sample {self.count + 1}: {name} must have {self.n_u} "
                                    f"value{'s' * (self.n_u != 1)}, got shape {np.shape(x)}")
-        raise LoopdynError(f"sample {self.count}: u, ud and udd must be numbers")
+        raise LoopdynError(f"sample {self.count + 1}: u, ud and udd must be numbers")
 
     def _by_reference(self, t: float) -> Array:
         """This sample by the reference from the last good one (the kernels handed it
         back, or the model is not theirs); the stream moves on to it, or, on an error,
         stays."""
         if not math.isfinite(self._in.sum()):  # (why the kernels would hand it back)
-            raise LoopdynError(f"sample {self.count}: u, ud or udd is not finite")
+            raise LoopdynError(f"sample {self.count + 1}: u, ud or udd is not finite")
         try:
             res = hand_back(self.mech, self._scratch, self._t, self._u, self._ud, self._udd,
                             0, self.weights, None,

@@ -19,6 +19,7 @@ from ..io.csvfiles import (
     read_trajectory,
 )
 from ..io.derivatives import spline_derivatives, with_derivatives
+from ..spatial import Array
 from .model import Mechanism
 
 
@@ -84,3 +85,60 @@ def read_mechanism_trajectory(path: str | Path, mech: Mechanism) -> MechanismTra
     """:func:`read_coordinates` as one object."""
     use, s = read_coordinates(path, mech)
     return MechanismTrajectory(use, s.t, s.u, s.ud, s.udd, str(s.source))
+
+
+def checked_samples(mech: Mechanism, t, u, ud, udd, weights=None, source: object = None
+                    ) -> tuple[Array, Array, Array, Array, Array | None]:
+    """The samples of an inverse run as the engines take them, (t (n,), u, ud, udd
+    (n, n_u), weights (n_a,) or None), checked as the trajectory readers check a file:
+    numbers, the shapes of this mechanism's coordinates, finite and within
+    :data:`loopdyn.io.csvfiles.MAX_MAGNITUDE`, times strictly increasing; weights
+    positive and finite, one per actuator.
+
+    Raises:
+        InputError: What is wrong, naming the argument and the sample.
+    """
+    from ..io.csvfiles import MAX_MAGNITUDE
+
+    n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
+
+    def array(name: str, x) -> Array:
+        try:
+            return np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(source, name, "expected numbers") from None
+
+    t = np.ascontiguousarray(array("t", t))
+    if t.ndim != 1 or not len(t):
+        raise InputError(source, "t", f"expected one time per sample (n,), got shape "
+                         f"{t.shape}")
+    n = len(t)
+    out = [t]
+    for name, x in (("u", u), ("ud", ud), ("udd", udd)):
+        a = array(name, x)
+        if a.shape == (n,) and n_u == 1:
+            a = a[:, None]
+        if a.shape != (n, n_u):
+            raise InputError(source, name, f"expected ({n}, {n_u}): {n_u} coordinate"
+                             f"{'s' * (n_u != 1)} for each of the {n} samples, got shape "
+                             f"{a.shape}")
+        out.append(np.ascontiguousarray(a))
+    for name, a in zip(("t", "u", "ud", "udd"), out):
+        bad = ~(np.abs(a.reshape(n, -1)) <= MAX_MAGNITUDE)
+        if bad.any():
+            i = int(np.flatnonzero(bad.any(axis=1))[0])
+            raise InputError(source, name, f"sample {i + 1}: not finite, or beyond "
+                             f"{MAX_MAGNITUDE:g} in size")
+    steps = np.diff(t)
+    if np.any(~(steps > 0)):
+        i = int(np.flatnonzero(~(steps > 0))[0]) + 1
+        raise InputError(source, "t", f"sample {i + 1}: time {t[i]:.17g} does not come after "
+                         f"{t[i - 1]:.17g}; times must increase strictly")
+    w = None
+    if weights is not None:
+        w = array("weights", weights).reshape(-1)
+        n_a = len(mech.actuated)
+        if w.shape != (n_a,) or not np.all(np.isfinite(w)) or np.any(w <= 0):
+            raise InputError(source, "weights", f"expected {n_a} positive, finite numbers, "
+                             "one per actuated joint")
+    return out[0], out[1], out[2], out[3], w
