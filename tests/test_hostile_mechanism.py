@@ -415,3 +415,25 @@ def test_the_stream_numbers_samples_as_the_engines_do(delta_asm) -> None:
     with pytest.raises(LoopdynError, match="sample 2: u, ud or udd is not finite, or beyond"):
         stream.step(0.1, z, np.full(3, 1e150), z)  # (it returned 5e298)
     assert stream.count == 1
+
+
+def test_the_closing_line_says_when_no_rating_is_given(delta_file, tmp_path, capsys) -> None:
+    """With --report and no rating anywhere: '; no actuator ratings given' (docs/REPORT.md)."""
+    traj = _delta_joints(tmp_path)
+    assert main(["inverse", str(delta_file), str(traj), "-o", str(tmp_path / "e.csv"),
+                 "--report", str(tmp_path / "r.json")]) == 0
+    assert capsys.readouterr().err.strip().endswith("; no actuator ratings given")
+    assert main(["inverse", str(delta_file), str(traj), "-o", str(tmp_path / "e.csv")]) == 0
+    assert "ratings" not in capsys.readouterr().err  # without --report, as before
+
+
+def test_assembling_from_a_start_that_is_not_finite_is_an_input_error(delta_asm) -> None:
+    from loopdyn import mechanism
+
+    mech = delta_asm.mech
+    with pytest.raises(InputError, match="q0: expected"):
+        mechanism.assemble(mech, np.full(mech.model.nq, np.nan))
+    with pytest.raises(InputError, match="u: expected 3 finite"):
+        mechanism.assemble(mech, None, np.array([np.nan, 0.0, 0.0]))
+    q = mechanism.assemble(mech).q_home
+    assert np.all(np.isfinite(q))

@@ -156,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
         + "".join(f" and {shown(p)}" for p in also)
         + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
         + ", ".join(f"f{i + 1} {number(f)} {u}" for i, (f, u) in enumerate(zip(peak, units)))
-        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
+        + ("" if sizing.worst() is None and report is None else f"; {sizing.summary()}"))
     return 0
 
 
@@ -250,5 +250,5 @@ def mechanism_inverse(args: argparse.Namespace) -> int:
            "in <name>.joint" if geared else "")
         + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
         + ", ".join(f"{n} {number(f)} {u}" for n, f, u in zip(mech.actuated, peak, units))
-        + ("" if sizing.worst() is None else f"; {sizing.summary()}"))
+        + ("" if sizing.worst() is None and report is None else f"; {sizing.summary()}"))
     return 0

@@ -309,8 +309,21 @@ def assemble(mech: Mechanism, s: Scratch | None = None, q0: Array | None = None,
         ClosureError: The loops do not close (the closure furthest off is named, with
             its residual).
     """
+    from ..errors import InputError
+
     s = s or Scratch.of(mech)
     start = mech.q_guess if q0 is None else np.asarray(q0, dtype=float)
+    nq = mech.model.nq
+    if start.shape != (nq,) or not np.all(np.isfinite(start)):
+        raise InputError(mech.source, "q0", f"expected {nq} finite numbers (the tree's "
+                         f"configuration), got {np.shape(start)}"
+                         + ("" if start.shape != (nq,) else " not all finite"))
+    if u is not None:
+        u = np.asarray(u, dtype=float).reshape(-1)
+        n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
+        if u.shape != (n_u,) or not np.all(np.isfinite(u)):
+            raise InputError(mech.source, "u", f"expected {n_u} finite numbers (the "
+                             "independent coordinates)")
     q, err, _ = solve_positions(mech, s, start, u, max_iter=200)
     if not err < CLOSE_TOL:
         r = residual(mech, s, q)
