@@ -437,3 +437,36 @@ def test_assembling_from_a_start_that_is_not_finite_is_an_input_error(delta_asm)
         mechanism.assemble(mech, None, np.array([np.nan, 0.0, 0.0]))
     q = mechanism.assemble(mech).q_home
     assert np.all(np.isfinite(q))
+
+
+def test_an_asymmetric_forcerange_rates_each_sign_on_its_own(tmp_path, capsys) -> None:
+    """``forcerange="-0.01 10"`` on a gear-3 motor: the joint may take 30 N m one way and
+    only 0.03 the other. A motion that needs more than 0.03 the weak way is past its
+    rating (the warning names that side, the report's fraction is the weak side's,
+    --strict refuses), though its largest |effort| is far below 30 (it was passed)."""
+    import json
+
+    limited = tmp_path / "delta.xml"
+    limited.write_text(delta_xml().replace(
+        '<motor name="m0" joint="motor0" gear="3.0"/>',
+        '<motor name="m0" joint="motor0" gear="3.0" forcelimited="true" '
+        'forcerange="-0.01 10"/>'))
+    traj = _delta_joints(tmp_path)
+    out, report = tmp_path / "e.csv", tmp_path / "r.json"
+    assert main(["inverse", str(limited), str(traj), "-o", str(out), "--report",
+                 str(report)]) == 0
+    err = capsys.readouterr().err
+    joint = np.genfromtxt(out, delimiter=",", names=True)["motor0joint"]
+    assert joint.min() < -0.03 and np.abs(joint).max() < 30.0  # weak side past, strong not
+    assert "motor0 effort" in err and "is below its limit -0.03 N m" in err
+    fig = next(a for a in json.loads(report.read_text())["actuators"]
+               if a["name"] == "motor0")["effort"]
+    assert fig["rating"] == pytest.approx(30.0) and fig["rating_negative"] == pytest.approx(0.03)
+    assert fig["fraction"] == pytest.approx(max(-joint.min() / 0.03, joint.max() / 30.0),
+                                            rel=1e-6)
+    assert main(["inverse", str(limited), str(traj), "-o", str(tmp_path / "s.csv"),
+                 "--strict"]) == 2
+    assert "is below its limit -0.03 N m" in capsys.readouterr().err
+    # a --rating given is the same both ways
+    assert main(["inverse", str(limited), str(traj), "-o", str(tmp_path / "g.csv"),
+                 "--rating", "motor0=5", "--strict"]) == 0

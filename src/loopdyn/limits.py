@@ -42,34 +42,50 @@ class LimitExceeded:
     actuator: str  # "leg 3 (leg3_slide)", or a mechanism's joint name
     quantity: str  # "effort" or "rate"
     t: float  # the first time it is past the limit [s]
-    peak: float  # the largest |value| over the motion
+    peak: float  # the largest |value| over the motion (per sign: on the side past)
     limit: float
     unit: str
+    side: int = 0  # 0: |value| against the limit; +1 / -1: the positive / negative side
 
     def __str__(self) -> str:
+        if self.side < 0:
+            return (f"{self.actuator} {self.quantity} {-self.peak:.4g} {self.unit} is below "
+                    f"its limit {-self.limit:.4g} {self.unit}, first at t={self.t:.6g} s")
         return (f"{self.actuator} {self.quantity} {self.peak:.4g} {self.unit} exceeds its "
                 f"limit {self.limit:.4g} {self.unit}, first at t={self.t:.6g} s")
 
 
 def violations(names: list[str], prismatic: list[bool], t: Array, efforts: Array,
-               rates: Array, effort_limits: Array, velocity_limits: Array
-               ) -> list[LimitExceeded]:
+               rates: Array, effort_limits: Array, velocity_limits: Array,
+               effort_negative: Array | None = None) -> list[LimitExceeded]:
     """Every rating exceeded: ``efforts`` and ``rates`` (n, k) of the k actuators named,
-    against their limits (0, or not finite: no rating); ordered by the first time."""
+    against their limits (0, or not finite: no rating); ``effort_negative`` (k,) the
+    bounds of the negative efforts where they differ (NaN: symmetric); ordered by the
+    first time."""
     found = []
     for i, name in enumerate(names):
         units = ("N", "m/s") if prismatic[i] else ("N m", "rad/s")
+        negative = None if effort_negative is None else rating_or_none(effort_negative[i])
         for quantity, values, limit, unit in (
                 ("effort", efforts[:, i], effort_limits[i], units[0]),
                 ("rate", rates[:, i], velocity_limits[i], units[1])):
             if rating_or_none(limit) is None:  # no rating given
+                continue
+            if quantity == "effort" and negative is not None and negative != limit:
+                for side, v, bound in ((1, values, limit), (-1, -values, negative)):
+                    over = v > bound
+                    if over.any():
+                        found.append(LimitExceeded(name, quantity,
+                                                   float(t[int(np.argmax(over))]),
+                                                   float(v.max()), float(bound), unit, side))
                 continue
             over = np.abs(values) > limit
             if over.any():
                 first = int(np.argmax(over))
                 found.append(LimitExceeded(name, quantity, float(t[first]),
                                            float(np.abs(values).max()), float(limit), unit))
-    return sorted(found, key=lambda v: v.t)
+    found.sort(key=lambda v: v.t)
+    return found
 
 
 def limit_violations(robot: ParallelRobot, t: Array, efforts: Array, rates: Array
@@ -175,6 +191,16 @@ def mechanism_friction(mech, q: Array, v: Array, *, weights: Array | None = None
     return out
 
 
+def mechanism_negative_ratings(mech) -> Array | None:
+    """The actuated joints' bounds of their negative efforts (joint side) where the
+    model gives an asymmetric range (MJCF ``forcerange``), NaN elsewhere; None when
+    every range is symmetric."""
+    neg = getattr(mech, "effort_negative", None)
+    if neg is None or not np.any(np.isfinite(neg)):
+        return None
+    return np.asarray(neg, dtype=float)
+
+
 def mechanism_ratings(mech) -> tuple[Array, Array]:
     """The actuated joints' ratings (joint side): effort (URDF ``<limit effort>``, MJCF
     ``forcerange`` × gear, ...: ``model.effortLimit``) and rate (``velocityLimit``)."""
@@ -201,7 +227,8 @@ def mechanism_sizing(mech, t: Array, phi: Array, qd: Array, friction: Array | No
         notes.append("armature: in the rigid-body efforts (the model's reflected inertia)")
     return size_actuators(
         t, np.asarray(phi) * gear, qd, names=list(mech.actuated), prismatic=prismatic,
-        effort_ratings=effort_r, rate_ratings=rate_r, gear=gear,
+        effort_ratings=effort_r, rate_ratings=rate_r,
+        effort_negative=mechanism_negative_ratings(mech), gear=gear,
         friction=None if friction is None else np.asarray(friction) * gear,
         model=str(mech.source or mech.name), trajectory=trajectory, notes=notes)
 
@@ -287,9 +314,12 @@ def rated_mechanism(mech, ratings):
 
     model = pin.Model(mech.model)
     effort, rate = model.effortLimit.copy(), model.velocityLimit.copy()
+    negative = None if mech.effort_negative is None else np.array(mech.effort_negative)
     for k, e, r in ratings:
         effort[mech.act_v[k]] = e
+        if negative is not None:
+            negative[k] = np.nan  # a rating given is the same both ways
         if r is not None:
             rate[mech.act_v[k]] = r
     model.effortLimit, model.velocityLimit = effort, rate
-    return dataclasses.replace(mech, model=model)
+    return dataclasses.replace(mech, model=model, effort_negative=negative)

@@ -78,10 +78,14 @@ def _rms(t: Array, y: Array) -> float:
     return math.sqrt(max(_mean(t, y * y), 0.0))
 
 
-def _first_over(t: Array, values: Array, rating: float | None) -> float | None:
+def _first_over(t: Array, values: Array, rating: float | None,
+                negative: float | None = None) -> float | None:
+    """The first sample time where |value| > rating (a negative value against
+    ``negative`` when given), or None."""
     if rating is None:
         return None
-    over = np.abs(values) > rating
+    over = np.abs(values) > rating if negative is None else \
+        (values > rating) | (-values > negative)
     return float(t[int(np.argmax(over))]) if over.any() else None
 
 
@@ -93,22 +97,39 @@ class Rated:
     t_peak: float  # [s] when it is reached (the first such sample)
     rms: float
     rating: float | None  # the largest |value| allowed (None: no rating)
-    fraction: float | None  # peak / rating
+    fraction: float | None  # peak / rating (per sign: the larger of the two sides')
     first_exceeded: float | None  # [s] the first sample time where |value| > rating
+    # the largest -value allowed where it differs from ``rating`` (an asymmetric range,
+    # MJCF forcerange): the positive values against ``rating``, the negative against it
+    rating_negative: float | None = None
 
     @classmethod
-    def of(cls, t: Array, values: Array, rating: float | None) -> Rated:
+    def of(cls, t: Array, values: Array, rating: float | None,
+           negative: float | None = None) -> Rated:
         a = np.abs(values)
         k = int(np.argmax(a))
         rating = rating_or_none(rating)
+        negative = None if rating is None else rating_or_none(negative)
+        if negative == rating:
+            negative = None
         peak = float(a[k])
-        return cls(peak, float(t[k]), _rms(t, values), rating,
-                   None if rating is None else peak / rating, _first_over(t, values, rating))
+        if rating is None:
+            fraction = None
+        elif negative is None:
+            fraction = peak / rating
+        else:
+            fraction = max(float(np.max(values, initial=0.0)) / rating,
+                           float(np.max(-values, initial=0.0)) / negative)
+        return cls(peak, float(t[k]), _rms(t, values), rating, fraction,
+                   _first_over(t, values, rating, negative), negative)
 
     def as_dict(self) -> dict:
-        return {"peak": self.peak, "t_peak": self.t_peak, "rms": self.rms,
-                "rating": self.rating, "fraction": self.fraction,
-                "first_exceeded": self.first_exceeded}
+        out = {"peak": self.peak, "t_peak": self.t_peak, "rms": self.rms,
+               "rating": self.rating, "fraction": self.fraction,
+               "first_exceeded": self.first_exceeded}
+        if self.rating_negative is not None:
+            out["rating_negative"] = self.rating_negative
+        return out
 
 
 @dataclass(frozen=True)
@@ -257,6 +278,7 @@ def size_actuators(t: Array, efforts: Array, rates: Array, *, names: Sequence[st
                    prismatic: Sequence[bool] | None = None,
                    effort_ratings: Sequence[float | None] | Array | None = None,
                    rate_ratings: Sequence[float | None] | Array | None = None,
+                   effort_negative: Sequence[float | None] | Array | None = None,
                    gear: Sequence[float] | Array | float | None = None,
                    friction: Array | None = None, friction_width: float = FRICTION_WIDTH,
                    model: str = "", trajectory: str = "",
@@ -271,6 +293,8 @@ def size_actuators(t: Array, efforts: Array, rates: Array, *, names: Sequence[st
             (default: ``names``).
         prismatic: k flags (units N and m/s; default: revolute, N m and rad/s).
         effort_ratings, rate_ratings: k joint-side ratings (None, 0 or not finite: none).
+        effort_negative: k joint-side bounds of the negative efforts where they differ
+            from ``effort_ratings`` (an asymmetric range; None or NaN: symmetric).
         gear: the joint-to-motor ratio, one for all or k (default 1).
         friction: (n, k) the friction term of each actuator (joint side), or None.
 
@@ -296,6 +320,10 @@ def size_actuators(t: Array, efforts: Array, rates: Array, *, names: Sequence[st
     e_rate = [None] * k if effort_ratings is None else [rating_or_none(x) for x in
                                                         effort_ratings]
     r_rate = [None] * k if rate_ratings is None else [rating_or_none(x) for x in rate_ratings]
+    e_neg = [None] * k if effort_negative is None else [rating_or_none(x) for x in
+                                                         effort_negative]
+    if len(e_neg) != k:
+        raise ValueError("one negative effort bound per actuator")
     if len(joints) != k or len(kinds) != k or len(e_rate) != k or len(r_rate) != k:
         raise ValueError("one joint name, kind and rating per actuator")
     fr = None
@@ -312,9 +340,12 @@ def size_actuators(t: Array, efforts: Array, rates: Array, *, names: Sequence[st
     for i in range(k):
         fi, vi, g = total[:, i], qd[:, i], float(ratios[i])
         p = fi * vi
-        er, rr = e_rate[i], r_rate[i]
+        er, rr, en = e_rate[i], r_rate[i], e_neg[i]
         motor_e = None if er is None else er / abs(g)
         motor_r = None if rr is None else rr * abs(g)
+        motor_n = None if en is None else en / abs(g)
+        if g < 0 and en is not None and er is not None:  # a reversing drive swaps sides
+            motor_e, motor_n = motor_n, motor_e
         if fr is None:
             f_peak, f_energy = 0.0, 0.0
         else:
@@ -322,10 +353,10 @@ def size_actuators(t: Array, efforts: Array, rates: Array, *, names: Sequence[st
             f_energy = _integral(t, fr[:, i] * vi)
         out.append(ActuatorFigures(
             str(names[i]), str(joints[i]), kinds[i],
-            Rated.of(t, fi, er), Rated.of(t, vi, rr),
+            Rated.of(t, fi, er, en), Rated.of(t, vi, rr),
             float(p.max()), float(p.min()), _mean(t, p),
             _integral(t, np.maximum(p, 0.0)), _integral(t, np.minimum(p, 0.0)),
-            g, Rated.of(t, fi / g, motor_e), Rated.of(t, vi * g, motor_r),
+            g, Rated.of(t, fi / g, motor_e, motor_n), Rated.of(t, vi * g, motor_r),
             fr is not None, f_peak, f_energy))
     return SizingReport(float(t[0]), float(t[-1]), n, tuple(out), float(friction_width),
                         str(model), str(trajectory), tuple(notes))

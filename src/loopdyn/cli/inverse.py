@@ -174,6 +174,7 @@ def mechanism_inverse(args: argparse.Namespace) -> int:
     from ..io.csvfiles import write_joint_efforts
     from ..limits import (
         mechanism_friction,
+        mechanism_negative_ratings,
         mechanism_ratings,
         mechanism_sizing,
         rated_mechanism,
@@ -224,7 +225,8 @@ def mechanism_inverse(args: argparse.Namespace) -> int:
     # the joints' ratings (URDF <limit effort velocity>, MJCF forcerange x gear) against
     # the joint efforts (gear x actuator effort, friction included) and rates
     report_limits(args, violations(list(mech.actuated), [u == "N" for u in units], res.t,
-                                   total * mech.gear, qd, *mechanism_ratings(mech)),
+                                   total * mech.gear, qd, *mechanism_ratings(mech),
+                                   mechanism_negative_ratings(mech)),
                   s.source)
     sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
                               prismatic=[u == "N" for u in units],

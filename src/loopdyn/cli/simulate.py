@@ -154,11 +154,10 @@ def mechanism_simulate(args: argparse.Namespace) -> int:
     trajectory that ``loopdyn inverse MODEL`` reads back; with a task frame, its masked
     pose too (:func:`task_pose_columns`).
     """
-    import numpy as np
 
     from ..errors import LoopdynError
     from ..io.csvfiles import _write_table, read_columns
-    from ..limits import violations
+    from ..limits import mechanism_negative_ratings, mechanism_ratings, violations
     from ..mechanism.forward import simulate_mechanism, start_state
     from .util import Progress, output_times
 
@@ -199,8 +198,8 @@ def mechanism_simulate(args: argparse.Namespace) -> int:
     if res.stopped is None:
         report_limits(args, violations(list(names), [u == "N" for u in units], res.t,
                                        res.phi * mech.gear, res.joint_rates,
-                                       np.asarray(mech.model.effortLimit)[mech.act_v],
-                                       np.asarray(mech.model.velocityLimit)[mech.act_v]),
+                                       *mechanism_ratings(mech),
+                                       mechanism_negative_ratings(mech)),
                       args.efforts)
     if len(res.t) and (res.stopped is None or args.keep_partial):
         header = ["t", *names, *(f"{n}_d" for n in names), *(f"{n}_dd" for n in names)]

@@ -277,7 +277,7 @@ def _run(tasks, jobs, dask, client, progress) -> tuple[list[dict], float, str]:
 def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progress,
                    rating: str | None, task: str | None, loops: str | None
                    ) -> EnvelopeResult:
-    from ..limits import mechanism_ratings
+    from ..limits import mechanism_negative_ratings, mechanism_ratings
     from ..mechanism.conditioning import linear_velocities
     from ..mechanism.kinematics import Scratch, coordinates as coords_at
     from .mechanism import body_mass, coordinates_of, load_model
@@ -289,7 +289,11 @@ def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progre
         raise InputError(spec.source or "SPEC", None, "this envelope was read for other "
                          f"coordinates than the model's ({', '.join(want.names)})")
     names = list(mech.actuated)
-    eff, vel = _ratings(*mechanism_ratings(mech), spec, rating, names, names)
+    eff, vel = mechanism_ratings(mech)
+    negative = mechanism_negative_ratings(mech)
+    if negative is not None:  # an asymmetric range: the envelope sizes to its weaker side
+        eff = np.where(np.isfinite(negative), np.minimum(eff, negative), eff)
+    eff, vel = _ratings(eff, vel, spec, rating, names, names)
     offsets = sweep.pose_offsets(spec)
     tasks = sweep.make_tasks(argument, spec, offsets, eff, mechanism=True, task=task,
                              loops=loops)

@@ -358,6 +358,7 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     TRN = mujoco.mjtTrn
     actuated: list[str] = []
     gear: list[float] = []
+    negative: list[float] = []  # per actuator its negative side's bound (NaN: symmetric)
     by_joint: dict[int, str] = {}
     for a in range(m.nu):
         aname = name_of(obj.mjOBJ_ACTUATOR, a) or f"actuator {a + 1} (unnamed)"
@@ -382,11 +383,15 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
         dof = int(m.jnt_dofadr[jid])
         armature[dof] += float(act_armature[a]) * g * g  # reflected, as MuJoCo applies it
         damping[dof] += float(act_damping[a]) * g * g
-        rating = _effort_rating(m, a, jid, mujoco)
+        rating = _effort_range(m, a, jid, mujoco)
+        negative.append(np.nan)
         if rating is not None:  # the joint's rating: what the actuator can put on it
+            lo, hi = rating
             limit = np.array(model.effortLimit, dtype=float)
-            limit[dof] = rating
+            limit[dof] = hi
             model.effortLimit = limit
+            if lo != hi:  # an asymmetric range: the negative side's bound apart
+                negative[-1] = lo
         if np.any(act_dampingpoly[a] != 0):
             notes.append(f"the nonlinear damping of actuator '{aname}' is not modelled")
 
@@ -436,28 +441,39 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     q_guess = q_from_qpos(m, qpos)
     return MechanismSpec(model_name, model, closures, actuated, gear=gear, q_guess=q_guess,
                          home=home, armature=armature, damping=damping, source=source,
+                         effort_negative=negative if np.any(np.isfinite(negative)) else None,
                          notes=notes, friction=np.array(m.dof_frictionloss, dtype=float))
 
 
-def _effort_rating(m, a: int, jid: int, mujoco) -> float | None:
-    """The largest |generalized force| actuator ``a`` can put on its joint ``jid`` (joint
-    side, N or N m): its ``forcerange`` × |gear|, a motor's ``ctrlrange`` × its gain ×
-    |gear| (a motor's force is gain × ctrl), and the joint's ``actuatorfrcrange``,
-    whichever is smallest; None when the file limits none of them."""
-    gear = abs(float(m.actuator_gear[a][0]))
-    found = []
+def _effort_range(m, a: int, jid: int, mujoco) -> tuple[float, float] | None:
+    """How far actuator ``a`` can push its joint ``jid`` each way (joint side, N or N m):
+    (the largest negative generalized force's size, the largest positive one), from its
+    ``forcerange`` × gear, a motor's ``ctrlrange`` × its gain × gear (a motor's force is
+    gain × ctrl), and the joint's ``actuatorfrcrange``, per side the smallest; a side no
+    bound limits takes the other's size; None when the file limits none of them."""
+    gear = float(m.actuator_gear[a][0])
+    ranges = []
     if m.actuator_forcelimited[a]:
-        found.append(float(np.abs(m.actuator_forcerange[a]).max()) * gear)
+        ranges.append(gear * np.asarray(m.actuator_forcerange[a], dtype=float))
     if (m.actuator_ctrllimited[a] and int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
             and int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
             and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)):
-        found.append(float(np.abs(m.actuator_ctrlrange[a]).max())
-                     * abs(float(m.actuator_gainprm[a][0])) * gear)
+        ranges.append(gear * float(m.actuator_gainprm[a][0])
+                      * np.asarray(m.actuator_ctrlrange[a], dtype=float))
     actfrc = getattr(m, "jnt_actfrclimited", None)
     if actfrc is not None and actfrc[jid]:
-        found.append(float(np.abs(m.jnt_actfrcrange[jid]).max()))
-    found = [x for x in found if np.isfinite(x) and x > 0]
-    return min(found) if found else None
+        ranges.append(np.asarray(m.jnt_actfrcrange[jid], dtype=float))
+    sides = []
+    for r in ranges:
+        lo, hi = float(np.min(r)), float(np.max(r))  # (a negative gear swaps the ends)
+        sides.append((max(-lo, 0.0), max(hi, 0.0)))
+    neg = [x for x, _ in sides if np.isfinite(x) and x > 0]
+    pos = [y for _, y in sides if np.isfinite(y) and y > 0]
+    if not neg and not pos:
+        return None
+    lo = min(neg) if neg else min(pos)
+    hi = min(pos) if pos else min(neg)
+    return lo, hi
 
 
 def q_from_qpos(m, qpos: Array) -> Array:

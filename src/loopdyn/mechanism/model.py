@@ -85,6 +85,9 @@ class MechanismSpec:
     # (nv,) Coulomb friction (MJCF frictionloss, URDF <dynamics friction>); None: the
     # tree's own (Pinocchio's URDF parse fills model.friction)
     friction: Array | None = None
+    # (n_a,) per actuated joint the bound of its negative efforts (joint side) where it
+    # differs from model.effortLimit (an asymmetric MJCF forcerange); NaN: symmetric
+    effort_negative: Array | None = None
 
 
 @dataclass
@@ -116,6 +119,9 @@ class Mechanism:
     # (nv,) Coulomb friction per velocity [N or N m]: not in the rigid-body efforts nor in
     # the simulation; :func:`loopdyn.limits.mechanism_friction` gives it as a term apart
     friction: Array | None = None
+    # (n_a,) the actuated joints' negative effort bounds where asymmetric (NaN elsewhere;
+    # None: all symmetric): :func:`loopdyn.limits.mechanism_negative_ratings`
+    effort_negative: Array | None = None
 
     @property
     def nv(self) -> int:
@@ -233,10 +239,16 @@ def build(spec: MechanismSpec) -> Mechanism:
         if unknown:
             raise InputError(source, f"home '{unknown[0]}'", "is not an actuated joint"
                              + did_you_mean(unknown[0], spec.actuated))
+    negative = None
+    if spec.effort_negative is not None:
+        negative = np.asarray(spec.effort_negative, dtype=float).reshape(-1)
+        if negative.shape != (n_a,) or np.any(negative[np.isfinite(negative)] <= 0):
+            raise InputError(source, "effort range", "one positive bound (or NaN) of the "
+                             "negative efforts per actuated joint")
     return Mechanism(spec.name, model, tuple(spec.closures), tuple(spec.actuated), spec.task,
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
                      armature, damping, q_guess, spec.home, source, tuple(spec.notes),
-                     friction)
+                     friction, negative)
 
 
 FINITE_LIMIT = 1e30  # joint limits at or beyond this (Pinocchio's default ±DBL_MAX) are none
