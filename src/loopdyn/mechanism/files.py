@@ -78,7 +78,11 @@ def read_mechanism_file(path: str | Path) -> MechanismSpec:
     if not isinstance(data["urdf"], str) or not data["urdf"] or "\0" in data["urdf"]:
         raise InputError(path, "urdf", "expected a file name")
     urdf = (path.parent / data["urdf"]).resolve()
-    model = tree_from_urdf(read_input_text(urdf), urdf)
+    try:
+        text = read_input_text(urdf)
+    except InputError as err:  # the mechanism file names the file it cannot have
+        raise InputError(path, "urdf", f"{err}") from None
+    model = tree_from_urdf(text, urdf)
     model.name = str(data.get("name", path.stem))
     gravity = _numbers(path, "gravity", data.get("gravity", [0.0, 0.0, -9.81]), 3)
     model.gravity = pin.Motion(gravity, np.zeros(3))
@@ -88,7 +92,8 @@ def read_mechanism_file(path: str | Path) -> MechanismSpec:
         raise InputError(path, "closures", "expected a list")
     for k, c in enumerate(raw):
         where = f"closures[{k}]"
-        if not isinstance(c, dict) or c.get("type") not in CLOSURE_ROWS or not all(
+        if not isinstance(c, dict) or not isinstance(c.get("type"), str) or \
+                c["type"] not in CLOSURE_ROWS or not all(
                 isinstance(c.get(f), str) for f in ("frame_a", "frame_b")):
             raise InputError(path, where, 'expected {"type": point|weld|hinge, "frame_a": '
                              '..., "frame_b": ...[, "axis": [x, y, z]]}')
@@ -102,9 +107,10 @@ def read_mechanism_file(path: str | Path) -> MechanismSpec:
     task = None
     if "task" in data:
         t = data["task"]
-        if not isinstance(t, dict) or not isinstance(t.get("frame"), str):
+        if not isinstance(t, dict) or not isinstance(t.get("frame"), str) or \
+                not isinstance(t.get("mask", "xyzrpy"), str):
             raise InputError(path, "task", 'expected {"frame": name[, "mask": "xyz"]}')
-        task = Task(t["frame"], str(t.get("mask", "xyzrpy")))
+        task = Task(t["frame"], t.get("mask", "xyzrpy"))
     home, home_pose = None, None
     if "home" in data:
         h = data["home"]

@@ -164,6 +164,7 @@ def build(spec: MechanismSpec) -> Mechanism:
                          f"{MAX_VELOCITIES} a mechanism may have (Pinocchio's work space of a "
                          "tree grows as its joints times its velocities squared: some 140 MB "
                          f"a copy at {MAX_VELOCITIES})")
+    _check_tree(model, source)
     frame_ids = []
     for k, c in enumerate(spec.closures):
         where = f"closure {k + 1} ({c.frame_a}, {c.frame_b})"
@@ -249,6 +250,31 @@ def build(spec: MechanismSpec) -> Mechanism:
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
                      armature, damping, q_guess, spec.home, source, tuple(spec.notes),
                      friction, negative)
+
+
+MAX_SIZE = 1e6  # [kg, m, kg m^2] no body of a robot is heavier, larger or further away
+
+
+def _check_tree(model: pin.Model, source: str) -> None:
+    """Every body's inertia and every joint's placement finite and of a robot's size
+    (whatever parsed the file: a URDF's, an MJCF's, a mechanism file's tree).
+
+    Raises:
+        InputError: The joint or body named.
+    """
+    for j in range(1, model.njoints):
+        I = model.inertias[j]
+        mass, lever, inertia = float(I.mass), np.asarray(I.lever), np.asarray(I.inertia)
+        if not (np.isfinite(mass) and 0.0 <= mass <= MAX_SIZE
+                and np.all(np.isfinite(lever)) and np.abs(lever).max() <= MAX_SIZE
+                and np.all(np.isfinite(inertia)) and np.abs(inertia).max() <= MAX_SIZE):
+            raise InputError(source, f"body of joint '{model.names[j]}'", f"mass {mass:.6g} "
+                             "kg, mass centre or inertia not finite or beyond a robot's "
+                             f"size ({MAX_SIZE:g} in SI units)")
+        X = model.jointPlacements[j].translation
+        if not (np.all(np.isfinite(X)) and np.abs(X).max() <= MAX_SIZE):
+            raise InputError(source, f"joint '{model.names[j]}'", "placement not finite or "
+                             f"beyond {MAX_SIZE:g} m")
 
 
 FINITE_LIMIT = 1e30  # joint limits at or beyond this (Pinocchio's default ±DBL_MAX) are none

@@ -341,6 +341,9 @@ def link_inertials(robot, source: str | Path) -> dict[str, LinkInertial]:
             origin = _origin(inertial, source, where)
         except InputError:
             raise InputError(source, where, "invalid <inertial><origin>") from None
+        if np.abs(origin[:3, 3]).max() > 1e6 or np.abs(inertia).max() > 1e6:
+            raise InputError(source, where, "implausibly large <inertial> (an origin or "
+                             "inertia beyond 1e6 in SI units)")
         if mass > 0.0 or inertia.any():  # a massless link may not have a wrong inertia either
             ev = np.linalg.eigvalsh(inertia)
             if ev.min() < -1e-12 * max(1.0, ev.max()) or ev[0] + ev[1] < ev[2] * (1 - 1e-6):
