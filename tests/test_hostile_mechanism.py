@@ -470,3 +470,58 @@ def test_an_asymmetric_forcerange_rates_each_sign_on_its_own(tmp_path, capsys) -
     # a --rating given is the same both ways
     assert main(["inverse", str(limited), str(traj), "-o", str(tmp_path / "g.csv"),
                  "--rating", "motor0=5", "--strict"]) == 0
+
+
+def test_a_six_leg_platform_yawed_through_its_singularity_is_refused() -> None:
+    """The MJCF six-leg platform (tests/test_mjcf.py) yawed by 2.4 rad passes through a
+    singular configuration between two samples (its efforts through infinity: a peak of
+    280 N was reported, exit 0): refused naming the crossing, on both engines; yawed by
+    1.8 rad it comes near one (κ beyond 1e4), refused too; by 1.2 rad, taken."""
+    import tempfile
+
+    from test_mjcf import stewart_xml
+
+    from loopdyn import mechanism
+    from loopdyn.errors import SingularConfigurationError
+    from loopdyn.mechanism.kinematics import Scratch, task_pose
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "platform.xml"
+        path.write_text(stewart_xml())
+        asm = loopdyn.load(str(path), task="tcp:xyzrpy")
+    u0 = task_pose(asm.mech, Scratch.of(asm.mech), asm.q_home)
+
+    def yaw(amplitude: float, n: int = 401):
+        t = np.linspace(0.0, 2.0, n)
+        s = (1 - np.cos(np.pi * t / 2)) / 2
+        sd = np.pi / 4 * np.sin(np.pi * t / 2)
+        sdd = np.pi ** 2 / 8 * np.cos(np.pi * t / 2)
+        u = np.tile(u0, (n, 1))
+        u[:, 5] += amplitude * s
+        ud, udd = np.zeros((n, 6)), np.zeros((n, 6))
+        ud[:, 5], udd[:, 5] = amplitude * sd, amplitude * sdd  # (ω about z: the yaw rate)
+        return t, u, ud, udd
+
+    for method in ("recursive", "textbook"):
+        with pytest.raises(SingularConfigurationError, match="passes through a singular"):
+            mechanism.inverse(asm, *yaw(2.4), method=method)
+        with pytest.raises(SingularConfigurationError, match="near-singular"):
+            mechanism.inverse(asm, *yaw(1.8), method=method)
+    ok = mechanism.inverse(asm, *yaw(1.2))
+    assert np.abs(ok.phi).max() < 100.0 and ok.condition.max() < 1e3
+
+
+@pytest.mark.parametrize("argv, flag", [
+    (["inverse", "servo-rus", str(REPO / "urdf" / "servo-rus" / "trajectory.csv"), "-o", ""],
+     "-o"),
+    (["envelope", "flight-simulator", "flight-simulator-envelope", "-o", ""], "-o"),
+    (["inverse", "servo-rus", "", "-o", "x.csv"], "TRAJ.csv"),
+])
+def test_an_empty_name_is_refused_not_taken_for_the_current_folder(argv, flag, tmp_path,
+                                                                   capsys, monkeypatch) -> None:
+    """``-o ''`` wrote the envelope's eleven files into the current folder."""
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"loopdyn: {flag}: an empty name names no file"
+    assert not list(tmp_path.iterdir())

@@ -142,6 +142,8 @@ def output_target(path: str | os.PathLike[str]) -> Path:
         InputError: The name is, or links to, something other than a regular file (a
             device, FIFO, socket or folder), or a link to nothing; its folder is missing.
     """
+    if not str(path):
+        raise InputError("''", None, "an empty name is no output file")
     path = named = Path(path)
     try:
         link = ""

@@ -90,6 +90,7 @@ def _run(argv: Sequence[str] | None) -> int:
         except SystemExit as done:  # --help, --version, or an argument error (one line)
             return done.code if isinstance(done.code, int) else 2
         warnings.showwarning = _show_warning
+        _no_empty_names(args)
         return int(args.func(args))
     except Exception as err:
         if stop_received():  # the error is the stop's, turned into another by a library
@@ -97,6 +98,19 @@ def _run(argv: Sequence[str] | None) -> int:
         return _error_status(err, args)
     except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
         return interrupted_status(err)
+
+
+def _no_empty_names(args: argparse.Namespace) -> None:
+    """An output or input named by the empty string (``-o ''``: ``Path('')`` is the
+    current folder) is refused, naming the option."""
+    from ..errors import InputError
+
+    for option in ("output", "report", "plot", "robot", "trajectory", "efforts", "spec",
+                   "loops"):
+        if getattr(args, option, None) == "":
+            flag = {"output": "-o", "robot": "MODEL", "trajectory": "TRAJ.csv",
+                    "efforts": "EFFORTS.csv", "spec": "SPEC.toml"}.get(option, f"--{option}")
+            raise InputError(None, flag, "an empty name names no file")
 
 
 def _error_status(err: Exception, args: argparse.Namespace | None) -> int:
