@@ -525,3 +525,29 @@ def test_an_empty_name_is_refused_not_taken_for_the_current_folder(argv, flag, t
     err = capsys.readouterr().err.strip()
     assert err == f"loopdyn: {flag}: an empty name names no file"
     assert not list(tmp_path.iterdir())
+
+
+def test_a_run_that_warns_and_then_fails_says_one_line(capsys, monkeypatch) -> None:
+    """A rating warning (or NumPy's) held back: a run that then fails prints only its
+    error line; one that succeeds prints the warning before its closing line."""
+    import warnings
+
+    import loopdyn.cli.info as info_command
+    from loopdyn.cli.util import say
+
+    def warns_then_fails(args) -> int:
+        warnings.warn("leg 1 effort 2 N exceeds its limit 1 N")
+        raise InputError("model.xml", None, "bad in the end")
+
+    def warns_then_says(args) -> int:
+        warnings.warn("leg 1 effort 2 N exceeds its limit 1 N")
+        say(args, "wrote it")
+        return 0
+
+    monkeypatch.setattr(info_command, "run", warns_then_fails)
+    assert main(["info", "servo-rus"]) == 2
+    assert capsys.readouterr().err == "loopdyn: model.xml: bad in the end\n"
+    monkeypatch.setattr(info_command, "run", warns_then_says)
+    assert main(["info", "servo-rus"]) == 0
+    assert capsys.readouterr().err == ("loopdyn: warning: leg 1 effort 2 N exceeds its limit "
+                                       "1 N\nloopdyn: wrote it\n")

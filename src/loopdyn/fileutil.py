@@ -40,6 +40,7 @@ class CommandRun:
         self.written: list[Path] = []
         self.stdin: bytes | None = None
         self.inputs: list[tuple[Path, os.stat_result]] = []
+        self.warnings: list[str] = []  # shown when the run succeeds (see held_warning)
 
 
 _RUN: contextvars.ContextVar[CommandRun | None] = contextvars.ContextVar("loopdyn_run",
@@ -93,6 +94,28 @@ def _an_input(path: Path) -> Path | None:
         if (seen.st_dev, seen.st_ino) == (info.st_dev, info.st_ino):
             return name
     return None
+
+
+def held_warning(line: str) -> bool:
+    """Keep a warning line of the current command run until the run says its next line
+    or ends well (:func:`release_warnings`); a run that fails says only its one line.
+    False outside a run (the caller shows it)."""
+    run = _RUN.get()
+    if run is None:
+        return False
+    run.warnings.append(line)
+    return True
+
+
+def release_warnings(show: bool = True) -> None:
+    """Print (``show``) or drop the current run's held warnings."""
+    run = _RUN.get()
+    if run is None:
+        return
+    lines, run.warnings = run.warnings, []
+    if show:
+        for line in lines:
+            print(line, file=sys.stderr)
 
 
 def _count_written(path: Path) -> None:

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 
 from .._version import __version__
 from ..errors import Interrupted, LoopdynError, stop_received
-from ..fileutil import command_run
+from ..fileutil import command_run, held_warning, release_warnings
 from .util import (
     Parser,
     catch_stop_signals,
@@ -54,7 +54,11 @@ def _add_debug(parser: argparse.ArgumentParser) -> None:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"loopdyn: warning: {message}", file=sys.stderr)
+    """A warning as loopdyn's line, held until the run's next line or its good end (a
+    run that fails says one line only: :func:`loopdyn.fileutil.held_warning`)."""
+    text = f"loopdyn: warning: {message}"
+    if not held_warning(text):
+        print(text, file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None, *, exiting: bool = False) -> int:
@@ -91,12 +95,16 @@ def _run(argv: Sequence[str] | None) -> int:
             return done.code if isinstance(done.code, int) else 2
         warnings.showwarning = _show_warning
         _no_empty_names(args)
-        return int(args.func(args))
+        status = int(args.func(args))
+        release_warnings(show=status == 0)
+        return status
     except Exception as err:
+        release_warnings(show=False)  # one line: the error's
         if stop_received():  # the error is the stop's, turned into another by a library
             return interrupted_status(Interrupted(stop_received()))
         return _error_status(err, args)
     except KeyboardInterrupt as err:  # SIGINT, SIGTERM, SIGHUP (Interrupted)
+        release_warnings(show=False)
         return interrupted_status(err)
 
 

@@ -108,6 +108,9 @@ def report_limits(args: argparse.Namespace, found: list, source: object) -> None
 
 def say(args: object, text: str) -> None:
     """One line on stderr (``loopdyn: text``) unless the command was given ``--quiet``."""
+    from ..fileutil import release_warnings
+
+    release_warnings()  # the run's warnings so far, before this line
     if not getattr(args, "quiet", False):
         print(f"loopdyn: {text}", file=sys.stderr)
 
