@@ -551,3 +551,40 @@ def test_a_run_that_warns_and_then_fails_says_one_line(capsys, monkeypatch) -> N
     assert main(["info", "servo-rus"]) == 0
     assert capsys.readouterr().err == ("loopdyn: warning: leg 1 effort 2 N exceeds its limit "
                                        "1 N\nloopdyn: wrote it\n")
+
+
+def test_a_rocker_driven_four_bar_is_refused_past_its_dead_centre(tmp_path) -> None:
+    """The MJCF four-bar driven at its rocker: the rocker cannot turn past the angle where
+    crank and coupler line up (its dead centre, 2.6811 rad here, from Freudenstein's
+    closed form); a path beyond it is refused where it leaves the workspace, on both
+    engines (it gave efforts jumping from -54 to +801 N m, exit 0); a path that turns back
+    1e-3 rad before it is taken, κ below 1e2."""
+    from scipy.optimize import minimize_scalar
+    from test_mjcf import _freudenstein, fourbar_xml
+
+    from loopdyn import mechanism
+    from loopdyn.errors import WorkspaceError
+    from loopdyn.mechanism.kinematics import Scratch, coordinates
+
+    model = tmp_path / "rocker.xml"
+    model.write_text(fourbar_xml().replace('joint="crank" gear="2"', 'joint="rocker" gear="2"'))
+    asm = loopdyn.load(str(model))
+    u0 = float(coordinates(asm.mech, Scratch.of(asm.mech), asm.q_home)[0])
+    top = -minimize_scalar(lambda a: -_freudenstein(a)[1], bounds=(0.0, 2 * np.pi),
+                           method="bounded", options={"xatol": 1e-12}).fun
+
+    def to(target: float, n: int = 401):
+        t = np.linspace(0.0, 2.0, n)
+        u = u0 + (target - u0) * (1 - np.cos(np.pi * t)) / 2
+        ud = (target - u0) * np.pi / 2 * np.sin(np.pi * t)
+        udd = (target - u0) * np.pi ** 2 / 2 * np.cos(np.pi * t)
+        return t, u[:, None], ud[:, None], udd[:, None]
+
+    for method in ("recursive", "textbook"):
+        with pytest.raises(WorkspaceError, match="do not close") as err:
+            mechanism.inverse(asm, *to(top + 0.02), method=method)
+        t = to(top + 0.02)[0]
+        u = to(top + 0.02)[1][:, 0]
+        assert u[err.value.index] > top > u[err.value.index - 1]  # the first sample past
+    ok = mechanism.inverse(asm, *to(top - 1e-3))
+    assert ok.condition.max() < 1e2 and t[-1] == 2.0
