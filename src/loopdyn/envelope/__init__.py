@@ -18,7 +18,7 @@ __all__ = ["DOFS", "Actuator", "EnvelopeResult", "EnvelopeSpec", "Payload", "def
 
 
 def write_report(result, folder):
-    """Every output file of a run in ``folder`` (:func:`loopdyn.envelope.report.write_report`)."""
-    from .report import write_report as write
+    """Every output file of a run in ``folder`` (:func:`loopdyn.envelope.output.write_report`)."""
+    from .output import write_report as write
 
     return write(result, folder)

@@ -86,6 +86,11 @@ class EnvelopeResult:
     def reachable(self) -> Array:
         return self.status == 0
 
+    @property
+    def platform(self) -> bool:
+        """Whether the coordinates are a whole platform pose (the version-1 layout)."""
+        return self.spec.coords.names == PLATFORM.names
+
     def effort_margin(self) -> tuple[Array, Array]:
         """Per pose the worst actuator's effort margin 1 − max|φ_i|/rating_i (NaN where
         unreachable or unrated) and which actuator (0-based, −1 where none)."""
@@ -279,7 +284,8 @@ def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progre
                    ) -> EnvelopeResult:
     from ..limits import mechanism_negative_ratings, mechanism_ratings
     from ..mechanism.conditioning import linear_velocities
-    from ..mechanism.kinematics import Scratch, coordinates as coords_at
+    from ..mechanism.kinematics import Scratch
+    from ..mechanism.kinematics import coordinates as coords_at
     from .mechanism import body_mass, coordinates_of, load_model
 
     asm = load_model(argument, spec.payload, task, loops)
