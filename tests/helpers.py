@@ -11,8 +11,6 @@ from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
-
-import loopdyn
 from tree_model import (
     actuation_vector,
     build_tree,
@@ -20,6 +18,8 @@ from tree_model import (
     platform_acceleration,
     tree_state,
 )
+
+import loopdyn
 from loopdyn.spatial import Pose
 
 PROX = pin.ProximalSettings(1e-14, 1e-12, 50)  # for pin.constraintDynamics

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from test_closed_loop import perturbed_description
-from test_real_urdf import _ur5_urdf, _write_assembly, Arm
+from test_real_urdf import Arm, _ur5_urdf, _write_assembly
 
 import loopdyn
 from loopdyn.description.assembly import write_assembly

@@ -11,13 +11,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_refused
 
 import loopdyn
 from loopdyn.cli import main
 from loopdyn.description.shipped import shipped_text
 from loopdyn.io.csvfiles import read_trajectory, trajectory_text
 from loopdyn.samples import sample_trajectory
-from helpers import assert_refused
 
 REPO = Path(__file__).resolve().parent.parent
 

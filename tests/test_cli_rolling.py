@@ -7,11 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_refused
 
 from loopdyn.cli import main
 from loopdyn.rolling import PlatformPath, inverse_path, kinematic_path, load, read_path, write_path
 from loopdyn.rolling.description import shipped_rolling_text
-from helpers import assert_refused
 
 
 def _omni_path(tmp_path: Path, n: int = 201, duration: float = 2.0) -> Path:

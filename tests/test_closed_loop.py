@@ -19,13 +19,12 @@ import tomllib
 import numpy as np
 import pinocchio as pin
 import pytest
+import tree_model as treemod
+from helpers import anchor_points, random_pose, random_state, toml_dumps
 
 import loopdyn
 from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
-import tree_model as treemod
-
-from helpers import anchor_points, random_pose, random_state, toml_dumps
 
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 REL_TOL = 1e-8

@@ -18,6 +18,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import simpson
+from tree_model import (
+    actuation_vector,
+    build_tree,
+    constrained_forward,
+    platform_acceleration,
+    tree_state,
+)
 
 import loopdyn
 from loopdyn.cli import main
@@ -30,13 +37,6 @@ from loopdyn.dynamics.parallel import (
     platform_twist,
 )
 from loopdyn.io.csvfiles import Efforts, efforts_text, read_trajectory, trajectory_text
-from tree_model import (
-    actuation_vector,
-    build_tree,
-    constrained_forward,
-    platform_acceleration,
-    tree_state,
-)
 from loopdyn.samples import sample_trajectory
 from loopdyn.simulation import Simulator, simulate
 

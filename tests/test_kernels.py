@@ -6,7 +6,6 @@ same quantity from an independent implementation."""
 from __future__ import annotations
 
 import contextlib
-
 import os
 from pathlib import Path
 

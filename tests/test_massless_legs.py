@@ -29,12 +29,11 @@ import tomllib
 
 import numpy as np
 import pytest
+from helpers import anchor_points, random_state, seed_T, toml_dumps
 
 import loopdyn
 from loopdyn.description.parametric import load_parametric
 from loopdyn.description.shipped import shipped_text
-
-from helpers import anchor_points, random_state, seed_T, toml_dumps
 
 SHIPPED = ("flight-simulator", "seed-sru", "servo-rus")
 BODIES = {"UPS": ("cross", "cylinder", "rod", "ball"), "RUS": ("crank", "cross", "rod", "ball"),

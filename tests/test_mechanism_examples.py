@@ -22,18 +22,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from mujoco_checks import compile_mjcf as _compile
+from mujoco_checks import mj_state as _mj_state
+from mujoco_checks import mujoco_efforts
 
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
 from loopdyn.mechanism.mjcf import load_mjcf
 from loopdyn.mechanism.model import Task, build
-from mujoco_checks import compile_mjcf as _compile
-from mujoco_checks import mj_state as _mj_state
-from mujoco_checks import mujoco_efforts
 
 G = 9.81  # [m/s²] MuJoCo's default gravity, along -z
 

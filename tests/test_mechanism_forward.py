@@ -28,14 +28,10 @@ from test_mjcf import fourbar_xml, weld_xml
 from loopdyn.errors import JointLimitError, SingularConfigurationError, TrajectoryError
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
-from loopdyn.mechanism.forward import (
-    forward_sample,
-    mass_matrix,
-    simulate_mechanism,
-    start_state,
-)
+from loopdyn.mechanism.forward import forward_sample, mass_matrix, start_state
 from loopdyn.mechanism.mjcf import load_mjcf
 from loopdyn.mechanism.model import Task, build
+from loopdyn.mechanism.simulation import simulate_mechanism
 
 PROX = pin.ProximalSettings(1e-14, 1e-12, 200)
 TOL = {"rtol": 1e-10, "atol": 1e-12}  # the adaptive runs' tolerances

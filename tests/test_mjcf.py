@@ -11,21 +11,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco  # noqa: E402  (a dependency: the test fails, not skips, without it)
 import numpy as np
 import pinocchio as pin
 import pytest
-
-from loopdyn.errors import InputError
-from loopdyn.mechanism import kinematics as kin
-from loopdyn.mechanism.dynamics import inverse_sample
-from loopdyn.mechanism.model import Task, build
-
-import mujoco  # noqa: E402  (a dependency: the test fails, not skips, without it)
 from mujoco_checks import compile_mjcf as _compile
 from mujoco_checks import mj_state as _mj_state
 from mujoco_checks import mujoco_efforts as _mujoco_efforts
 from mujoco_checks import velocity_map as _velocity_map
+
+from loopdyn.errors import InputError
+from loopdyn.mechanism import kinematics as kin
+from loopdyn.mechanism.dynamics import inverse_sample
 from loopdyn.mechanism.mjcf import load_mjcf
+from loopdyn.mechanism.model import Task, build
 
 A, B, C, D = 0.2, 0.5, 0.4, 0.6  # crank, coupler, rocker, ground [m]
 THETA0 = 1.0  # [rad] the crank angle the four-bar is drawn at

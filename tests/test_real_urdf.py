@@ -35,10 +35,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-import loopdyn
-from loopdyn.spatial import Pose
-
 from helpers import (
     UrdfTree,
     free_flyer_acceleration,
@@ -49,6 +45,9 @@ from helpers import (
     worst_loopdyn_tree_error,
     worst_urdf_tree_error,
 )
+
+import loopdyn
+from loopdyn.spatial import Pose
 
 JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
           "wrist_2_joint", "wrist_3_joint")

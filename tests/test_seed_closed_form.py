@@ -17,12 +17,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import joint_frames, seed_T
 
 import loopdyn
 from loopdyn import samples
 from loopdyn.spatial import skew
-
-from helpers import joint_frames, seed_T
 
 N_POSES = 5
 

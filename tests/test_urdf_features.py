@@ -31,9 +31,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-
-import loopdyn
-
 from helpers import (
     UrdfTree,
     near_home,
@@ -41,6 +38,8 @@ from helpers import (
     worst_loopdyn_tree_error,
     worst_urdf_tree_error,
 )
+
+import loopdyn
 
 LEG = """<?xml version="1.0"?>
 <robot name="leg">

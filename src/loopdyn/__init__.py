@@ -74,6 +74,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
     # ruff: noqa: F401  (names for type checkers; __all__ is built from _WHERE)
+    from .api import Stream, inverse, load, read_trajectory
     from .dynamics.combined import InverseStream
     from .dynamics.parallel import (
         ForwardSample,
@@ -96,12 +97,11 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
         TrajectoryError,
         WorkspaceError,
     )
-    from .api import Stream, inverse, load, read_trajectory
-    from .platform_inverse import InverseResult, inverse_trajectory
     from .io.csvfiles import Efforts, Trajectory, read_efforts
     from .kinematics.ik import forward_kinematics, solve_legs
     from .kinematics.jacobians import Jacobians, jacobians
     from .loading import load_description
     from .model.robot import ParallelRobot
+    from .platform_inverse import InverseResult, inverse_trajectory
     from .simulation import SimulationResult, simulate
     from .spatial import Pose

@@ -16,13 +16,13 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from .description.schema import RobotDescription
-    from .platform_inverse import InverseResult
     from .io.csvfiles import Trajectory
     from .mechanism.dynamics import MechanismInverse
     from .mechanism.loading import Assembled
     from .mechanism.model import Task
     from .mechanism.trajectory import MechanismTrajectory
     from .model.robot import ParallelRobot
+    from .platform_inverse import InverseResult
 
 
 def load(model: str | Path | RobotDescription, *, loops: str | Path | None = None,

@@ -45,7 +45,6 @@ from .errors import (
     SingularConfigurationError,
     TrajectoryError,
 )
-from .platform_inverse import DEFAULT_MAX_CONDITION
 from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
 from .kinematics.jacobians import (
@@ -55,6 +54,7 @@ from .kinematics.jacobians import (
     scaled_condition_batch_exact,
 )
 from .model.robot import ParallelRobot
+from .platform_inverse import DEFAULT_MAX_CONDITION
 from .spatial import (
     Array,
     Pose,

@@ -158,7 +158,8 @@ def mechanism_simulate(args: argparse.Namespace) -> int:
     from ..errors import LoopdynError
     from ..io.csvfiles import _write_table, read_columns
     from ..limits import mechanism_negative_ratings, mechanism_ratings, violations
-    from ..mechanism.forward import simulate_mechanism, start_state
+    from ..mechanism.forward import start_state
+    from ..mechanism.simulation import simulate_mechanism
     from .util import Progress, output_times
 
     out = Path(args.output)

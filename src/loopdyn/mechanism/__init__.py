@@ -14,9 +14,9 @@ The small API::
     mechanism.export_mjcf(asm, "out/")               # the model for MuJoCo
 
 Modules: ``model`` (the constant model and its checks), ``kinematics`` (closures, T,
-closure solve), ``dynamics`` (inverse dynamics), ``forward`` (forward dynamics and
-simulation), ``stewart`` (version-1 descriptions as mechanisms), ``files`` (the
-mechanism file), ``loading`` (every model kind), the ``mjcf`` and ``urdf_loops``
+closure solve), ``dynamics`` (inverse dynamics), ``forward`` (forward dynamics),
+``simulation`` and ``integration`` (simulation), ``stewart`` (version-1 descriptions
+as mechanisms), ``files`` (the mechanism file), ``loading`` (every model kind), the ``mjcf`` and ``urdf_loops``
 loaders, ``mjcf_out`` (MJCF export), ``fast`` and ``tree_kernels`` (the compiled
 engine), and ``stream`` (the compiled engine one sample at a time).
 """
@@ -27,12 +27,11 @@ from ..defaults import DEFAULT_MAX_CONDITION
 from ..spatial import Array
 from .dynamics import MechanismInverse
 from .fast import inverse_trajectory_fast
-from .forward import MechanismSimulation, simulate_mechanism
-from .kinematics import Scratch
+from .kinematics import Scratch, check_task
 from .kinematics import assemble as _assemble
-from .kinematics import check_task
 from .loading import Assembled, load_mechanism
 from .model import Closure, Mechanism, MechanismSpec, Task, build
+from .simulation import MechanismSimulation, simulate_mechanism
 from .stream import MechanismStream
 from .trajectory import MechanismTrajectory, read_mechanism_trajectory
 
@@ -139,7 +138,7 @@ def wrench_on(mech: Mechanism, wrench: Array | None, frame: str | None
 
 def simulate(asm: Assembled, t: Array, phi: Array, **options) -> MechanismSimulation:
     """The motion that effort samples ``phi`` (n, n_a) at times ``t`` produce from the
-    assembled home at rest (options: :func:`loopdyn.mechanism.forward.simulate_mechanism`)."""
+    assembled home at rest (options: :func:`loopdyn.mechanism.simulation.simulate_mechanism`)."""
     return simulate_mechanism(asm, None, t, phi, **options)
 
 

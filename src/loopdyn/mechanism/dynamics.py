@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..errors import (
     BranchLostError,
     JointLimitError,
@@ -35,7 +36,6 @@ from ..errors import (
     TrajectoryError,
     WorkspaceError,
 )
-from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..spatial import Array
 from .kinematics import (
     RANK_TOL,

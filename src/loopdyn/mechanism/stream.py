@@ -28,11 +28,11 @@ import pinocchio as pin
 
 from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
+from ..io.csvfiles import MAX_MAGNITUDE
 from ..spatial import Array
 from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
-from ..io.csvfiles import MAX_MAGNITUDE
 from .model import position_limits
 
 if TYPE_CHECKING:
