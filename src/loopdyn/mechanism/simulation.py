@@ -1,8 +1,9 @@
 """Simulation of a mechanism (Eq. 12.32 in the general form of Sect. 12.2, the forward
 dynamics of :mod:`loopdyn.mechanism.forward`).
 
-The state is the tree's configuration q and velocity v. So that every joint type (quaternions of ball and free joints included) is integrated the same way,
-the integrators see the state in a chart centred on the configuration at the start of
+The state is the tree's configuration q and velocity v. So that every joint type
+(quaternions of ball and free joints included) is integrated the same way, the
+integrators see the state in a chart centred on the configuration at the start of
 the step: y = (δ, v) with q = q_c ⊕ δ (``pin.integrate``) and δ̇ = J(δ)⁻¹ v (J =
 ``pin.dIntegrate`` with respect to δ), v̇ from the forward dynamics. After every
 accepted step the loops are closed again and the chart is re-centred:
