@@ -32,6 +32,8 @@ from loopdyn.envelope.run import coordinates
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample
 
+REPO = Path(__file__).resolve().parents[1]
+
 STEWART_SPEC = """
 [surge]
 excursion = 0.5
@@ -240,3 +242,22 @@ def test_processes_give_a_mechanisms_tables_to_the_bit(delta_file) -> None:
     assert two.workers == "2 processes"
     for key, value in one.fields.items():
         assert np.array_equal(value, two.fields[key], equal_nan=True), key
+
+
+def test_a_mechanism_files_own_task_makes_a_task_space_envelope(tmp_path) -> None:
+    """The two arms' mechanism file names its task (the box, xyzrpy): without --task the
+    envelope is of the box's pose, and the report says so."""
+    import json
+
+    model = REPO / "urdf" / "two-arms" / "two-arms.json"
+    spec = tmp_path / "box.toml"
+    spec.write_text("[surge]\nexcursion = 0.02\nvelocity = 0.1\nacceleration = 0.5\n"
+                    "[yaw]\nexcursion_deg = 3\nvelocity_deg = 5\nacceleration_deg = 20\n"
+                    "[sampling]\npoints = 2\n")
+    out = tmp_path / "report"
+    assert main(["envelope", str(model), str(spec), "-o", str(out), "--jobs", "1",
+                 "--quiet"]) == 0
+    summary = json.loads((out / "requirements.json").read_text())
+    assert summary["task"] == "box:xyzrpy" and summary["coordinates"][0] == "x"
+    assert "Excursions of the task frame box:xyzrpy" in (out / "report.html").read_text()
+    assert len(summary["actuators"]) == 12  # redundant: the least-norm efforts, sized

@@ -221,8 +221,8 @@ def summary(result: EnvelopeResult) -> dict:
                     "acceleration": spec.acceleration[k],
                     "units": list(UNITS[bool(C.angular[k])])}
                 for k, d in enumerate(C.names)}
-    extra = {} if result.platform else {"coordinates": list(C.columns),
-                                          "task": result.task}
+    extra = {} if result.platform and result.task is None else {
+        "coordinates": list(C.columns), "task": result.task}
     return _clean({
         "format": "loopdyn-envelope/1", "loopdyn": __version__, "robot": result.robot_name,
         **extra,

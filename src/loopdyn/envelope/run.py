@@ -309,7 +309,7 @@ def _run_mechanism(argument: str, spec: EnvelopeSpec, jobs, dask, client, progre
     res = _gather(mech.name, spec, offsets, home, results, names, prismatic, eff, vel,
                   body_mass(mech), seconds, workers)
     res.columns = (tuple(names), tuple(f"{n}.qd" for n in names))
-    res.task = task
+    res.task = None if mech.task is None else f"{mech.task.frame}:{mech.task.mask}"
     return res
 
 
