@@ -268,12 +268,13 @@ def test_a_huge_start_twist_is_refused_and_a_fast_one_stops(tmp_path: Path,
 def test_the_step_budget_stops_a_stiff_run(monkeypatch: pytest.MonkeyPatch) -> None:
     """A run that needs more steps than its budget stops there, naming the time (the
     budget made small here so that the test is quick; the real one is the same code)."""
+    import loopdyn.integrators as integrators
     import loopdyn.simulation as simulation
 
-    assert simulation.step_budget(1.0) == max(simulation.MIN_STEPS,
-                                              simulation.STEPS_PER_SECOND)
-    monkeypatch.setattr(simulation, "MIN_STEPS", 40)
-    monkeypatch.setattr(simulation, "STEPS_PER_SECOND", 40)
+    assert simulation.step_budget(1.0) == max(integrators.MIN_STEPS,
+                                              integrators.STEPS_PER_SECOND)
+    monkeypatch.setattr(integrators, "MIN_STEPS", 40)  # (the bounds both simulators use)
+    monkeypatch.setattr(integrators, "STEPS_PER_SECOND", 40)
     robot = loopdyn.load("servo-rus")
     hold = np.full(6, 0.0241830924068897)  # about the home efforts
     result = simulation.simulate(robot, lambda t: hold + 0.02 * np.sin(2e4 * t),

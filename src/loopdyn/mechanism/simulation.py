@@ -73,7 +73,7 @@ from .kinematics import (
 from .model import Mechanism
 
 if TYPE_CHECKING:
-    from ..simulation import EffortSamples
+    from ..integrators import EffortSamples
 
 
 # --- simulation ----------------------------------------------------------------------------
@@ -123,7 +123,7 @@ def _efforts_input(t: Array, phi: Array | Callable[[float], Array], n_a: int,
                          f"an array of shape {f.shape}")
     if not np.all(np.isfinite(f)):
         raise InputError(None, "efforts", "the efforts are not all finite")
-    from ..simulation import EffortSamples
+    from ..integrators import EffortSamples
 
     samples = EffortSamples(t, f, interpolation)
     return samples, samples
@@ -168,7 +168,7 @@ def simulate_mechanism(asm_or_mech, q0: Array | None = None, efforts_t: Array | 
     from scipy.optimize import brentq
 
     from ..kinematics.ik import LIMIT_SLACK
-    from ..simulation import (
+    from ..integrators import (
         ADAPTIVE,
         INTEGRATORS,
         MAX_RK4_STEPS,
