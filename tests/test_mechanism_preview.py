@@ -28,6 +28,7 @@ from loopdyn.mechanism.dynamics import inverse_trajectory
 from loopdyn.mechanism.kinematics import joint_values
 from loopdyn.mechanism.loading import load_mechanism
 from loopdyn.viz import meshcat_view
+from loopdyn.viz import served as served_module
 from loopdyn.viz.mechanism_scene import (
     CLOSURE_RGBA,
     capsule_mesh,
@@ -462,7 +463,7 @@ def test_the_live_server_shows_a_mechanism(mjcf_model: Path) -> None:
     import urllib.request
 
     _, _, scene = _scene(mjcf_model, rate=20.0)
-    served = meshcat_view.serve(scene, port=None)
+    served = served_module.serve(scene, port=None)
     try:
         with urllib.request.urlopen(served.url, timeout=10) as page:
             assert b"meshcat" in page.read().lower()

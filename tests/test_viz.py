@@ -21,6 +21,7 @@ from loopdyn.cli import main
 from loopdyn.io.csvfiles import Efforts, Trajectory, trajectory_text
 from loopdyn.samples import sample_trajectory
 from loopdyn.viz import meshcat_view, plots
+from loopdyn.viz import served as served_module
 from loopdyn.viz.scene import (
     EFFORT_STOPS,
     OVER_LIMIT_RGB,
@@ -237,7 +238,7 @@ def test_serve_on_a_free_port_then_close(robots) -> None:
     import re
     import urllib.request
 
-    served = meshcat_view.serve(build_scene(robots["servo-rus"]), port=None)
+    served = served_module.serve(build_scene(robots["servo-rus"]), port=None)
     try:
         assert re.fullmatch(r"http://127\.0\.0\.1:\d+/static/", served.url)
         with urllib.request.urlopen(served.url, timeout=10) as page:

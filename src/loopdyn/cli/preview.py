@@ -142,7 +142,7 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
 
 
 def _serve(scene, args: argparse.Namespace) -> int:
-    from ..viz.meshcat_view import serve
+    from ..viz.served import serve
 
     served = serve(scene, port=args.port, loop=not args.no_loop, open_browser=args.open)
     try:
