@@ -171,7 +171,7 @@ def mechanism_inverse(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..fileutil import write_atomic, write_together
-    from ..io.csvfiles import write_joint_efforts
+    from ..io.coordinates import write_joint_efforts
     from ..limits import (
         mechanism_friction,
         mechanism_negative_ratings,

@@ -11,13 +11,13 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileutil import read_input
-from ..io.csvfiles import (
+from ..io.coordinates import (
     TASK_COLUMNS,
     CoordinateSamples,
     read_joint_trajectory,
     read_task_trajectory,
-    read_trajectory,
 )
+from ..io.csvfiles import read_trajectory
 from ..io.derivatives import spline_derivatives, with_derivatives
 from ..spatial import Array
 from .model import Mechanism
