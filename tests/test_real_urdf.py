@@ -337,7 +337,7 @@ def test_general_legs_follow_a_trajectory_on_the_compiled_closure(
     joints from the compiled mechanism engine's closure solve (no per-sample Newton in
     Python), and gives the textbook path's efforts (its own Newton leg solves, Eqs.
     12.27-12.31) to 1e-9 of the largest, the leg joints to 1e-9 rad."""
-    from loopdyn.dynamics import batched
+    from loopdyn.dynamics import legs
     from loopdyn.io.csvfiles import Trajectory
     from loopdyn.spatial import rpy_from_rotation
 
@@ -347,8 +347,8 @@ def test_general_legs_follow_a_trajectory_on_the_compiled_closure(
     rpy = rpy_from_rotation(robot.home.R) + np.outer(s, [0.03, 0.02, 0.05])
     traj = Trajectory(t, xyz, rpy, source="motion", first_line=2)
     calls = []
-    solve = batched.solve_legs
-    monkeypatch.setattr(batched, "solve_legs", lambda *a, **k: calls.append(1) or solve(*a, **k))
+    solve = legs.solve_legs  # (the batched engine's legs stage: per-sample Newton there)
+    monkeypatch.setattr(legs, "solve_legs", lambda *a, **k: calls.append(1) or solve(*a, **k))
     fast = loopdyn.inverse_trajectory(robot, traj)
     assert calls == []
     ref = loopdyn.inverse_trajectory(robot, traj, method="textbook")

@@ -147,7 +147,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     ``rule=False`` leaves the conditioning rule and the joint limits out (``condition``
     None): for a caller
     that applies its own, as the Stewart engine does when it follows general legs
-    with this engine (:func:`loopdyn.dynamics.batched.leg_joints`); ``efforts=False``
+    with this engine (:func:`loopdyn.dynamics.legs.leg_joints`); ``efforts=False``
     the closure solve only (``q`` and ``v``; ``phi`` NaN but at samples the reference
     took), for a caller that needs the tree's positions alone (the same caller).
 
