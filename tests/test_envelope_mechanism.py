@@ -233,15 +233,23 @@ def test_what_the_model_does_not_move_is_refused_in_one_line(delta_file, tmp_pat
     assert not out.exists()
 
 
-def test_processes_give_a_mechanisms_tables_to_the_bit(delta_file) -> None:
+def test_processes_and_dask_give_a_mechanisms_tables_to_the_bit(delta_file) -> None:
     model = str(delta_file)
     spec = parse_spec(DELTA_TASK.replace("points = 2", "points = 2\nchunk = 3"),
                       coords=coordinates(model, "tcp:xyz"))
     one = run_envelope(model, spec, task="tcp:xyz", jobs=1)
     two = run_envelope(model, spec, task="tcp:xyz", jobs=2)
     assert two.workers == "2 processes"
-    for key, value in one.fields.items():
-        assert np.array_equal(value, two.fields[key], equal_nan=True), key
+    runs = [two]
+    distributed = pytest.importorskip("distributed")
+    with distributed.Client(processes=False, n_workers=1, threads_per_worker=2,
+                            dashboard_address=None) as client:
+        runs.append(run_envelope(model, spec, task="tcp:xyz", client=client))
+    assert runs[-1].workers.startswith("dask")
+    for other in runs:
+        assert np.array_equal(one.status, other.status)
+        for key, value in one.fields.items():
+            assert np.array_equal(value, other.fields[key], equal_nan=True), key
 
 
 def test_a_mechanism_files_own_task_makes_a_task_space_envelope(tmp_path) -> None:
