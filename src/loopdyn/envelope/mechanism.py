@@ -168,6 +168,7 @@ def evaluate(task) -> tuple[Array, Array, list[str], Array, Array, Array]:
     :class:`loopdyn.envelope.sweep.Task` of a mechanism), S the states of
     :func:`loopdyn.envelope.bounds.design`."""
     from ..mechanism.dynamics import inverse_sample
+    from ..mechanism.kinematics import closure_inverse
 
     asm = load_model(task.robot, task.payload, task.task, task.loops)
     mech = asm.mech
@@ -200,8 +201,10 @@ def evaluate(task) -> tuple[Array, Array, list[str], Array, Array, Array]:
                            f"exceeds {task.max_condition:.3g}")
             continue
         try:
+            inverse = closure_inverse(mech, walk.s, q)  # one factorization for the states
             for r in range(S):
-                res = inverse_sample(mech, walk.s, q, vel[r], acc[r], shp=shp)
+                res = inverse_sample(mech, walk.s, q, vel[r], acc[r], shp=shp,
+                                     closure_inv=inverse)
                 phi[i, r] = gear * res.phi
                 qd[i, r] = res.v[act]
         except (LoopdynError, np.linalg.LinAlgError) as err:

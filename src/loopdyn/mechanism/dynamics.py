@@ -101,11 +101,13 @@ def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
                    weights: Array | None = None, idle_rates: Array | None = None,
                    wrench: tuple[int, Array] | None = None,
-                   shp: Shaping | None = None) -> SampleEfforts:
+                   shp: Shaping | None = None, closure_inv: Array | None = None
+                   ) -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
     accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
-    modes; zero by default) is the idle modes' motion at this instant; ``shp``: the
-    shaping at q, if the caller has it (several states at one configuration).
+    modes; zero by default) is the idle modes' motion at this instant; ``shp`` and
+    ``closure_inv``: the shaping and :func:`~loopdyn.mechanism.kinematics.
+    closure_inverse` at q, if the caller has them (several states at one configuration).
 
     Raises:
         LoopdynError: The coordinates or the actuators do not determine the motion here.
@@ -118,7 +120,7 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     v = shp.T @ np.asarray(udot, dtype=float)
     if idle_rates is not None and Ni.shape[1]:
         v = v + Ni @ (Ni.T @ idle_rates)
-    vdot = closure_accelerations(mech, s, q, v, uddot, shp)
+    vdot = closure_accelerations(mech, s, q, v, uddot, shp, closure_inv)
     model = mech.model
     tau = pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
     if wrench is not None:

@@ -252,17 +252,27 @@ def shaping(mech: Mechanism, s: Scratch, q: Array) -> Shaping:
     return Shaping(T, N, idle, rank, UN, r)
 
 
+def closure_inverse(mech: Mechanism, s: Scratch, q: Array) -> Array:
+    """The least-norm inverse of [K; U] at q (singular values below ``RANK_TOL`` of the
+    largest dropped, as :func:`closure_accelerations` solves): for several states at one
+    configuration (an envelope's pose), factorized once."""
+    A = np.vstack([constraint_jacobian(mech, s, q), coordinate_map(mech, s, q)])
+    return np.linalg.pinv(A, rcond=RANK_TOL)
+
+
 def closure_accelerations(mech: Mechanism, s: Scratch, q: Array, v: Array, uddot: Array,
-                          shp: Shaping | None = None) -> Array:
+                          shp: Shaping | None = None, inverse: Array | None = None) -> Array:
     """v̇ with K v̇ = -k̇ and U v̇ = ü - U̇ v (the idle modes unaccelerated): v̇ = T ü +
-    a particular solution of the drift terms (Eq. 12.8 generalized)."""
+    a particular solution of the drift terms (Eq. 12.8 generalized); the least-norm
+    solution, by ``inverse`` (:func:`closure_inverse` at q) when given."""
     shp = shp if shp is not None else shaping(mech, s, q)
-    K = constraint_jacobian(mech, s, q)
-    U = coordinate_map(mech, s, q)
     rhs = np.concatenate([-drift(mech, s, q, v), np.asarray(uddot, dtype=float)
                           - coordinate_drift(mech, s, q, v)])
-    A = np.vstack([K, U])
-    vdot = np.linalg.lstsq(A, rhs, rcond=RANK_TOL)[0]
+    if inverse is not None:
+        vdot = inverse @ rhs
+    else:
+        A = np.vstack([constraint_jacobian(mech, s, q), coordinate_map(mech, s, q)])
+        vdot = np.linalg.lstsq(A, rhs, rcond=RANK_TOL)[0]
     if shp.idle.shape[1]:  # no idle-mode acceleration
         vdot -= shp.idle @ (shp.idle.T @ vdot)
     return vdot
