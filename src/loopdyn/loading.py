@@ -58,6 +58,13 @@ def load(robot: str | Path | RobotDescription) -> ParallelRobot:
     return model
 
 
+def is_mechanism(model: str | Path, task: str | None = None,
+                 loops: str | Path | None = None) -> bool:
+    """Whether MODEL goes to the general mechanism core: any model but a version-1 robot
+    the Stewart engine takes, or any model given a task frame or loop closures."""
+    return bool(task or loops) or model_kind(model, loops) != "robot"
+
+
 def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
     """What a MODEL argument is: ``mjcf``, ``urdf-loops`` (a URDF with loop closures),
     ``mechanism`` (a ``loopdyn-mechanism/1`` file) or ``robot`` (a version-1 ROBOT).

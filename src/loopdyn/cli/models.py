@@ -32,11 +32,12 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
 
 
 def is_mechanism(args: argparse.Namespace) -> bool:
-    """Whether MODEL goes to the general mechanism core."""
-    from ..loading import model_kind
+    """Whether MODEL goes to the general mechanism core
+    (:func:`loopdyn.loading.is_mechanism`)."""
+    from ..loading import is_mechanism as goes_to_mechanism
 
-    return bool(getattr(args, "task", None) or getattr(args, "loops", None)) or model_kind(
-        args.robot, getattr(args, "loops", None)) != "robot"
+    return goes_to_mechanism(args.robot, getattr(args, "task", None),
+                             getattr(args, "loops", None))
 
 
 def load_model(args: argparse.Namespace):

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..loading import is_mechanism
 from ..sizing import NO_RATING
 from . import sweep
 from .spec import PLATFORM, Coordinates, EnvelopeSpec
@@ -193,14 +194,6 @@ def default_jobs() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
         return max(1, os.cpu_count() or 1)
-
-
-def is_mechanism(robot: str, task: str | None = None, loops: str | None = None) -> bool:
-    """Whether an envelope of ``robot`` is a mechanism's (any model but a version-1
-    robot the Stewart engine takes, or any model with a task frame or loops given)."""
-    from ..loading import model_kind
-
-    return bool(task or loops) or model_kind(robot, loops) != "robot"
 
 
 def coordinates(robot: str, task: str | None = None, loops: str | None = None
