@@ -32,10 +32,12 @@ def delta_file(tmp_path_factory) -> Path:
 
 
 @pytest.mark.parametrize("model, task", [("flight-simulator", "platform:xyz"),
-                                         ("delta", "tcp:xy"), ("delta", "tcp:z")])
+                                         ("delta", "tcp:xy"), ("delta", "tcp:z"),
+                                         ("two-arms", "box:xyz")])
 def test_a_task_that_leaves_an_actuated_motion_free_is_refused(model, task, delta_file,
                                                                tmp_path, capsys) -> None:
-    path = str(delta_file) if model == "delta" else model
+    path = {"delta": str(delta_file),
+            "two-arms": str(REPO / "urdf" / "two-arms" / "two-arms.json")}.get(model, model)
     with pytest.raises(InputError, match="undetermined"):
         loopdyn.load(path, task=task)
     out = tmp_path / "e.csv"
@@ -588,3 +590,59 @@ def test_a_rocker_driven_four_bar_is_refused_past_its_dead_centre(tmp_path) -> N
         assert u[err.value.index] > top > u[err.value.index - 1]  # the first sample past
     ok = mechanism.inverse(asm, *to(top - 1e-3))
     assert ok.condition.max() < 1e2 and t[-1] == 2.0
+
+
+# --- the same promises on the other model kinds: a URDF with loops, a mechanism file -------
+
+def test_a_joint_past_its_limit_is_refused_for_a_urdf_with_loops_and_a_mechanism_file(
+        tmp_path, capsys) -> None:
+    """The five-bar (URDF + robot.yaml) with mot1 limited to 0.1 rad, along its motors.csv
+    (mot1 to 0.15): refused at the first sample past, naming the joint (the sample from
+    the file itself, independently). The two arms' mechanism file with the left pan joint
+    limited above its motion (-0.518 to -0.450 rad): refused the same way."""
+    import shutil
+
+    text = (FIVEBAR / "robot.urdf").read_text()
+    limit = '<limit effort="1" velocity="20" />'
+    at = text.index(limit, text.index('name="mot1"'))
+    urdf = _fivebar_with(tmp_path, text[at - 200:at + len(limit)],
+                         text[at - 200:at] + '<limit effort="1" velocity="20" lower="-0.1" '
+                         'upper="0.1" />')
+    motors = FIVEBAR / "motors.csv"
+    table = np.genfromtxt(motors, delimiter=",", names=True)
+    first = int(np.argmax(table["mot1"] > 0.1 + 1e-9))
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(urdf), str(motors), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f"t={table['t'][first]:.6g}" in err, err
+    assert "past its limits [-0.1, 0.1]" in err and not out.exists()
+
+    arms = tmp_path / "arms"
+    shutil.copytree(REPO / "urdf" / "two-arms", arms)
+    text = (arms / "two-arms.urdf").read_text()
+    pan = text.index('name="left_shoulder_pan_joint"')
+    cut = text.index('lower="-6.28318530718" upper="6.28318530718"', pan)
+    (arms / "two-arms.urdf").write_text(text[:cut] + 'lower="-6.28318530718" upper="-0.5"'
+                                        + text[cut + len('lower="-6.28318530718" '
+                                                         'upper="6.28318530718"'):])
+    assert main(["inverse", str(arms / "two-arms.json"), str(arms / "trajectory.csv"), "-o",
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "'left_shoulder_pan_joint'" in err, err
+    assert "past its limits [-6.28319, -0.5]" in err and not out.exists()
+
+
+def test_no_output_replaces_a_mechanism_files_urdf(tmp_path, capsys) -> None:
+    import shutil
+
+    arms = tmp_path / "arms"
+    shutil.copytree(REPO / "urdf" / "two-arms", arms)
+    kept = (arms / "two-arms.urdf").read_bytes()
+    run = ["inverse", str(arms / "two-arms.json"), str(arms / "trajectory.csv")]
+    for tail in (["-o", str(arms / "two-arms.urdf")],
+                 ["-o", str(tmp_path / "e.csv"), "--report", str(arms / "two-arms.urdf")]):
+        assert main(run + tail) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "is also an input" in err, err
+        assert (arms / "two-arms.urdf").read_bytes() == kept
+        assert not (tmp_path / "e.csv").exists()
