@@ -293,15 +293,22 @@ class PositionLimits:
     def first_past(self, q: Array, slack: float = 0.0) -> int | None:
         """The first of these joints past its limits by more than ``slack`` at q, or
         None."""
-        hit = self.first_row_past(np.asarray(q)[None], slack)
+        if not self.index.size:
+            return None
+        x = np.asarray(q)[self.index]
+        if (x >= self.lower - slack).all() and (x <= self.upper + slack).all():
+            return None  # (the common case, cheaply: a stream's step)
+        hit = self.first_row_past(x[None], slack, taken=True)
         return None if hit is None else hit[1]
 
-    def first_row_past(self, Q: Array, slack: float = 0.0) -> tuple[int, int] | None:
+    def first_row_past(self, Q: Array, slack: float = 0.0, taken: bool = False
+                       ) -> tuple[int, int] | None:
         """(row, joint) of the first row of configurations Q (m, nq) with one of these
-        joints past its limits by more than ``slack``, or None."""
+        joints past its limits by more than ``slack``, or None (``taken``: Q holds
+        these joints' values only, (m, k))."""
         if not self.index.size or not len(Q):
             return None
-        x = np.asarray(Q)[:, self.index]
+        x = np.asarray(Q) if taken else np.asarray(Q)[:, self.index]
         bad = (x < self.lower - slack) | (x > self.upper + slack)
         rows = np.flatnonzero(bad.any(axis=1))
         if not rows.size:
