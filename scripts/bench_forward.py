@@ -93,7 +93,7 @@ def main() -> None:
 
     from tree_model import tree_state
 
-    q0, v0 = tree_state(tree, robot.home, np.zeros(3), np.zeros(3), robot.q_home,
+    q0, v0 = tree_state(tree, robot.home, np.zeros(3), np.zeros(3), robot.theta_home,
                         np.zeros((6, 6)))
     t0 = time.perf_counter()
     sol = integrate.solve_ivp(rhs, (0.0, args.duration), np.concatenate([q0, v0]),

@@ -43,7 +43,7 @@ from loopdyn.simulation import Simulator, simulate
 
 def _exact_efforts(robot: loopdyn.ParallelRobot, name: str):
     """φ(t) of the sample trajectory, by inverse dynamics at any time t."""
-    last = [robot.home, robot.q_home]
+    last = [robot.home, robot.theta_home]
 
     def phi(t: float) -> np.ndarray:
         s = sample_trajectory(name, robot.home, times=[t])
@@ -215,7 +215,7 @@ def test_forward_matches_pinocchio_constrained_dynamics(shipped: loopdyn.Paralle
     robot = shipped
     rng = np.random.default_rng(3)
     tree = build_tree(robot)
-    phi_hold = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0]
+    phi_hold = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0]
     for _ in range(4):
         s = _random_state(robot, rng)
         theta = loopdyn.solve_legs(robot, s.pose)
@@ -247,7 +247,7 @@ def test_forward_then_inverse_returns_the_efforts(shipped: loopdyn.ParallelRobot
         s = _random_state(robot, rng)
         theta = loopdyn.solve_legs(robot, s.pose)
         phi = rng.normal(size=6) * np.abs(
-            inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0])
+            inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0])
         t, _ = platform_twist(robot, s)
         tdot, _, _, _ = forward_dynamics(robot, s.pose, t, theta, phi)
         from loopdyn.dynamics.parallel import platform_state_from_twist
@@ -288,7 +288,7 @@ def test_energy_balance_of_a_simulated_run(damped: bool) -> None:
     else:
         text = text.replace("[leg]\n", "[leg]\npassive_damping = 0.2\n")
     robot = loopdyn.load(load_parametric("e.toml", text=text))
-    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0]
+    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0]
     gains = np.array([0.05, -0.04, 0.03, 0.06, -0.05, 0.02])
 
     def phi(t: float) -> np.ndarray:
@@ -316,7 +316,7 @@ def test_open_loop_growth_rates(robots) -> None:
     """The instability the round trips contend with, measured on the linearised model."""
     for name, expected in (("flight-simulator", 3.7), ("seed-sru", 6.6), ("servo-rus", 9.0)):
         robot = robots[name]
-        phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0]
+        phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0]
         sim = Simulator(robot, lambda t: phi0, None, None)
         y0 = sim.state_from(robot.home, np.zeros(3), np.zeros(3))
 
@@ -357,7 +357,7 @@ def test_joint_limit_event_time_matches_the_crossing() -> None:
     unlimited robot's leg crosses that length."""
     robot = loopdyn.load("flight-simulator")
     wide = loopdyn.load(load_parametric("w.toml", text=_wide(shipped_text("flight-simulator"))))
-    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0]
+    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0]
     push = phi0 * np.array([1.3, 1.25, 1.3, 1.28, 1.3, 1.27])
     stopped = simulate(robot, lambda t: push, t_span=(0, 2.0), t_out=np.linspace(0, 2, 201),
                        rtol=1e-11, atol=1e-13)
@@ -391,7 +391,7 @@ def test_cli_simulate_round_trip_and_events(tmp_path: Path,
     assert np.abs(got.xyz - ref.xyz[idx]).max() < 1e-6
     np.testing.assert_allclose(got.a, ref.a[idx], atol=1e-4)
     # an event: 30 % more force than holding pushes a leg to its stroke end
-    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.q_home)[0]
+    phi0 = inverse_dynamics(robot, PlatformState.at_rest(robot.home), robot.theta_home)[0]
     t = np.linspace(0, 2, 21)
     push = tmp_path / "push.csv"
     push.write_text(efforts_text(t, np.tile(phi0 * 1.3, (len(t), 1))))

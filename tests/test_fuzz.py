@@ -145,7 +145,7 @@ def test_fuzz_trajectory_csv_through_inverse(data: st.DataObject,
 def _efforts_text(name: str) -> str:
     robot = _robot(name)
     phi = loopdyn.inverse_dynamics(robot, loopdyn.PlatformState.at_rest(robot.home),
-                                   robot.q_home)[0]
+                                   robot.theta_home)[0]
     rows = ["t,f1,f2,f3,f4,f5,f6"] + [",".join(f"{v:.12g}" for v in (0.01 * k, *phi))
                                       for k in range(6)]
     return "\n".join(rows) + "\n"

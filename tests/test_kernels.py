@@ -77,7 +77,7 @@ def test_jacobians_and_drift_equal_pinocchio(robots, rng) -> None:
 def test_tip_poses_equal_pinocchio_forward_kinematics(robots, rng) -> None:
     for robot in robots:
         a = compiled.LegArrays(robot)
-        theta = robot.q_home + rng.normal(size=(6, 6)) * 0.05
+        theta = robot.theta_home + rng.normal(size=(6, 6)) * 0.05
         S, tR, tp = np.empty((6, 6, 6)), np.empty((6, 3, 3)), np.empty((6, 3))
         kernels.leg_screws(*a.geometry[:4], theta, S, a.tipR, a.tipp, tR, tp)
         for j, leg in enumerate(robot.legs):
@@ -99,7 +99,7 @@ def test_newton_closes_the_loops(robots, rng) -> None:
             closure = comb.closure(pose.R[None], pose.p[None], got[None])
             assert closure < 1e-14
         assert comb.solve_legs(loopdyn.Pose(robot.home.p + [0, 0, 10.0], robot.home.R),
-                               robot.q_home) is None  # out of reach: no convergence
+                               robot.theta_home) is None  # out of reach: no convergence
 
 
 def test_compiled_closed_forms_equal_newtons_method(rng) -> None:
@@ -121,7 +121,7 @@ def test_compiled_closed_forms_equal_newtons_method(rng) -> None:
                 assert ok.all()
                 for i in range(0, n, 6):
                     target = robot.tip_target(leg, loopdyn.Pose(p[i], R[i]))
-                    ref, res, _ = leg.solve_ik(target, robot.q_home[j], tol=1e-13)
+                    ref, res, _ = leg.solve_ik(target, robot.theta_home[j], tol=1e-13)
                     assert res < 1e-12
                     np.testing.assert_allclose(q[i], ref, atol=1e-11)
 
@@ -203,7 +203,7 @@ def test_non_finite_input_is_refused_not_crashed() -> None:
     robot = loopdyn.load("flight-simulator")
     comb = CombinedDynamics(robot)
     bad = loopdyn.Pose.trusted(np.array([np.nan, 0.0, 1.0]), np.eye(3))
-    assert comb.solve_legs(bad, robot.q_home) is None
+    assert comb.solve_legs(bad, robot.theta_home) is None
     out = np.empty(3)
     kernels._log3(np.full((3, 3), np.nan), out)
     assert np.isnan(out).all()

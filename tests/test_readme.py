@@ -46,8 +46,8 @@ def test_relative_links_lead_to_files(doc: str) -> None:
 def test_one_loader_one_reader_one_inverse_for_every_model(monkeypatch) -> None:
     """loopdyn.load, loopdyn.read_trajectory and loopdyn.inverse on a Stewart robot and
     on a mechanism (the flight simulator as a mechanism through its task frame): the
-    same efforts from both, to 1e-10 of the largest; a trajectory of the wrong kind is a
-    one-line InputError."""
+    same efforts from both, to 1e-10 of the largest, also from the Stewart robot given
+    a mechanism trajectory; a trajectory of the wrong kind is a one-line InputError."""
     import loopdyn
     from loopdyn.errors import InputError
 
@@ -61,8 +61,13 @@ def test_one_loader_one_reader_one_inverse_for_every_model(monkeypatch) -> None:
     assert np.abs(a - b).max() < 1e-10 * np.abs(a).max()
     with pytest.raises(InputError, match="read_trajectory"):
         loopdyn.inverse(asm, loopdyn.read_trajectory(path))
+    # one model type: the Stewart robot is a mechanism too, and the general core takes
+    # it (its mechanism built at the first use) to the same efforts
+    assert isinstance(robot, loopdyn.Assembled) and isinstance(asm, loopdyn.Assembled)
+    c = loopdyn.inverse(robot, loopdyn.read_trajectory(path, asm)).phi
+    assert np.abs(a - c).max() < 1e-10 * np.abs(a).max()
     with pytest.raises(InputError, match="platform's pose"):
-        loopdyn.inverse(robot, loopdyn.read_trajectory(path, asm))
+        loopdyn.inverse(robot, np.zeros((3, 6)))
     two = loopdyn.load("urdf/two-arms/two-arms.json")
     res = loopdyn.inverse(two, loopdyn.read_trajectory("urdf/two-arms/trajectory.csv", two))
     assert res.phi.shape == (201, 12) and res.redundant

@@ -53,7 +53,7 @@ def test_every_robot_argument_form_loads_the_same_robot(name: str) -> None:
     for arg in (REPO / "urdf" / name / "robot.toml", REPO / "urdf" / name / "assembly.json"):
         other = loopdyn.load(arg)
         assert other.mass == pytest.approx(by_name.mass, rel=1e-14)
-        np.testing.assert_allclose(other.q_home, by_name.q_home, atol=1e-14)
+        np.testing.assert_allclose(other.theta_home, by_name.theta_home, atol=1e-14)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -145,4 +145,4 @@ def test_assembly_branch_is_followed_from_q_home(shipped: loopdyn.ParallelRobot)
     result = loopdyn.inverse_trajectory(robot, traj)
     steps = np.abs(np.diff(result.theta, axis=0)).max()
     assert steps < 0.05
-    np.testing.assert_allclose(result.theta[0], robot.q_home, atol=1e-12)
+    np.testing.assert_allclose(result.theta[0], robot.theta_home, atol=1e-12)

@@ -48,6 +48,7 @@ _WHERE = {
     "Stream": ".api",
     "load": ".api",
     "load_description": ".loading",
+    "Assembled": ".model.assembled",
     "ParallelRobot": ".model.robot",
     "SimulationResult": ".simulation",
     "simulate": ".simulation",
@@ -101,6 +102,7 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from .kinematics.ik import forward_kinematics, solve_legs
     from .kinematics.jacobians import Jacobians, jacobians
     from .loading import load_description
+    from .model.assembled import Assembled
     from .model.robot import ParallelRobot
     from .platform_inverse import InverseResult, inverse_trajectory
     from .simulation import SimulationResult, simulate

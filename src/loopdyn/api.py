@@ -1,12 +1,13 @@
 """One entry for every model: ``loopdyn.load``, ``loopdyn.read_trajectory`` and
 ``loopdyn.inverse`` take any MODEL, as the command line does.
 
-A version-1 robot (a shipped name, a parametric ``.toml``, an assembly ``.json`` whose
-legs the Stewart engine takes) loads as a :class:`~loopdyn.model.robot.ParallelRobot`;
-every other model (MJCF, a URDF with loop closures, a mechanism file, an assembly whose
-legs have spherical joints or more than six joints, or any model with ``task`` or
-``loops``) as an :class:`~loopdyn.mechanism.loading.Assembled` mechanism. The two other
-functions take either and do the same thing on both.
+Every model loads to one type, an :class:`~loopdyn.model.assembled.Assembled` mechanism
+(MJCF, a URDF with loop closures, a mechanism file, an assembly whose legs have
+spherical joints or more than six joints, any model given ``task`` or ``loops``). A
+version-1 robot (a shipped name, a parametric ``.toml``, an assembly ``.json`` whose
+legs the Stewart engine takes) is a :class:`~loopdyn.model.robot.ParallelRobot`: an
+``Assembled`` whose legs also have closed forms, which the Stewart engine uses for its
+platform-pose trajectories; the mechanism core takes it as any other (its ``mech``).
 """
 
 from __future__ import annotations
@@ -18,17 +19,18 @@ if TYPE_CHECKING:
     from .description.schema import RobotDescription
     from .io.csvfiles import Trajectory
     from .mechanism.dynamics import MechanismInverse
-    from .mechanism.loading import Assembled
     from .mechanism.model import Task
+    from .model.assembled import Assembled
     from .mechanism.trajectory import MechanismTrajectory
     from .model.robot import ParallelRobot
     from .platform_inverse import InverseResult
 
 
 def load(model: str | Path | RobotDescription, *, loops: str | Path | None = None,
-         task: Task | str | None = None) -> ParallelRobot | Assembled:
-    """MODEL, as the command line reads it: a ``ParallelRobot`` for a version-1 robot
-    the Stewart engine takes, else the assembled mechanism. ``task``: a
+         task: Task | str | None = None) -> Assembled:
+    """MODEL, as the command line reads it, assembled at its home: a ``ParallelRobot``
+    (an ``Assembled`` with the legs' closed forms) for a version-1 robot the Stewart
+    engine takes, else a plain ``Assembled``. ``task``: a
     :class:`~loopdyn.mechanism.model.Task` or ``"FRAME[:MASK]"``; ``loops``: a URDF's loop
     closures (default: ``robot.yaml`` beside it).
 
@@ -54,7 +56,7 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     return load_mechanism(source, loops=loops, task=task)
 
 
-def read_trajectory(path: str | Path, model: ParallelRobot | Assembled | None = None
+def read_trajectory(path: str | Path, model: Assembled | None = None
                     ) -> Trajectory | MechanismTrajectory:
     """A trajectory file: without ``model``, or for a ``ParallelRobot``, the platform's
     pose (a :class:`~loopdyn.io.csvfiles.Trajectory`); for a mechanism, its actuated
@@ -66,32 +68,34 @@ def read_trajectory(path: str | Path, model: ParallelRobot | Assembled | None = 
         InputError: A bad file (file and line named).
     """
     from .io.csvfiles import read_trajectory as read_platform
-    from .mechanism.loading import Assembled
+    from .model.assembled import Assembled
+    from .model.robot import ParallelRobot
 
-    if isinstance(model, Assembled):
+    if isinstance(model, Assembled) and not isinstance(model, ParallelRobot):
         from .mechanism.trajectory import read_mechanism_trajectory
 
         return read_mechanism_trajectory(path, model.mech)
     return read_platform(path)
 
 
-def inverse(model: ParallelRobot | Assembled, trajectory: Trajectory | MechanismTrajectory,
+def inverse(model: Assembled, trajectory: Trajectory | MechanismTrajectory,
             **options) -> InverseResult | MechanismInverse:
     """The efforts along ``trajectory`` (as :func:`read_trajectory` gives it for the
-    model): :func:`loopdyn.inverse_trajectory` for a ``ParallelRobot`` (options
-    ``wrench``, ``method``, ``max_condition``, …), :func:`loopdyn.mechanism.inverse` for
-    a mechanism (``wrench``, ``wrench_frame``, ``weights``, ``max_condition``,
-    ``method``).
+    model): for a platform pose trajectory of a ``ParallelRobot``, the Stewart engine's
+    :func:`loopdyn.inverse_trajectory` (options ``wrench``, ``method``,
+    ``max_condition``, …); for a mechanism trajectory of any model (a ``ParallelRobot``
+    too), :func:`loopdyn.mechanism.inverse` (``wrench``, ``wrench_frame``, ``weights``,
+    ``max_condition``, ``method``).
 
     Raises:
         InputError: A trajectory of the other kind; the engines' errors.
     """
     from .errors import InputError
     from .io.csvfiles import Trajectory
-    from .mechanism.loading import Assembled
     from .mechanism.trajectory import MechanismTrajectory
+    from .model.robot import ParallelRobot
 
-    if isinstance(model, Assembled):
+    if isinstance(trajectory, MechanismTrajectory) or not isinstance(model, ParallelRobot):
         if not isinstance(trajectory, MechanismTrajectory):
             raise InputError(None, "trajectory", "a mechanism's trajectory is read with "
                              "loopdyn.read_trajectory(path, model)")
@@ -125,13 +129,13 @@ class Stream:
     >>> phi = stream.step(t, u, ud, udd)
     """
 
-    def __init__(self, model: ParallelRobot | Assembled, **options) -> None:
+    def __init__(self, model: Assembled, **options) -> None:
         from .errors import InputError
-        from .mechanism.loading import Assembled
+        from .model.robot import ParallelRobot
 
         self.model = model
         self._wrench = None
-        if isinstance(model, Assembled):
+        if not isinstance(model, ParallelRobot):
             from .mechanism.stream import MechanismStream
 
             self._engine = MechanismStream(model, **options)

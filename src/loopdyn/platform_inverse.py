@@ -75,7 +75,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
     qd = np.empty((n, 6))
     theta_all = np.empty((n, 6, 6))
     cond = np.empty(n)
-    prev_pose, prev_theta = robot.home, robot.q_home
+    prev_pose, prev_theta = robot.home, robot.theta_home
     prev_sign = orientation(robot, prev_theta)
     for i in range(n):
         t_s = float(traj.t[i])

@@ -124,7 +124,7 @@ class Simulator:
     _last: _Cache = field(init=False)
 
     def __post_init__(self) -> None:
-        self._last = _Cache(self.robot.home, self.robot.q_home)
+        self._last = _Cache(self.robot.home, self.robot.theta_home)
         self._ks = np.array([leg.k for leg in self.robot.legs])
         self._combined = CombinedDynamics(self.robot)
         self._last_key = b""

@@ -42,7 +42,7 @@ def robot_summary(robot: object) -> str:
     loops = n_joints - n_links + 1  # Eq. 12.9
     dof = 6 * (n_links - 1) - 5 * n_joints  # Grübler-Kutzbach, one-dof joints
     leg_mass = sum(float(sum(leg.model.inertias[j].mass for j in range(1, 6))) for leg in legs)
-    jac = jacobians(robot, robot.q_home)
+    jac = jacobians(robot, robot.theta_home)
     cond_T, cond_legs = scaled_condition(robot, jac, robot.length)
     lines = [
         f"robot: {robot.name}  ({robot.description.source})",

@@ -112,13 +112,11 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
                          "mechanism's efforts come from its inverse dynamics along TRAJ.csv "
                          "(leave --efforts out)")
     asm = load_model(args)
-    import dataclasses
-
     from ..limits import rated_mechanism, rating_option
 
     names = list(asm.mech.actuated)
-    asm = dataclasses.replace(asm, mech=rated_mechanism(asm.mech, rating_option(
-        args.rating, names, names)))
+    asm = asm.with_mechanism(rated_mechanism(asm.mech, rating_option(args.rating, names,
+                                                                      names)))
     result = None
     if args.trajectory is not None:  # refuses a bad file or sample before any warning
         from ..mechanism.dynamics import inverse_trajectory

@@ -141,7 +141,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
 
     b = batched_robot(robot)
     n = len(t)
-    theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.q_home),
+    theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.theta_home),
                        first_index=first_index, from_home=previous is None, checks=checks,
                        run_length=run_length)
     c = p + R @ robot.com
@@ -196,7 +196,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
                        f"{c_legs[leg]:.3g} exceeds {max_condition:.3g}")
             raise SingularConfigurationError(float(t[i]), msg, index=first_index + i)
         # and no singular configuration crossed between samples
-        _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.q_home),
+        _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.theta_home),
                      first_index)
     # RNEA of all legs at once (Pinocchio, all samples in one call), plus joint damping
     q36 = theta.reshape(n, 36)

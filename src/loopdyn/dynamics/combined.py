@@ -256,7 +256,7 @@ class InverseStream:
     def __init__(self, robot: ParallelRobot) -> None:
         self.robot = robot
         self.combined = CombinedDynamics(robot)
-        self.pose, self.theta = robot.home, np.array(robot.q_home)
+        self.pose, self.theta = robot.home, np.array(robot.theta_home)
         self.J_inv: Array | None = None
 
     def step(self, pose: Pose, omega: Array, v: Array, domega: Array, a: Array,

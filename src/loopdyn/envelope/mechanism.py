@@ -74,7 +74,7 @@ def with_payload(asm, payload: Payload | None):
     extra = pin.Inertia(payload.mass, np.asarray(payload.com, dtype=float),
                         np.asarray(payload.inertia, dtype=float))
     model.inertias[j] = model.inertias[j] + frame.placement.act(extra)
-    return replace(asm, mech=replace(mech, model=model))
+    return asm.with_mechanism(replace(mech, model=model))
 
 
 def load_model(argument: str, payload: Payload | None, task: str | None,

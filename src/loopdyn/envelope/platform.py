@@ -84,7 +84,7 @@ def _screen(robot, xyz: Array, R: Array) -> tuple[Array, list[str], Array]:
             solve(*args, R, p, q, ok, 0, n, n=n)
             # revolute angles come in a fixed range of width 2π: the turn nearest home's
             rev = ~leg.prismatic
-            q0 = robot.q_home[j]
+            q0 = robot.theta_home[j]
             q[:, rev] = q0[rev] + np.mod(q[:, rev] - q0[rev] + np.pi, 2 * np.pi) - np.pi
             theta[:, j] = q
         else:
@@ -207,7 +207,7 @@ def evaluate(task) -> tuple[dict[str, Array], Array, Array, list[str], Array, Ar
     if len(ok):
         c, sign = _conditioning(robot, rpy[ok], parts["R"])
         cond[ok] = c
-        home_sign = orientation(robot, robot.q_home)
+        home_sign = orientation(robot, robot.theta_home)
         for i, ci, si in zip(ok, c, sign):
             if si != home_sign:
                 status[i], messages[i] = 3, ("past a singular configuration from home (det T "

@@ -67,7 +67,7 @@ def solve_legs(robot: ParallelRobot, pose: Pose, *, previous: Pose | None = None
         JointLimitError: A joint is past its limit (when ``check``).
     """
     if previous is None or guess is None:
-        previous, guess = robot.home, robot.q_home
+        previous, guess = robot.home, robot.theta_home
     theta = np.array([_leg_step(robot, j, previous, pose, np.array(guess[j]), 0, t)
                       for j in range(6)])
     if check:
@@ -90,7 +90,7 @@ def forward_kinematics(robot: ParallelRobot, q: Array, *, previous: Pose | None 
     from .jacobians import jacobians
 
     if previous is None or theta_prev is None:
-        previous, theta_prev = robot.home, robot.q_home
+        previous, theta_prev = robot.home, robot.theta_home
     ks = [leg.k for leg in robot.legs]
     q0 = theta_prev[np.arange(6), ks] if q_prev is None else np.asarray(q_prev)
     pose, theta = previous, theta_prev

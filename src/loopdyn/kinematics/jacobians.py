@@ -42,7 +42,7 @@ def check_home(robot: ParallelRobot) -> None:
         ModelError: naming T or the leg whose Jacobian is ill conditioned.
     """
     try:
-        cond_T, cond_legs = scaled_condition(robot, jacobians(robot, robot.q_home), robot.length)
+        cond_T, cond_legs = scaled_condition(robot, jacobians(robot, robot.theta_home), robot.length)
     except np.linalg.LinAlgError:
         cond_T, cond_legs = np.inf, np.zeros(6)
     worst = max(cond_T, float(cond_legs.max()))

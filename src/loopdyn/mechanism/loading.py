@@ -9,27 +9,15 @@ those become mechanisms through :mod:`loopdyn.mechanism.stewart`.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from ..errors import InputError
 from ..loading import model_kind
-from ..spatial import Array
-from . import kinematics as kin
-from .model import Mechanism, MechanismSpec, Task, build
+from ..model.assembled import Assembled
+from .assembly import assemble_spec
+from .model import MechanismSpec, Task
 
-
-@dataclass(frozen=True)
-class Assembled:
-    """A mechanism with its home configuration ``q_home`` (every loop closed to 1e-12)
-    and the ``correction`` (per velocity coordinate) that closing them took from the
-    file's start pose."""
-
-    mech: Mechanism
-    q_home: Array
-    correction: Array
+__all__ = ["Assembled", "assemble_spec", "load_mechanism", "mechanism_spec", "parse_task"]
 
 
 def mechanism_spec(model: str | Path, *, loops: str | Path | None = None) -> MechanismSpec:
@@ -85,20 +73,4 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
     spec = model if isinstance(model, MechanismSpec) else mechanism_spec(model, loops=loops)
     if task is not None:
         spec = dataclasses.replace(spec, task=task)
-    mech = build(spec)
-    s = kin.Scratch.of(mech)
-    if spec.home is not None:  # hold the actuated joints named, solve the rest
-        joints = dataclasses.replace(mech, task=None, task_id=-1)
-        u = kin.joint_values(joints, mech.q_guess)
-        for k, name in enumerate(mech.actuated):
-            u[k] = spec.home.get(name, u[k])
-        q, corr = kin.assemble(joints, s, u=u)
-    elif spec.home_pose is not None:
-        if mech.task is None:
-            raise InputError(mech.source, "home", "a home pose needs a task frame")
-        u = np.asarray(spec.home_pose, dtype=float)[mech.task_rows]
-        q, corr = kin.assemble(mech, s, u=u)
-    else:
-        q, corr = kin.assemble(mech, s)
-    kin.check_task(mech, s, q)
-    return Assembled(mech, q, corr)
+    return assemble_spec(spec)

@@ -10,14 +10,18 @@ compare the two.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
 from ..description.schema import LegDescription, RobotDescription
 from ..errors import InputError, did_you_mean
-from ..model.robot import ParallelRobot
 from ..spatial import Array, quaternion_from_rotation
 from .model import Closure, MechanismSpec, Task
+
+if TYPE_CHECKING:
+    from ..model.robot import ParallelRobot
 
 PLATFORM = "platform"
 
@@ -63,7 +67,7 @@ def stewart_spec(robot: ParallelRobot) -> MechanismSpec:
         actuated.append(leg_joint_name(leg.name, leg.joint_names[leg.k]))
         damping.append(leg.damping)
     quat = quaternion_from_rotation(robot.home.R)  # x, y, z, w
-    q_home = np.concatenate([robot.home.p, quat, np.ravel(robot.q_home)])
+    q_home = np.concatenate([robot.home.p, quat, np.ravel(robot.theta_home)])
     return MechanismSpec(robot.name, model, closures, actuated, Task(PLATFORM, "xyzrpy"),
                          q_guess=q_home, damping=np.concatenate(damping),
                          source=robot.description.source)

@@ -1,4 +1,5 @@
-"""The assembled parallel robot: six leg models closed on one platform (read-only)."""
+"""The Stewart platform: six leg models closed on one platform (read-only), a mechanism
+whose legs have closed-form solutions."""
 
 from __future__ import annotations
 
@@ -9,14 +10,21 @@ import pinocchio as pin
 
 from ..description.schema import RobotDescription
 from ..errors import AssemblyError, ModelError
+from .assembled import Assembled
 from ..spatial import Array, Mat3, Pose, Vec3, wrench_at
 from .leg import LegModel
 
 HOME_TOLERANCE = 1e-9  # [m, rad] closure residual allowed for q_home at home
 
 
-class ParallelRobot:
+class ParallelRobot(Assembled):
     """Legs, platform and gravity of a six-legged parallel robot.
+
+    An :class:`~loopdyn.model.assembled.Assembled` like every model: ``mech``,
+    ``q_home`` (the tree's configuration: platform pose, then the legs' joints) and
+    ``correction`` are the platform as a general mechanism
+    (:func:`loopdyn.mechanism.stewart.stewart_spec`), built at their first use; the
+    Stewart engines use the legs' closed forms instead.
 
     Attributes:
         name, description: From the robot description.
@@ -27,7 +35,8 @@ class ParallelRobot:
         inertia: Platform inertia about C_M, platform axes [kg·m²].
         declared_com: ``platform.com`` as written in the description (where the
             external wrench is applied).
-        home: Platform pose at home; ``q_home``: the six legs' joint values there.
+        home: Platform pose at home; ``theta_home``: the six legs' joint values there
+            (6, 6).
     """
 
     def __init__(self, desc: RobotDescription) -> None:
@@ -52,7 +61,8 @@ class ParallelRobot:
         for leg in self.legs:
             leg.set_platform_com(self.com)
         self.home = desc.home
-        self.q_home = np.array([leg.q_home for leg in desc.legs])
+        self.theta_home = np.array([leg.q_home for leg in desc.legs])
+        self._assembly = None  # the mechanism, built when asked
         self._check_home()
         tips = [self.tip_target(leg, self.home).translation for leg in self.legs]
         c = self.com_world(self.home)
@@ -60,11 +70,19 @@ class ParallelRobot:
         self.length = float(np.mean([np.linalg.norm(p - c) for p in tips]))
 
     def _check_home(self) -> None:
-        for leg, q in zip(self.legs, self.q_home):
+        for leg, q in zip(self.legs, self.theta_home):
             target = self.tip_target(leg, self.home)
             residual = float(np.linalg.norm(leg.closure_error(q, target)))
             if not residual < HOME_TOLERANCE:
                 raise AssemblyError(leg.name, residual, self.description.source or None)
+
+    def _assembled(self):
+        if self._assembly is None:
+            from ..mechanism.assembly import assemble_spec
+            from ..mechanism.stewart import stewart_spec
+
+            self._assembly = assemble_spec(stewart_spec(self))._assembly
+        return self._assembly
 
     @staticmethod
     def tip_target(leg: LegModel, pose: Pose) -> pin.SE3:

@@ -265,7 +265,7 @@ def _leg_joints(robot: ParallelRobot, traj: Trajectory) -> Array:
     R = rotation_from_rpy(traj.rpy)
     try:
         return leg_joints(batched_robot(robot), R, np.asarray(traj.xyz, dtype=float),
-                          traj.t, previous=(robot.home, robot.q_home), from_home=True)
+                          traj.t, previous=(robot.home, robot.theta_home), from_home=True)
     except TrajectoryError as err:
         raise err.at_source(traj.source) from None
 
@@ -324,7 +324,7 @@ def build_scene(robot: ParallelRobot, traj: Trajectory | None = None,
     legs = robot.legs
     if traj is None:
         times = np.zeros(1)
-        theta = robot.q_home[None]
+        theta = robot.theta_home[None]
         plat = robot.home.homogeneous()[None]
     else:
         theta_all = _leg_joints(robot, traj)

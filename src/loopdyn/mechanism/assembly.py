@@ -1,0 +1,42 @@
+"""A mechanism spec built, checked and closed at its home: :func:`assemble_spec`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.assembled import Assembled
+from . import kinematics as kin
+from .model import MechanismSpec, build
+
+
+def assemble_spec(spec: MechanismSpec) -> Assembled:
+    """The spec's mechanism, checked and assembled at its home.
+
+    The home: the actuated joints' values the spec gives (or the task pose), the other
+    joints solved from its start pose; without a home, the loops are closed from the
+    start pose by the least-norm correction.
+
+    Raises:
+        InputError: A home pose without a task frame; an undetermined task.
+        ClosureError: The loops cannot be closed (the closure and its distance named).
+    """
+    mech = build(spec)
+    s = kin.Scratch.of(mech)
+    if spec.home is not None:  # hold the actuated joints named, solve the rest
+        joints = dataclasses.replace(mech, task=None, task_id=-1)
+        u = kin.joint_values(joints, mech.q_guess)
+        for k, name in enumerate(mech.actuated):
+            u[k] = spec.home.get(name, u[k])
+        q, corr = kin.assemble(joints, s, u=u)
+    elif spec.home_pose is not None:
+        if mech.task is None:
+            raise InputError(mech.source, "home", "a home pose needs a task frame")
+        u = np.asarray(spec.home_pose, dtype=float)[mech.task_rows]
+        q, corr = kin.assemble(mech, s, u=u)
+    else:
+        q, corr = kin.assemble(mech, s)
+    kin.check_task(mech, s, q)
+    return Assembled(mech, q, corr)
