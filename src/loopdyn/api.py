@@ -22,7 +22,6 @@ if TYPE_CHECKING:
     from .mechanism.model import Task
     from .model.assembled import Assembled
     from .mechanism.trajectory import MechanismTrajectory
-    from .model.robot import ParallelRobot
     from .platform_inverse import InverseResult
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import argparse
 
-from .models import MODEL_HELP, add_model_options, is_mechanism, load_model
+from .models import MODEL_HELP, add_model_options, closed_form, load_model
 from .util import late
 
 
@@ -19,12 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if is_mechanism(args):
-        return mechanism_info(args)
-    from ..loading import load
-
-    robot = load(args.robot)
-    print(robot_summary(robot))
+    model = load_model(args)
+    print(robot_summary(model) if closed_form(model) else mechanism_summary(model))
     return 0
 
 
@@ -68,14 +64,9 @@ def robot_summary(robot: object) -> str:
     return "\n".join(lines)
 
 
-def mechanism_info(args: argparse.Namespace) -> int:
+def mechanism_summary(asm) -> str:
     """``loopdyn info MODEL`` for a mechanism: its tree, closures and their ranks,
     mobility (Grübler-Kutzbach and by rank), idle modes, actuators, conditioning."""
-    print(mechanism_summary(load_model(args)))
-    return 0
-
-
-def mechanism_summary(asm) -> str:
     import numpy as np
 
     from ..mechanism import kinematics as kin

@@ -16,7 +16,7 @@ from .models import (
     RATING_HELP,
     add_model_options,
     gear_option,
-    is_mechanism,
+    closed_form,
     load_model,
     report_target,
     samples_of,
@@ -87,8 +87,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if is_mechanism(args):
-        return mechanism_inverse(args)
+    model = load_model(args)
+    if not closed_form(model):
+        return mechanism_inverse(args, model)
     import numpy as np
 
     from ..fileutil import write_atomic
@@ -100,7 +101,6 @@ def run(args: argparse.Namespace) -> int:
         stewart_has_friction,
         stewart_sizing,
     )
-    from ..loading import load
     from ..platform_inverse import inverse_trajectory
     from .preview import save_inverse_plot  # viz: --plot
     from .util import plot_target
@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     plot = plot_target(args)  # viz: --plot
     report = report_target(args, [args.trajectory, args.robot])
     traj = read_trajectory(args.trajectory)
-    robot = load(args.robot)
+    robot = model
     check_output(out, robot.description.files())  # not a leg URDF the robot is built from
     if report is not None:
         check_output(report, robot.description.files())
@@ -160,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def mechanism_inverse(args: argparse.Namespace) -> int:
+def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     """``loopdyn inverse MODEL TRAJ.csv -o EFFORTS.csv`` for a mechanism.
 
     EFFORTS.csv: ``t``, the actuators' efforts φ (actuator side: MJCF joint effort =
@@ -195,7 +195,6 @@ def mechanism_inverse(args: argparse.Namespace) -> int:
     if getattr(args, "gear", None) is not None:
         raise InputError(None, "--gear", "applies to a version-1 robot: a mechanism's gear "
                          "is its model's (MJCF actuator gear, the mechanism file's gear)")
-    asm = load_model(args)
     mech = rated_mechanism(asm.mech, rating_option(getattr(args, "rating", None),
                                                    list(asm.mech.actuated),
                                                    list(asm.mech.actuated)))

@@ -31,20 +31,22 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
                    "the URDF)")
 
 
-def is_mechanism(args: argparse.Namespace) -> bool:
-    """Whether MODEL goes to the general mechanism core
-    (:func:`loopdyn.loading.is_mechanism`)."""
-    from ..loading import is_mechanism as goes_to_mechanism
-
-    return goes_to_mechanism(args.robot, getattr(args, "task", None),
-                             getattr(args, "loops", None))
-
-
 def load_model(args: argparse.Namespace):
-    from ..mechanism.loading import load_mechanism, parse_task
+    """MODEL (with ``--task``, ``--loops``) as the one model type, an ``Assembled``
+    (:func:`loopdyn.load`): a version-1 robot given neither is a ``ParallelRobot``,
+    whose legs the Stewart engine solves in closed form."""
+    from ..api import load
 
-    task = parse_task(args.task) if getattr(args, "task", None) else None
-    return load_mechanism(args.robot, loops=getattr(args, "loops", None), task=task)
+    return load(args.robot, loops=getattr(args, "loops", None),
+                task=getattr(args, "task", None) or None)
+
+
+def closed_form(model) -> bool:
+    """Whether the Stewart engine takes the model (its legs have closed forms and it
+    is given as a platform: no task frame or loops asked); else the mechanism core."""
+    from ..model.robot import ParallelRobot
+
+    return isinstance(model, ParallelRobot)
 
 
 def say_if_compiling_mechanism(args: argparse.Namespace, mech, samples: int) -> None:

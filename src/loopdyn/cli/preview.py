@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..defaults import DEFAULT_PORT, DEFAULT_RATE, SHIPPED
 from ..errors import InputError
-from .models import RATING_HELP, add_model_options, is_mechanism, load_model, samples_of
+from .models import RATING_HELP, add_model_options, closed_form, load_model, samples_of
 from .util import check_output, nonnegative, port, rate, say
 
 ROBOT_HELP = (f"a shipped robot ({', '.join(SHIPPED)}), a parametric .toml file or an "
@@ -59,11 +59,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_preview(args: argparse.Namespace) -> int:
-    if is_mechanism(args):
-        return _preview_mechanism(args)
+    model = load_model(args)
+    if not closed_form(model):
+        return _preview_mechanism(args, model)
     from ..fileutil import write_atomic
     from ..io.csvfiles import read_efforts, read_trajectory
-    from ..loading import load
     from ..viz.scene import build_scene
 
     html_path = None if args.html is None else Path(args.html)
@@ -77,7 +77,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
                          "belong to")
     traj = None if args.trajectory is None else read_trajectory(args.trajectory)
     efforts = None if args.efforts is None else read_efforts(args.efforts)
-    robot = load(args.robot)
+    robot = model
     from ..limits import rate_robot, rating_option
 
     rate_robot(robot, rating_option(args.rating, [f"f{i + 1}" for i in range(len(robot.legs))],
@@ -94,7 +94,7 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     return _serve(scene, args)
 
 
-def _preview_mechanism(args: argparse.Namespace) -> int:
+def _preview_mechanism(args: argparse.Namespace, asm) -> int:
     """``loopdyn preview MODEL [TRAJ.csv]`` for a mechanism: the model's own visuals,
     posed by the tree's configuration from its inverse dynamics along TRAJ.csv (every
     sample solved before anything is drawn), actuated links coloured by the efforts."""
@@ -111,7 +111,6 @@ def _preview_mechanism(args: argparse.Namespace) -> int:
         raise InputError(args.efforts, None, "--efforts is for Stewart platforms: a "
                          "mechanism's efforts come from its inverse dynamics along TRAJ.csv "
                          "(leave --efforts out)")
-    asm = load_model(args)
     from ..limits import rated_mechanism, rating_option
 
     names = list(asm.mech.actuated)

@@ -10,7 +10,7 @@ from pathlib import Path
 from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import InputError
 from ..fileutil import write_together
-from .models import MODEL_HELP, add_model_options, is_mechanism, load_model, unit_of
+from .models import MODEL_HELP, add_model_options, closed_form, load_model, unit_of
 from .util import (
     MAX_SPEED,
     MAX_WRENCH,
@@ -81,14 +81,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if is_mechanism(args):
-        return mechanism_simulate(args)
+    model = load_model(args)
+    if not closed_form(model):
+        return mechanism_simulate(args, model)
     import numpy as np
 
     from ..dynamics.parallel import PlatformState
     from ..io.csvfiles import read_efforts, write_trajectory
     from ..kinematics.ik import solve_legs
-    from ..loading import load
     from ..simulation import simulate
     from ..spatial import Pose
 
@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from .util import plot_target
     plot = plot_target(args)  # viz: --plot
     efforts = read_efforts(args.efforts)
-    robot = load(args.robot)
+    robot = model
     check_output(out, robot.description.files())
     start = None
     if args.start is not None or args.start_twist is not None:
@@ -143,7 +143,7 @@ def efforts_at(efforts, t, interpolation: str):
     return effort_function(efforts, interpolation).many(t)
 
 
-def mechanism_simulate(args: argparse.Namespace) -> int:
+def mechanism_simulate(args: argparse.Namespace, asm) -> int:
     """``loopdyn simulate MODEL EFFORTS.csv -o TRAJ.csv`` for a mechanism.
 
     EFFORTS.csv has ``t`` and one column per actuated joint (N or N m, before the
@@ -167,7 +167,6 @@ def mechanism_simulate(args: argparse.Namespace) -> int:
     if getattr(args, "plot", None) is not None:
         raise InputError(None, "--plot", "applies to a version-1 robot: a mechanism's "
                          "figure is inverse's (inverse --plot)")
-    asm = load_model(args)
     mech = asm.mech
     given_start = _task_start(args, asm)
     from ..mechanism import wrench_on
