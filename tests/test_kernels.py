@@ -290,7 +290,7 @@ def test_the_mechanism_build_takes_the_arguments_the_engine_passes(monkeypatch) 
         fast.inverse_trajectory_fast(mech, np.linspace(0.0, 0.1, 3), u, 0 * u, 0 * u,
                                      q_start=q0)
     stream = MechanismStream(Assembled(mech, q0, np.zeros(0)))
-    for name, args in (("chain", stream._chain_args), ("efforts", stream._effort_args)):
+    for name, args in (("chain", stream._chain_args), ("efforts", stream._chain_args)):
         seen[name].add(tuple(numba.typeof(x) for x in args))
     with np.errstate(all="ignore"), contextlib.suppress(SingularConfigurationError):
         stream.step(0.0, u[0], 0 * u[0], 0 * u[0])  # (its modes call)

@@ -4,8 +4,8 @@ A warm ``loopdyn inverse`` of a few hundred samples spends most of its time star
 numba, not computing: importing numba (some 0.3 s here) and, at the first call of any
 cached kernel, loading numba's whole CPU target (its NumPy implementations, SciPy's
 BLAS bindings: some 0.5 s). The mechanism engine's kernels take some 40 s to compile
-by numba's JIT at their first use, and each call of a JIT kernel with its 47 arguments
-costs some 10 µs of type dispatch, a tenth of a control loop's budget. The kernels a
+by numba's JIT at their first use, and each call of a JIT kernel costs some µs of type
+dispatch, a large part of a control loop's budget. The kernels a
 run calls are therefore also compiled ahead of time, from the same sources, into small
 extension modules that need NumPy alone at run time. Two units, each one module:
 
@@ -58,11 +58,9 @@ INVERSE_ARGUMENTS = {  # (the Stewart inverse kernels)
     "batch_efforts": (None, "f4 f3 f2 f3 f2 f f1 f2 f2 f2 f2"),
 }
 TREE_ARGUMENTS = {  # (the mechanism engine's: tree_kernels.chain, .efforts, .modes)
-    "chain": ("n", ("i2 f2 f2 f2 i2 i1 i1 i2 i1 i1 i2 i1 f2 i2 f2 i2 i1 f1 f1 f1 "  # tables
-                    "f1 f2 f2 f2 f1 f1 f1 f1 f2 i1 f1 f2 i1 i1 f2 f2 f2 f3 f3 f3 i2 i1 i1 "
-                    "i1 n n n")),
-    "efforts": (None, ("f3 f3 f3 i2 i1 i1 i2 i1 i1 i1 f2 f2 f2 f1 f1 i1 f1 f1 i1 f2 f2 "
-                       "i1 n n n")),
+    # (the buffers MF MI RF RI BF BI, the places P, then start, stop, base)
+    "chain": ("n", "f1 i1 f1 i1 f1 i1 i2 n n n"),
+    "efforts": (None, "f1 i1 f1 i1 f1 i1 i2 n n n"),
     "modes": (None, "f3 f2 f1 f1 i1 n n f1 i1"),
 }
 # The kernels built ahead of time for the Stewart engines: what every inverse run calls.

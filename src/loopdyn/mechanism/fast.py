@@ -91,6 +91,7 @@ from .kinematics import Scratch, shaping
 from .model import Mechanism, position_limits
 
 from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
+from .packing import BLOCK_FLOATS, BLOCK_INTS, RUN_FLOATS, RUN_INTS, Pack, places
 
 BLOCK = 1024  # samples per block: bounds the work buffers
 
@@ -100,18 +101,18 @@ class _Block:
     block runs while the efforts of this one are computed)."""
 
     def __init__(self, nb: int, nv: int, n_u: int, dmax: int, m_lu: int) -> None:
-        self.VD = np.empty((nb, nv))
-        self.LB = np.empty((nb, m_lu, m_lu))  # per sample the LU of [K; U] (square)
-        self.RB = np.empty((nb, m_lu), dtype=np.int64)
-        self.KB = np.zeros(nb, dtype=np.int64)
-        self.TB = np.empty((nb, nv, n_u))
-        self.NB = np.empty((nb, nv, dmax))
-        self.nid = np.zeros(nb, dtype=np.int64)
-        self.tau = np.empty((nb, nv))
-        self.idle = np.zeros((nb, dmax))
-        self.flag = np.zeros(nb, dtype=np.int64)
-        self.skip = np.zeros(nb, dtype=np.int64)
-        self.out = np.zeros(2, dtype=np.int64)
+        # the kernels' block buffers (packing): per sample v̇, T, the idle basis, the LU of
+        # [K; U] when square (LB, its row order RB, KB), τ, the idle force
+        self.BF = Pack(BLOCK_FLOATS, float, {
+            "VD": (nb, nv), "TB": (nb, nv, n_u), "NB": (nb, nv, dmax),
+            "LB": (nb, m_lu, m_lu), "tau": (nb, nv), "idle": (nb, dmax)})
+        self.BI = Pack(BLOCK_INTS, np.int64, {
+            "RB": (nb, m_lu), "KB": (nb,), "nid": (nb,), "out": (2,), "skip": (nb,),
+            "flag": (nb,)})
+        self.VD, self.TB, self.NB, self.LB, self.tau, self.idle = (
+            self.BF[n] for n in BLOCK_FLOATS)
+        self.RB, self.KB, self.nid, self.out, self.skip, self.flag = (
+            self.BI[n] for n in BLOCK_INTS)
         self.base = self.stop = 0
         self.before: tuple = ()
         self.segments: list[tuple[int, int]] = []  # [a, b): samples the chain computed
@@ -179,9 +180,6 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     blocks = list(itertools.pairwise(edges))
     pipelined = nthreads > 1 and len(blocks) > 1
     workers = nthreads - 1 if pipelined else nthreads  # for the RNEA and the efforts
-    Q = np.empty((n, nq))
-    V = np.empty((n, nv))
-    phi = np.empty((n, n_a)) if efforts else np.full((n, n_a), np.nan)
     idle_full: Array | None = None
     width = 0
     nb = min(block, max(n, 1))
@@ -190,21 +188,24 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
+    # the kernels' run buffers (packing): the samples, the chain's state (the last
+    # sample's q, v, v̇, [t, 1 if any] and the factorization of its [K; U]), the outputs
+    RF = Pack(RUN_FLOATS, float, {
+        "t": t, "u": u, "ud": ud, "udd": udd, "state_q": np.asarray(q_start, dtype=float).reshape(nq),
+        "state_v": (nv,), "state_vd": (nv,), "state": (2,), "B": (m_rows, nv),
+        "ftau": (m_rows,), "AL": (m_rows, m_rows) if m_rows == nv else (0, 0),
+        "Q": (n, nq), "V": (n, nv), "winv": winv, "phi": (n, n_a)})
+    RI = Pack(RUN_INTS, np.int64, {"perm": (m_rows,), "rowp": (m_rows,), "finfo": (4,)})
+    P = places(fm.MF, fm.MI, RF, RI, bufs[0].BF, bufs[0].BI)
+    MFb, MIb, RFb, RIb = fm.MF.buffer, fm.MI.buffer, RF.buffer, RI.buffer
+    Q, V, phi = RF["Q"], RF["V"], RF["phi"]
+    if not efforts:
+        phi[...] = np.nan
     cond = conditioning_of(mech, scratch[1], t, u, q_start, max_condition, lambda i: Q[i]) \
         if rule else None
     limits = position_limits(mech.model)
-    # the chain's state: the last sample's q, v, v̇, [t, 1 if any] and the factorization
-    # of its [K; U]
-    sq = np.array(q_start, dtype=float).reshape(nq)
-    sv = np.zeros(nv)
-    svd = np.zeros(nv)
-    st = np.zeros(2)
-    FB = np.empty((m_rows, nv))
-    fperm = np.zeros(m_rows, dtype=np.int64)
-    ftau = np.zeros(m_rows)
-    FL = np.empty((m_rows, m_rows) if m_rows == nv else (0, 0))
-    frowp = np.zeros(m_rows, dtype=np.int64)
-    finfo = np.zeros(4, dtype=np.int64)
+    sq, sv, svd, st, finfo = (RF["state_q"], RF["state_v"], RF["state_vd"], RF["state"],
+                              RI["finfo"])
 
     def run_chain(blk: _Block, base: int, stop: int) -> None:
         """The chain over [base, stop), the reference for the samples it hands back; a
@@ -216,9 +217,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
         blk.skip[:] = 0
         i = base
         while i < stop:
-            k = tkn.chain(*fm.tables, t, u, ud, udd, sq, sv, svd, st, FB, fperm, ftau, FL,
-                          frowp, finfo, Q, V, blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB,
-                          blk.nid, blk.out, i, stop, base)
+            k = tkn.chain(MFb, MIb, RFb, RIb, blk.BF.buffer, blk.BI.buffer, P, i, stop, base)
             blk.segments.append((i, k))
             if k >= stop:
                 return
@@ -283,11 +282,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                     blk.tau[j - base] -= external_forces(mech, scratch[1], Q[j], wrench)
 
             def task(x: int, y: int, a: int = a) -> None:
-                tkn.efforts(blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, fm.colp, fm.segs, fm.srow,
-                            fm.last,
-                            blk.nid, blk.tau, blk.VD, V, fm.armature,
-                            fm.damping, fm.act_v, fm.gear, winv, blk.skip, phi, blk.idle,
-                            blk.flag, a + x, a + y, base)
+                tkn.efforts(MFb, MIb, RFb, RIb, blk.BF.buffer, blk.BI.buffer, P, a + x, a + y,
+                            base)
 
             if workers > 1 and b - a >= 128:
                 compiled.in_threads(task, b - a, count=workers)

@@ -13,6 +13,7 @@ import pinocchio as pin
 from ..dynamics import aot, compiled
 from ..spatial import orthonormal_from_z
 from .model import Mechanism
+from .packing import MODEL_FLOATS, MODEL_INTS, Pack
 
 
 _KINDS = {
@@ -136,15 +137,20 @@ class FastModel:
             frp[k, 9:] = P.translation
         self.armature = np.ascontiguousarray(mech.armature, dtype=float)
         self.damping = np.ascontiguousarray(mech.damping, dtype=float)
-        self.tables = (ji, jf, dsl, jin, anc, dofj, self.colp, self.segs, self.srow, self.last,
-                       self.cdof, frj, frp, cl, clf, co, tk,
-                       np.ascontiguousarray(model.gravity.linear, dtype=float),
-                       self.armature, self.damping)
         self.n_k, self.n_u = n_k, n_u
         self.n_a = mech.S.shape[1]
         self.dmax = max(self.nv - n_u, 0)
         self.act_v = np.ascontiguousarray(mech.act_v, dtype=np.int64)
         self.gear = np.ascontiguousarray(mech.gear, dtype=float)
+        # the kernels' model buffers (packing)
+        self.MF = Pack(MODEL_FLOATS, float, {
+            "jf": jf, "dsl": dsl, "jin": jin, "frp": frp, "clf": clf,
+            "grav": np.asarray(model.gravity.linear, dtype=float), "arm": self.armature,
+            "damp": self.damping, "gear": self.gear})
+        self.MI = Pack(MODEL_INTS, np.int64, {
+            "ji": ji, "anc": anc, "dofj": dofj, "colp": self.colp, "segs": self.segs,
+            "srow": self.srow, "last": self.last, "cdof": self.cdof, "frj": frj, "cl": cl,
+            "co": co, "tk": tk, "act_v": self.act_v})
         self.pool = pin.ModelPool(model, max(1, os.cpu_count() or 1))
 
 

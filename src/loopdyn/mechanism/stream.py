@@ -34,6 +34,7 @@ from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
 from .model import position_limits
+from .packing import RUN_FLOATS, RUN_INTS, Pack, places
 
 if TYPE_CHECKING:
     from .loading import Assembled
@@ -101,25 +102,36 @@ class MechanismStream:
         m = fm.n_k + fm.n_u
         self._blk = blk = _Block(1, nv, fm.n_u, _idle_width(fm, mech, self._scratch, q0),
                                  m if m == nv else 0)
-        self._Q, self._V, self._phi = np.empty((1, nq)), np.empty((1, nv)), np.empty((1, n_a))
         winv = np.ascontiguousarray(1.0 / (np.ones(n_a) if weights is None else self.weights))
-        factors = (np.empty((m, nv)), np.zeros(m, dtype=np.int64), np.zeros(m),
-                   np.empty((m, m) if m == nv else (0, 0)), np.zeros(m, dtype=np.int64),
-                   self._finfo)
+        # the kernels' run buffers (packing); the stream's one-sample inputs and its state
+        # become views of them (u, u̇, ü adjacent, and so q, v, v̇, [t, 1 if any])
+        n_u = self.n_u
+        RF = Pack(RUN_FLOATS, float, {
+            "t": (1,), "u": (1, n_u), "ud": (1, n_u), "udd": (1, n_u), "state_q": q0,
+            "state_v": (nv,), "state_vd": (nv,), "state": (2,), "B": (m, nv), "ftau": (m,),
+            "AL": (m, m) if m == nv else (0, 0), "Q": (1, nq), "V": (1, nv), "winv": winv,
+            "phi": (1, n_a)})
+        RI = Pack(RUN_INTS, np.int64, {"perm": (m,), "rowp": (m,), "finfo": (4,)})
+        at = RF.places[:, 0]
+        i_u, i_q = RUN_FLOATS.index("u"), RUN_FLOATS.index("state_q")
+        self._in = RF.buffer[at[i_u]:at[i_u] + 3 * n_u].reshape(3, 1, n_u)
+        self._u, self._ud, self._udd = self._in
+        self._state = RF.buffer[at[i_q]:at[i_q] + nq + 2 * nv + 2]
+        self._before = self._state.copy()
+        self._sq, self._sv, self._svd, self._st = (RF[n] for n in (
+            "state_q", "state_v", "state_vd", "state"))
+        self._t, self._finfo = RF["t"], RI["finfo"]
+        self._Q, self._V, self._phi = RF["Q"], RF["V"], RF["phi"]
         data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
         self._chain, self._efforts, self._rnea = tkn.chain, tkn.efforts, pin.rnea
         self._modes = tkn.modes
-        self._chain_args = (*fm.tables, self._t, self._u, self._ud, self._udd, self._sq,
-                            self._sv, self._svd, self._st, *factors, self._Q, self._V,
-                            blk.VD, blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, blk.nid, blk.out,
+        self._chain_args = (fm.MF.buffer, fm.MI.buffer, RF.buffer, RI.buffer, blk.BF.buffer,
+                            blk.BI.buffer, places(fm.MF, fm.MI, RF, RI, blk.BF, blk.BI),
                             0, 1, 0)
-        # the efforts take τ where Pinocchio's RNEA leaves it, data.tau (a view of it:
-        # Pinocchio never reallocates it), and add armature and damping there
-        self._effort_args = (blk.TB, blk.NB, blk.LB, blk.RB, blk.KB, fm.colp, fm.segs,
-                             fm.srow, fm.last, blk.nid, data.tau[None, :], blk.VD, self._V,
-                             fm.armature, fm.damping, fm.act_v, fm.gear, winv, blk.skip,
-                             self._phi, blk.idle, blk.flag, 0, 1, 0)
+        # the efforts take τ in the block's buffer, copied from where Pinocchio's RNEA
+        # leaves it (data.tau, a view: Pinocchio never reallocates it)
+        self._tau_in, self._tau = data.tau, blk.tau[0]
         self._rnea_args = (model, data, self._Q[0], self._V[0], blk.VD[0])
 
     @property
@@ -176,7 +188,8 @@ class MechanismStream:
         if self._chain(*self._chain_args) < 1:  # handed back: the reference
             return self._by_reference(t)
         self._rnea(*self._rnea_args)
-        self._efforts(*self._effort_args)
+        np.copyto(self._tau, self._tau_in)
+        self._efforts(*self._chain_args)
         if self._blk.flag[0]:  # the efforts' rank is the reference's to decide: the
             np.copyto(self._state, self._before)  # sample again from the last good one
             return self._by_reference(t)

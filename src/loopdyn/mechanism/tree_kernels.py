@@ -1057,10 +1057,10 @@ def _keep_lu(ALc, rowpc, AL, rowp):
 # --- entry points -------------------------------------------------------------------------
 
 
-@jit
-def chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, cl, clf, co,
-          tk, grav, arm, damp, t, u, ud, udd, state_q, state_v, state_vd, state, B, perm, tau,
-          AL, rowp, finfo, Q, V, VD, TB, NB, LB, RB, KB, nid, out, start, stop, base):
+@_inner
+def _chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, cl, clf, co,
+           tk, grav, arm, damp, t, u, ud, udd, state_q, state_v, state_vd, state, B, perm,
+           tau, AL, rowp, finfo, Q, V, VD, TB, NB, LB, RB, KB, nid, out, start, stop, base):
     """The sequential part of the inverse dynamics for samples [start, stop): per sample
     the closure solve from the previous sample's prediction, the branch check, the
     shaping T and the idle modes, v = T u̇ (+ the idle modes' carried rates), v̇ from the
@@ -1290,9 +1290,9 @@ def chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, c
     return stop
 
 
-@jit
-def efforts(TB, NB, LB, RB, KB, colp, segs, srow, last, nid, tau, VD, V, arm, damp, act_v,
-            gear, winv, skip, phi, idle, flag, start, stop, base):
+@_inner
+def _efforts(TB, NB, LB, RB, KB, colp, segs, srow, last, nid, tau, VD, V, arm, damp, act_v,
+             gear, winv, skip, phi, idle, flag, start, stop, base):
     """The actuator efforts of samples [start, stop) (rows i - base of the block arrays,
     rows i of V and phi): τ += armature v̇ + damping v, then φ from Tᵀ S φ = Tᵀ τ (one
     actuator per degree of freedom: the solution; more: the least-norm weighted by
@@ -1379,6 +1379,78 @@ def efforts(TB, NB, LB, RB, KB, colp, segs, srow, last, nid, tau, VD, V, arm, da
             for k in range(nv):
                 s += NB[ib, k, c] * res[k]
             idle[ib, c] = s
+
+
+# --- the entry points: their arrays packed --------------------------------------------
+
+# Every array the entry points take is a view of one of six flat buffers: the model's
+# floats and ints (MF, MI), the run's (RF, RI: inputs, state, factorization, outputs),
+# the block's (BF, BI: work arrays); P has each one's place (offset, then its shape
+# padded with ones), rows in this order (loopdyn.mechanism.packing.SLOTS, the Python
+# side's copy, which a test holds equal):
+SLOTS = ("jf", "dsl", "jin", "frp", "clf", "grav", "arm", "damp", "gear",
+         "ji", "anc", "dofj", "colp", "segs", "srow", "last", "cdof", "frj", "cl", "co", "tk",
+         "act_v",
+         "t", "u", "ud", "udd", "state_q", "state_v", "state_vd", "state", "B", "ftau", "AL",
+         "Q", "V", "winv", "phi",
+         "perm", "rowp", "finfo",
+         "VD", "TB", "NB", "LB", "tau", "idle",
+         "RB", "KB", "nid", "out", "skip", "flag")
+(_JF, _DSL, _JIN, _FRP, _CLF, _GRAV, _ARM, _DAMP, _GEAR,
+ _JI, _ANC, _DOFJ, _COLP, _SEGS, _SROW, _LAST, _CDOF, _FRJ, _CL, _CO, _TK, _ACT_V,
+ _T, _U, _UD, _UDD, _SQ, _SV, _SVD, _ST, _B, _FTAU, _AL, _Q, _V, _WINV, _PHI,
+ _PERM, _ROWP, _FINFO,
+ _VD, _TB, _NB, _LB, _TAU, _IDLE,
+ _RB, _KB, _NID, _OUT, _SKIP, _FLAG) = range(52)
+
+
+@_inner
+def _a1(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1]]
+
+
+@_inner
+def _a2(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1] * P[k, 2]].reshape((P[k, 1], P[k, 2]))
+
+
+@_inner
+def _a3(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1] * P[k, 2] * P[k, 3]].reshape((P[k, 1], P[k, 2], P[k, 3]))
+
+
+@jit
+def chain(MF, MI, RF, RI, BF, BI, P, start, stop, base):
+    """The sequential part of the inverse dynamics for samples [start, stop)
+    (:func:`_chain`, its arrays unpacked from the buffers). Returns the first sample
+    not done, its status code in the block's ``out[0]``."""
+    return _chain(_a2(MI, P, _JI), _a2(MF, P, _JF), _a2(MF, P, _DSL), _a2(MF, P, _JIN),
+                  _a2(MI, P, _ANC), _a1(MI, P, _DOFJ), _a1(MI, P, _COLP), _a2(MI, P, _SEGS),
+                  _a1(MI, P, _SROW), _a1(MI, P, _LAST), _a2(MI, P, _CDOF), _a1(MI, P, _FRJ),
+                  _a2(MF, P, _FRP), _a2(MI, P, _CL), _a2(MF, P, _CLF), _a2(MI, P, _CO),
+                  _a1(MI, P, _TK), _a1(MF, P, _GRAV), _a1(MF, P, _ARM), _a1(MF, P, _DAMP),
+                  _a1(RF, P, _T), _a2(RF, P, _U), _a2(RF, P, _UD), _a2(RF, P, _UDD),
+                  _a1(RF, P, _SQ), _a1(RF, P, _SV), _a1(RF, P, _SVD), _a1(RF, P, _ST),
+                  _a2(RF, P, _B), _a1(RI, P, _PERM), _a1(RF, P, _FTAU), _a2(RF, P, _AL),
+                  _a1(RI, P, _ROWP), _a1(RI, P, _FINFO), _a2(RF, P, _Q), _a2(RF, P, _V),
+                  _a2(BF, P, _VD), _a3(BF, P, _TB), _a3(BF, P, _NB), _a3(BF, P, _LB),
+                  _a2(BI, P, _RB), _a1(BI, P, _KB), _a1(BI, P, _NID), _a1(BI, P, _OUT),
+                  start, stop, base)
+
+
+@jit
+def efforts(MF, MI, RF, RI, BF, BI, P, start, stop, base):
+    """The actuator efforts of samples [start, stop) (:func:`_efforts`, its arrays
+    unpacked from the buffers; τ the block's)."""
+    _efforts(_a3(BF, P, _TB), _a3(BF, P, _NB), _a3(BF, P, _LB), _a2(BI, P, _RB),
+             _a1(BI, P, _KB), _a1(MI, P, _COLP), _a2(MI, P, _SEGS), _a1(MI, P, _SROW),
+             _a1(MI, P, _LAST), _a1(BI, P, _NID), _a2(BF, P, _TAU), _a2(BF, P, _VD),
+             _a2(RF, P, _V), _a1(MF, P, _ARM), _a1(MF, P, _DAMP), _a1(MI, P, _ACT_V),
+             _a1(MF, P, _GEAR), _a1(RF, P, _WINV), _a1(BI, P, _SKIP), _a2(RF, P, _PHI),
+             _a2(BF, P, _IDLE), _a1(BI, P, _FLAG), start, stop, base)
 
 
 @_inner
