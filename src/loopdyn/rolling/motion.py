@@ -231,12 +231,9 @@ def torque_function(torques: Torques, interpolation: str = "cubic"
     t, tau = torques.t, torques.tau
     if len(t) == 1:
         return lambda _time: tau[0].copy()
-    if interpolation == "linear" or len(t) < 4:
-        return lambda time: np.array([np.interp(time, t, col) for col in tau.T])
-    from scipy.interpolate import CubicSpline
+    from ..integrators import EffortSamples  # (the one interpolant of effort samples)
 
-    spline = CubicSpline(t, tau, axis=0, bc_type="not-a-knot")
-    return lambda time: spline(time)
+    return EffortSamples(t, tau, interpolation)
 
 
 def _first_rate(robot: RollingRobot) -> int:
