@@ -342,3 +342,12 @@ def test_the_kernels_and_the_packer_agree_on_the_buffers_layout() -> None:
     np.testing.assert_array_equal(pack.buffer, [7, 7, 7, 7, 0, 1, 2, 3, 4, 5])
     np.testing.assert_array_equal(pack.places, [[0, 4, 1, 1], [4, 2, 3, 1], [10, 2, 0, 1]])
     assert np.shares_memory(pack["y"], pack.buffer) and pack["y"].flags.c_contiguous
+
+
+def test_the_kernels_constants_are_the_packages() -> None:
+    """The kernels' module is built alone (no package imports): its copies of the
+    package's thresholds are the package's, so that both engines decide alike."""
+    from loopdyn.mechanism import dynamics, kinematics, tree_kernels
+
+    assert tree_kernels.MAX_JUMP == dynamics.MAX_JUMP
+    assert tree_kernels.RANK_TOL == kinematics.RANK_TOL
