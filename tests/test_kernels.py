@@ -316,3 +316,33 @@ def test_ahead_of_time_and_jit_builds_give_the_same_efforts(monkeypatch, rng) ->
         scale = np.abs(b.efforts).max()
         np.testing.assert_allclose(a.efforts, b.efforts, rtol=0, atol=1e-12 * scale)
         np.testing.assert_allclose(a.theta, b.theta, rtol=0, atol=1e-12)
+
+
+def test_numba_cache_is_dropped_when_any_file_of_a_unit_changes(tmp_path: Path) -> None:
+    """numba's cache tracks a kernel's own file only, though its machine code holds the
+    helpers it calls from the unit's other files: aot.fresh_jit_cache drops the unit's
+    cache files (and only the unit's) when any of its files changed since they were
+    written, and keeps them otherwise."""
+    from loopdyn.dynamics import aot
+
+    (tmp_path / "k.py").write_text("# entry\n")
+    (tmp_path / "k_part.py").write_text("# helper\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+
+    def fill() -> None:
+        for name in ("k.chain-10.py311.nbi", "k.chain-10.py311.1.nbc",
+                     "k_part._qr-3.py311.nbi", "other.f-1.py311.nbi"):
+            (cache / name).write_text("x")
+
+    unit = aot.Unit("pkg", tmp_path / "k.py", "pkg.k", (), dict, parts=("k_part",))
+    fill()
+    aot.fresh_jit_cache(unit)  # no stamp yet: built from unknown sources
+    assert sorted(p.name for p in cache.glob("*.nb?")) == ["other.f-1.py311.nbi"]
+    fill()
+    aot.fresh_jit_cache(unit)  # unchanged: kept
+    assert len(list(cache.glob("*.nb?"))) == 4
+    (tmp_path / "k_part.py").write_text("# helper, edited\n")
+    aot.fresh_jit_cache(unit)  # a helper edited: the entry's machine code is stale too
+    assert sorted(p.name for p in cache.glob("*.nb?")) == ["other.f-1.py311.nbi"]
+    assert len(list(cache.glob("k.unit-*"))) == 1

@@ -109,3 +109,26 @@ print(",".join(heavy))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "", out.stdout
+
+
+def test_kernel_units_import_numpy_numba_and_their_own_parts_only() -> None:
+    """The ahead-of-time build imports a unit's files in an environment with NumPy and
+    numba alone, the entry points' package stood in for by its folder: each file of a
+    unit imports NumPy, numba, the unit's other files (relatively) and, for the cache's
+    check, loopdyn.dynamics.aot (the standard library only), nothing else."""
+    from loopdyn.dynamics import aot
+
+    for unit in aot.UNITS:
+        files = aot.unit_files(unit)
+        own = {p.stem for p in files}
+        for path in files:
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ImportFrom):
+                    if node.level:
+                        assert node.level == 1 and node.module in own, (path.name, node.module)
+                    else:
+                        assert node.module in ("__future__", "numba", "collections",
+                                               "loopdyn.dynamics"), (path.name, node.module)
+                elif isinstance(node, ast.Import):
+                    assert all(a.name in ("numpy",) for a in node.names), path.name

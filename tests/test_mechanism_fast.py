@@ -347,7 +347,7 @@ def test_the_kernels_and_the_packer_agree_on_the_buffers_layout() -> None:
 def test_the_kernels_constants_are_the_packages() -> None:
     """The kernels' module is built alone (no package imports): its copies of the
     package's thresholds are the package's, so that both engines decide alike."""
-    from loopdyn.mechanism import dynamics, kinematics, tree_kernels
+    from loopdyn.mechanism import dynamics, kinematics, tree_base
 
-    assert tree_kernels.MAX_JUMP == dynamics.MAX_JUMP
-    assert tree_kernels.RANK_TOL == kinematics.RANK_TOL
+    assert tree_base.MAX_JUMP == dynamics.MAX_JUMP
+    assert tree_base.RANK_TOL == kinematics.RANK_TOL

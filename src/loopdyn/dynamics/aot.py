@@ -20,9 +20,11 @@ extension modules that need NumPy alone at run time. Two units, each one module:
 ``setup.py`` calls :func:`build` for each unit when loopdyn is installed (``pip
 install``, editable or not); where that cannot be done (no C compiler, a numba without
 ``numba.pycc``) the install goes on and every run uses numba's JIT, as before. A module
-is named ``_aot_<hash>``, the hash that of its source file's bytes, so that a module
-built from another version of the kernels is never loaded
-(:func:`loopdyn.dynamics.compiled.aot_module` picks the module or the JIT).
+is named ``_aot_<hash>``, the hash that of its source files' bytes (the entry points'
+module and the helpers' it imports, :func:`unit_files`), so that a module built from
+another version of the kernels is never loaded
+(:func:`loopdyn.dynamics.compiled.aot_module` picks the module or the JIT). The same
+hash keeps numba's JIT cache honest (:func:`fresh_jit_cache`).
 
     python -m loopdyn.dynamics.aot [DIR]   # build both into DIR (default: their packages)
 """
@@ -30,8 +32,9 @@ built from another version of the kernels is never loaded
 from __future__ import annotations
 
 import hashlib
-import importlib.util
+import importlib
 import sys
+import types
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,9 +43,13 @@ HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "kernels.py"
 
 
-def source_hash(source: Path) -> str:
-    """The first 16 hex digits of the SHA-256 of a kernels' source file."""
-    return hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+def source_hash(*sources: Path) -> str:
+    """The first 16 hex digits of the SHA-256 of kernels' source files (their bytes, in
+    order)."""
+    h = hashlib.sha256()
+    for source in sources:
+        h.update(source.read_bytes())
+    return h.hexdigest()[:16]
 
 
 # The kernels' arguments, in order, as the Python callers pass them: "f2" a C-contiguous
@@ -117,8 +124,10 @@ def simulate_signatures() -> dict[str, object]:
 
 @dataclass(frozen=True)
 class Unit:
-    """Kernels built into one module: the package it goes in, the kernels' source file
-    and module, the kernels exported and their signatures."""
+    """Kernels built into one module: the package it goes in, the entry points' source
+    file and module, the kernels exported and their signatures, the modules beside the
+    source that hold its helpers (``parts``: they import NumPy, numba and one another
+    only, relatively)."""
 
     package: str
     source: Path
@@ -126,6 +135,7 @@ class Unit:
     exported: tuple[str, ...]
     signatures: Callable[[], dict[str, object]]
     jit_only: Callable[[], dict[str, object]] = dict  # more kernels warm_jit caches
+    parts: tuple[str, ...] = ()
 
     def jit_arguments(self) -> dict[str, tuple]:
         """The argument types of every kernel :func:`warm_jit` compiles."""
@@ -136,13 +146,44 @@ class Unit:
 INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures,
                simulate_signatures)
 MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
-                 "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures)
+                 "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures,
+                 parts=("tree_base", "tree_config", "tree_closures", "tree_linalg",
+                        "tree_idle", "tree_chain"))
 UNITS = (INVERSE, MECHANISM)
+
+
+def unit_files(unit: Unit) -> tuple[Path, ...]:
+    """The unit's source files: the entry points' module, then its helpers'."""
+    return (unit.source, *(unit.source.parent / f"{p}.py" for p in unit.parts))
 
 
 def unit_module_name(unit: Unit) -> str:
     """The unit's extension module's name, in its package: ``_aot_<hash>``."""
-    return f"_aot_{source_hash(unit.source)}"
+    return f"_aot_{source_hash(*unit_files(unit))}"
+
+
+def fresh_jit_cache(unit: Unit) -> None:
+    """Drop numba's on-disk cache of the unit's kernels when any of its files changed
+    since the cache was written. numba keeps a kernel's machine code while the kernel's
+    own file is unchanged, but that code holds the helpers it calls from the unit's
+    other files: a stamp named by the unit's hash, beside the cache, says which sources
+    the cache was built from. (A read-only install, whose files never change: nothing
+    done.)"""
+    folder = unit.source.parent / "__pycache__"
+    stem = unit.source.stem
+    stamp = folder / f"{stem}.unit-{unit_module_name(unit)[5:]}"
+    if stamp.exists():
+        return
+    try:
+        for path in unit_files(unit):
+            for old in folder.glob(f"{path.stem}.*.nb[ic]"):
+                old.unlink(missing_ok=True)
+        for old in folder.glob(f"{stem}.unit-*"):
+            old.unlink(missing_ok=True)
+        folder.mkdir(exist_ok=True)
+        stamp.touch()
+    except OSError:
+        pass
 
 
 def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
@@ -162,14 +203,14 @@ def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
 
     from numba.core import config
 
-    # The source by its path, under a name of its own (its package may need more than
-    # the build environment has). Compiling it also compiles its helpers through their
-    # dispatchers, whose on-disk cache would then hold entries for a module of that
+    # The sources by their paths, in a package of their own (theirs may need more than
+    # the build environment has). Compiling them also compiles the helpers through their
+    # dispatchers, whose on-disk cache would then hold entries for modules of that
     # name, which no run can import: they go to a folder that is removed after.
     with tempfile.TemporaryDirectory(prefix="loopdyn-aot-") as cache:
         old, config.CACHE_DIR = config.CACHE_DIR, cache
         try:
-            kernels = _source_module(unit, f"_loopdyn_aot_source_{unit.source.stem}")
+            kernels = _source_module(unit, f"_loopdyn_aot_{unit.source.stem}")
             cc = CC(unit_module_name(unit))
             cc.output_dir = str(output_dir)
             cc.verbose = False
@@ -184,14 +225,16 @@ def build(output_dir: Path = HERE, unit: Unit = INVERSE) -> Path:
     return Path(cc.output_file)
 
 
-def _source_module(unit: Unit, name: str):
-    """The unit's kernels' source, executed from its file as a module called ``name``
-    (and registered under it), without importing its package."""
-    spec = importlib.util.spec_from_file_location(name, unit.source)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
+def _source_module(unit: Unit, package: str):
+    """The unit's entry points' module, imported from its file as
+    ``<package>.<its name>``, with its helpers beside it (relative imports): when
+    ``package`` is not imported, a stand-in for it, the source's folder, is (its
+    ``__init__`` not run: it may need more than the build environment has)."""
+    if package not in sys.modules:
+        stand_in = types.ModuleType(package)
+        stand_in.__path__ = [str(unit.source.parent)]
+        sys.modules[package] = stand_in
+    return importlib.import_module(f"{package}.{unit.source.stem}")
 
 
 def warm_jit(unit: Unit) -> None:
@@ -203,9 +246,10 @@ def warm_jit(unit: Unit) -> None:
     module name, which the cache records (a run imports it by that name)."""
     import warnings
 
+    fresh_jit_cache(unit)
     module = sys.modules.get(unit.module)
     if module is None:
-        module = _source_module(unit, unit.module)
+        module = _source_module(unit, unit.package)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for name, args in unit.jit_arguments().items():

@@ -182,7 +182,7 @@ def _elimination_order(pattern: np.ndarray) -> np.ndarray:
 def _symbolic_lu(pattern: np.ndarray, order: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The symbolic LU of a square [K; U] (its nonzero pattern) with the columns in
-    ``order``, as tree_kernels._lu runs it: (segs, srow, last).
+    ``order``, as tree_linalg._lu runs it: (segs, srow, last).
 
     ``srow``: a static row order with a nonzero diagonal (step k's pivot candidate
     first); ``last[k]``: the last position (in that order) of a row that can be nonzero
