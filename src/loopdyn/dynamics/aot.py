@@ -144,7 +144,8 @@ class Unit:
 
 
 INVERSE = Unit("loopdyn.dynamics", SOURCE, "loopdyn.dynamics.kernels", EXPORTED, signatures,
-               simulate_signatures)
+               simulate_signatures, parts=("kernels_base", "kernels_legs",
+                                           "kernels_closed_form", "kernels_platform"))
 MECHANISM = Unit("loopdyn.mechanism", HERE.parent / "mechanism" / "tree_kernels.py",
                  "loopdyn.mechanism.tree_kernels", tuple(TREE_ARGUMENTS), tree_signatures,
                  parts=("tree_base", "tree_config", "tree_closures", "tree_linalg",

@@ -7,12 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from .tree_base import CLOSE_TOL, FINITE, JUMP, LU_RATIO, MAX_JUMP, NEWTON, OK, RANK, _inner
-from .tree_config import _forward, _integrate, _screws, _step_bound
 from .tree_closures import _drift_rhs, _errors, _matrix, _motion, _world_residual
-from .tree_linalg import (_apply_q_rows, _lu, _lu_columns, _lu_solve, _qr, _solve,
-    _solve_rows)
+from .tree_config import _forward, _integrate, _screws, _step_bound
 from .tree_idle import _idle_dynamics, _idle_part, _keep_lu
-
+from .tree_linalg import _apply_q_rows, _lu, _lu_columns, _lu_solve, _qr, _solve, _solve_rows
 
 # --- the chain and the efforts ---------------------------------------------------------
 

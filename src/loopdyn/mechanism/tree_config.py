@@ -7,7 +7,6 @@ import numpy as np
 
 from .tree_base import EPS, FREE, PRISM, REV, REV_UNB, SPHERE, TRANS, TS_PREC, _inner
 
-
 # --- rotations and configurations ---------------------------------------------------------
 
 

@@ -3,9 +3,8 @@ modes' own dynamics."""
 
 from __future__ import annotations
 
-from .tree_base import MASS, MASSLESS, MASS_BAND, OK, _inner
+from .tree_base import MASS, MASS_BAND, MASSLESS, OK, _inner
 from .tree_linalg import _cholesky, _jacobi
-
 
 # --- the idle modes' dynamics ----------------------------------------------------------
 

@@ -8,7 +8,6 @@ import numpy as np
 
 from .tree_base import BAND_HI, BAND_LO, RANK_TOL, _inner, _inner_fm
 
-
 # --- the factorizations -------------------------------------------------------------------
 # Inner loops run over row views from 0: with an index that may be negative numba checks
 # its sign, and the loop is not vectorized.
