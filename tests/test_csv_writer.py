@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from loopdyn.errors import TrajectoryError
-from loopdyn.io import csvfiles
+from loopdyn.io import tables
 from loopdyn.io.csvfiles import read_efforts, write_efforts
 
 
@@ -24,8 +24,8 @@ def test_two_processes_write_the_same_bytes(tmp_path: Path, rng: np.random.Gener
     """The split is lowered to 20,000 rows (from 40,000) for a shorter table: each half
     still holds a full 8,192-row piece and a partial one, and the halves are unequal.
     The fork is counted, so the test cannot pass on the one-process path alone."""
-    monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 20_000)
-    monkeypatch.setattr(csvfiles.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(tables, "TWO_PROCESS_ROWS", 20_000)
+    monkeypatch.setattr(tables.os, "cpu_count", lambda: 2)
     forks = []
     fork = os.fork
 
@@ -35,12 +35,12 @@ def test_two_processes_write_the_same_bytes(tmp_path: Path, rng: np.random.Gener
             forks.append(pid)
         return pid
 
-    monkeypatch.setattr(csvfiles.os, "fork", counted_fork)
-    n = csvfiles.TWO_PROCESS_ROWS + 1_001
+    monkeypatch.setattr(tables.os, "fork", counted_fork)
+    n = tables.TWO_PROCESS_ROWS + 1_001
     t, f, q, qd = _table(n, rng)
     write_efforts(tmp_path / "two.csv", t, f, q, qd, {"cond": np.full(n, 3.5)})
     assert len(forks) == 1
-    monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 10 ** 9)
+    monkeypatch.setattr(tables, "TWO_PROCESS_ROWS", 10 ** 9)
     write_efforts(tmp_path / "one.csv", t, f, q, qd, {"cond": np.full(n, 3.5)})
     assert (tmp_path / "two.csv").read_bytes() == (tmp_path / "one.csv").read_bytes()
     back = read_efforts(tmp_path / "two.csv")
@@ -51,7 +51,7 @@ def test_two_processes_write_the_same_bytes(tmp_path: Path, rng: np.random.Gener
 def test_a_non_finite_value_in_the_second_half_leaves_nothing(tmp_path: Path,
                                                               rng: np.random.Generator
                                                               ) -> None:
-    n = csvfiles.TWO_PROCESS_ROWS + 10
+    n = tables.TWO_PROCESS_ROWS + 10
     t, f, q, qd = _table(n, rng)
     f[n - 3, 2] = np.inf
     with pytest.raises(TrajectoryError, match=f"sample {n - 2} "):

@@ -239,10 +239,10 @@ def test_a_stop_just_after_a_temporary_file_is_made_leaves_nothing(
     import tempfile
 
     from loopdyn.errors import Interrupted
-    from loopdyn.io import csvfiles
+    from loopdyn.io import csvfiles, tables
 
-    monkeypatch.setattr(csvfiles, "TWO_PROCESS_ROWS", 200)
-    monkeypatch.setattr(csvfiles.os, "cpu_count", lambda: 2)
+    monkeypatch.setattr(tables, "TWO_PROCESS_ROWS", 200)
+    monkeypatch.setattr(tables.os, "cpu_count", lambda: 2)
     t = np.arange(rows) * 1e-3
     f = np.ones((rows, 6))
     made = []

@@ -22,4 +22,5 @@ DEFAULT_RATE = 50.0  # [Hz] frames kept for a preview animation (the motion is s
 DEFAULT_CASTER_ANGLE = math.pi / 2  # [rad] diff-drive caster straight behind its swivel
 DEFAULT_SLIP_TOLERANCE = 1e-3  # diff-drive sideways speed allowed, relative to max |ċ| + (l/2)|ω|
 LIMIT_SLACK = 1e-9  # [rad or m] a joint this far past a position limit is still within it
+MAX_MAGNITUDE = 1e9  # SI units: no time, position, angle, rate or effort in a file is larger
 MAX_GEAR = 1e6  # a gear or screw ratio beyond this (or below its inverse) drives nothing real

@@ -156,7 +156,8 @@ def mechanism_simulate(args: argparse.Namespace, asm) -> int:
     """
 
     from ..errors import LoopdynError
-    from ..io.csvfiles import _write_table, read_columns
+    from ..io.csvfiles import read_columns
+    from ..io.tables import _write_table
     from ..limits import mechanism_negative_ratings, mechanism_ratings, violations
     from ..mechanism.forward import start_state
     from ..mechanism.simulation import simulate_mechanism

@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .csvfiles import _write_table, read_columns, unwrapped
+from .csvfiles import read_columns, unwrapped
+from .tables import _write_table
 
 Array = np.ndarray
 

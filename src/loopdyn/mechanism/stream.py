@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
-from ..io.csvfiles import MAX_MAGNITUDE
+from ..defaults import MAX_MAGNITUDE
 from ..spatial import Array
 from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels

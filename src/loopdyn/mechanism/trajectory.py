@@ -92,13 +92,13 @@ def checked_samples(mech: Mechanism, t, u, ud, udd, weights=None, source: object
     """The samples of an inverse run as the engines take them, (t (n,), u, ud, udd
     (n, n_u), weights (n_a,) or None), checked as the trajectory readers check a file:
     numbers, the shapes of this mechanism's coordinates, finite and within
-    :data:`loopdyn.io.csvfiles.MAX_MAGNITUDE`, times strictly increasing; weights
+    :data:`loopdyn.defaults.MAX_MAGNITUDE`, times strictly increasing; weights
     positive and finite, one per actuator.
 
     Raises:
         InputError: What is wrong, naming the argument and the sample.
     """
-    from ..io.csvfiles import MAX_MAGNITUDE
+    from ..defaults import MAX_MAGNITUDE
 
     n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
 

@@ -25,11 +25,11 @@ from ..io.csvfiles import (
     _increasing,
     _load,
     _require,
-    _table_text,
     check_samples,
     read_columns,
     unwrapped,
 )
+from ..io.tables import _table_text
 from ..io.derivatives import spline_derivatives
 from ..spatial import Array
 
