@@ -49,17 +49,15 @@ def _state(robot, rng):
 def test_jacobians_and_drift_equal_pinocchio(robots, rng) -> None:
     """J_J at C_M and the drift J̇_J θ̇_J against Pinocchio's frame Jacobian and classical
     acceleration of the C_M frame, leg by leg on the legs' own models."""
+    from loopdyn.dynamics.combined import CombinedDynamics
+
     for robot in robots:
-        a = compiled.LegArrays(robot)
+        comb = CombinedDynamics(robot)  # (kernels.state_kinematics, its arrays packed)
         for _ in range(3):
             pose, theta = _state(robot, rng)
-            c = pose.p + pose.R @ robot.com
             tw = rng.normal(size=6)
             tw_dot = rng.normal(size=6)
-            J, J_inv = np.empty((6, 6, 6)), np.empty((6, 6, 6))
-            T, th_d, th_dd = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 6))
-            assert kernels.state_kinematics(*a.geometry, a.ks, theta, c, tw, tw_dot, J, J_inv,
-                                            T, th_d, th_dd) == 0
+            J, J_inv, T, th_d, th_dd = comb.kinematics(pose, theta, tw, tw_dot)
             for j, leg in enumerate(robot.legs):
                 J_ref = leg.jacobian(theta[j])
                 assert np.abs(J[j] - J_ref).max() < 1e-13 * max(1.0, np.abs(J_ref).max())
@@ -346,3 +344,15 @@ def test_numba_cache_is_dropped_when_any_file_of_a_unit_changes(tmp_path: Path) 
     aot.fresh_jit_cache(unit)  # a helper edited: the entry's machine code is stale too
     assert sorted(p.name for p in cache.glob("*.nb?")) == ["other.f-1.py311.nbi"]
     assert len(list(cache.glob("k.unit-*"))) == 1
+
+
+def test_the_stewart_kernels_and_their_packers_agree_on_the_buffers() -> None:
+    """The packed Stewart entry points unpack their arrays by the rows of P: the
+    kernels' lists of them are the Python side's (compiled), name for name."""
+    from loopdyn.dynamics import kernels_base, kernels_closed_form, kernels_legs, kernels_platform
+
+    assert kernels_base.ROBOT_SLOTS == compiled.ROBOT_SLOTS
+    assert kernels_closed_form.LEG_SLOTS == compiled.LEG_SLOTS
+    assert kernels_legs.KINEMATICS_SLOTS == compiled.KINEMATICS_SLOTS
+    assert kernels_platform.STATE_SLOTS == compiled.STATE_SLOTS
+    assert len(compiled.ROBOT_SLOTS) == kernels_legs.K_THETA == kernels_platform.S_R

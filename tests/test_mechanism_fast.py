@@ -340,7 +340,8 @@ def test_the_kernels_and_the_packer_agree_on_the_buffers_layout() -> None:
     pack = packing.Pack(("x", "y", "z"), float, {"x": (4,), "y": a, "z": (2, 0)})
     pack["x"][:] = 7.0
     np.testing.assert_array_equal(pack.buffer, [7, 7, 7, 7, 0, 1, 2, 3, 4, 5])
-    np.testing.assert_array_equal(pack.places, [[0, 4, 1, 1], [4, 2, 3, 1], [10, 2, 0, 1]])
+    np.testing.assert_array_equal(pack.places, [[0, 4, 1, 1, 1], [4, 2, 3, 1, 1],
+                                                [10, 2, 0, 1, 1]])
     assert np.shares_memory(pack["y"], pack.buffer) and pack["y"].flags.c_contiguous
 
 

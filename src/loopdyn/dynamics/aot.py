@@ -55,13 +55,12 @@ def source_hash(*sources: Path) -> str:
 # The kernels' arguments, in order, as the Python callers pass them: "f2" a C-contiguous
 # float64 array of two dimensions ("i" int64, "b" boolean), "f" a float64, "n" an int64;
 # each with its return type (None: none).
-_CLOSED_FORM = (None, "f1 f2 f f1 f2 f1 f2 f1 f3 f2 f2 b1 n n")
+_CLOSED_FORM = (None, "f1 i2 f3 f2 f2 b1 n n")  # (the leg's buffer L, its places P, ...)
 INVERSE_ARGUMENTS = {  # (the Stewart inverse kernels)
     "closed_form_ups": _CLOSED_FORM,
     "closed_form_rus": _CLOSED_FORM,
     "closed_form_sru": _CLOSED_FORM,
-    "batch_kinematics": ("n", ("f4 f3 f3 b2 f3 f2 i1 f3 f2 f2 f2 f4 f3 f3 f3 f1 f1 f1 f2 f1 "
-                               "f2 n n")),
+    "batch_kinematics": ("n", "f1 b2 i1 f1 i2 n n"),  # (G, prism, ks, X, P, start, stop)
     "batch_efforts": (None, "f4 f3 f2 f3 f2 f f1 f2 f2 f2 f2"),
 }
 TREE_ARGUMENTS = {  # (the mechanism engine's: tree_kernels.chain, .efforts, .modes)
@@ -81,8 +80,7 @@ SIMULATE_ARGUMENTS = {
     "batch_forward": (None, "f4 f3 f4 f3 f2 f f2 f2"),
     "state_bounds": (None, "f3 f3 f2 i1 f1 f1 f1 f2"),
     "state_derivative": (None, "f3 f2 f1 f3 f2 f2 f f1 f1 f1 f1 f1"),
-    "state_follow_y": (None, ("f4 f3 f3 b2 f3 f2 i1 f1 f1 f3 f2 f2 f2 f1 f3 f n f f2 f1 f2 "
-                              "f3 f3 f2 f2 f2")),
+    "state_follow_y": (None, "f1 b2 i1 f1 i2 f n f"),  # (G, prism, ks, S, P, ...)
 }
 
 

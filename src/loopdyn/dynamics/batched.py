@@ -32,6 +32,7 @@ from ..spatial import Array, Pose, motion_at_point, rotation_from_rpy
 from . import compiled
 
 from .legs import BatchedRobot, batched_robot, leg_joints  # noqa: F401 (the engine's API)
+from .packing import Pack, places
 
 CHUNK = 4096
 
@@ -76,8 +77,9 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
     b = batched_robot(robot)
     idx = np.arange(6)
     cond = core["cond_T"] if core["cond_T"] is not None else np.full(len(t), np.nan)
+    # (the legs' joints copied out of the kernels' run buffer, which can then go)
     return BatchEfforts(core["phi"], core["theta"][:, idx, b.ks],
-                        core["theta_d"][:, idx, b.ks], core["theta"], cond)
+                        core["theta_d"][:, idx, b.ks], core["theta"].copy(), cond)
 
 
 def forward_batch(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Array,
@@ -141,26 +143,25 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
 
     b = batched_robot(robot)
     n = len(t)
-    theta = leg_joints(b, R, p, t, previous=previous or (robot.home, robot.theta_home),
-                       first_index=first_index, from_home=previous is None, checks=checks,
-                       run_length=run_length)
-    c = p + R @ robot.com
-    # leg Jacobians at C_M, J_J⁻¹, T, θ̇_J (Eq. 12.17) and θ̈_J (Eq. 12.23): compiled
-    J_inv = np.empty((n, 6, 6, 6))
-    T = np.empty((n, 6, 6))
-    theta_d = np.empty((n, 6, 6))
-    theta_dd = np.empty((n, 6, 6))
+    # leg Jacobians at C_M, J_J⁻¹, T, θ̇_J (Eq. 12.17) and θ̈_J (Eq. 12.23): compiled, its
+    # arrays in the run's buffer X (packing: the legs' joints written there, the other
+    # inputs copied in, the outputs views of it)
     arr = b.arrays
-    tw = np.ascontiguousarray(tw, dtype=float)
-    tw_dot = np.ascontiguousarray(tw_dot, dtype=float)
-    bound_T = np.empty(n)
-    bound_legs = np.empty((n, 6))
-    c = np.ascontiguousarray(c)
+    X = Pack(compiled.KINEMATICS_SLOTS, float, {
+        "theta": (n, 6, 6), "c": p + R @ robot.com, "tw": np.asarray(tw, dtype=float),
+        "tw_dot": np.asarray(tw_dot, dtype=float), "J_inv": (n, 6, 6, 6), "T": (n, 6, 6),
+        "theta_d": (n, 6, 6), "theta_dd": (n, 6, 6), "bound_T": (n,), "bound_J": (n, 6)})
+    theta, c, tw, tw_dot = X["theta"], X["c"], X["tw"], X["tw_dot"]
+    leg_joints(b, R, p, t, previous=previous or (robot.home, robot.theta_home),
+               first_index=first_index, from_home=previous is None, checks=checks,
+               run_length=run_length, out=theta)
+    J_inv, T, theta_d, theta_dd = X["J_inv"], X["T"], X["theta_d"], X["theta_dd"]
+    bound_T, bound_legs = X["bound_T"], X["bound_J"]
+    P = places(arr.G, X)
     kinematics = compiled.kernel("batch_kinematics", run_length)
     found = [i for i in compiled.in_threads(
-        lambda start, stop: kinematics(
-            *arr.geometry, arr.ks, theta, c, tw, tw_dot, J_inv, T, theta_d, theta_dd,
-            *arr.scales, bound_T, bound_legs, start, stop), n,
+        lambda start, stop: kinematics(arr.G.buffer, arr.prism, arr.ks, X.buffer, P, start,
+                                       stop), n,
         parallel=compiled.is_jit(kinematics)) if i >= 0]
     bad = found[0] if found else -1
     if bad >= 0:

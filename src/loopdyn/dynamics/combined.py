@@ -21,6 +21,7 @@ from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
 from . import compiled, kernels
+from .packing import Pack, places
 
 
 def _vec(x, shape: tuple[int, ...], what: str) -> Array:
@@ -35,10 +36,17 @@ def _vec(x, shape: tuple[int, ...], what: str) -> Array:
     return a
 
 
-def _kinematics_buffers() -> tuple[Array, ...]:
-    """Outputs (J_J, J_J⁻¹, T, θ̇_J, θ̈_J) of the one-state kinematics kernels."""
-    return (np.empty((6, 6, 6)), np.empty((6, 6, 6)), np.empty((6, 6)), np.empty((6, 6)),
-            np.empty((6, 6)))
+def _put(view: Array, x, what: str) -> None:
+    """``x`` into the kernel buffer's ``view`` (its shape, or as many values)."""
+    a = np.asarray(x, dtype=float)
+    if a.shape != view.shape:
+        if a.size != view.size:
+            raise LoopdynError(f"{what} must have shape {view.shape}, got {np.shape(x)}")
+        a = a.reshape(view.shape)
+    view[...] = a
+
+
+_KINEMATICS = ("J", "J_inv", "T", "theta_d", "theta_dd")  # (J_J, J_J⁻¹, T, θ̇_J, θ̈_J)
 
 
 class CombinedDynamics:
@@ -54,6 +62,13 @@ class CombinedDynamics:
         self._end_p = np.array([e.translation for e in self.ends])
         self._zero6 = np.zeros(6)
         self._nan666 = np.full((6, 6, 6), np.nan)
+        # the one-state kernels' buffer S (packing): inputs copied in, outputs copied out
+        self._S = Pack(compiled.STATE_SLOTS, float, {
+            "R": (3, 3), "p": (3,), "theta_last": (6, 6), "R_last": (3, 3), "c_last": (3,),
+            "J_inv_last": (6, 6, 6), "tw": (6,), "tw_dot": (6,), "y": (13,), "c": (3,),
+            "theta": (6, 6), "J": (6, 6, 6), "J_inv": (6, 6, 6), "T": (6, 6),
+            "theta_d": (6, 6), "theta_dd": (6, 6)})
+        self._P = places(self.arrays.G, self._S)
 
     def solve_legs(self, pose: Pose, guess: Array, *, tol: float = 1e-9, max_iter: int = 8
                    ) -> Array | None:
@@ -83,18 +98,19 @@ class CombinedDynamics:
             (θ, kinematics); (None, None) if Newton failed or jumped (follow the legs
             another way, then call :meth:`kinematics`); (θ, None) if singular.
         """
-        a = self.arrays
-        R = _vec(pose.R, (3, 3), "R")
-        c_last = pose_last.p + pose_last.R @ a.com
-        Ji_last = self._nan666 if J_inv_last is None else J_inv_last
-        theta = np.empty((6, 6))
-        kin = _kinematics_buffers()
-        it = kernels.state_follow(*a.geometry, a.ks, R, _vec(pose.p, (3,), "p"), a.com,
-                                  self._end_R, self._end_p,
-                                  _vec(theta_last, (6, 6), "leg joints"),
-                                  _vec(pose_last.R, (3, 3), "R"), c_last,
-                                  Ji_last, 1e-9, 8, max_jump, _vec(twist, (6,), "twist"),
-                                  _vec(tdot, (6,), "twist rate"), theta, *kin)
+        a, S = self.arrays, self._S
+        _put(S["R"], pose.R, "R")
+        _put(S["p"], pose.p, "p")
+        _put(S["theta_last"], theta_last, "leg joints")
+        _put(S["R_last"], pose_last.R, "R")
+        S["c_last"][:] = pose_last.p + pose_last.R @ a.com
+        S["J_inv_last"][...] = self._nan666 if J_inv_last is None else J_inv_last
+        _put(S["tw"], twist, "twist")
+        _put(S["tw_dot"], tdot, "twist rate")
+        it = kernels.state_follow(a.G.buffer, a.prism, a.ks, S.buffer, self._P, 1e-9, 8,
+                                  max_jump)
+        theta = S["theta"].copy()
+        kin = tuple(S[name].copy() for name in _KINEMATICS)
         if it == -3:
             return theta, None
         if it < 0:
@@ -116,15 +132,16 @@ class CombinedDynamics:
                      ) -> tuple[Pose, Array | None, tuple[Array, ...] | None]:
         """:meth:`follow` from the simulator's state y = (c_M, quaternion, t_M):
         (pose, θ, kinematics) with the same None conventions."""
-        a = self.arrays
-        R, p = np.empty((3, 3)), np.empty(3)
-        theta = np.empty((6, 6))
-        kin = _kinematics_buffers()
-        it = kernels.state_follow_y(*a.geometry, a.ks, y, a.com, self._end_R, self._end_p,
-                                    _vec(theta_last, (6, 6), "leg joints"),
-                                    _vec(R_last, (3, 3), "R"), _vec(c_last, (3,), "c"),
-                                    self._nan666 if J_inv_last is None else J_inv_last,
-                                    1e-9, 8, max_jump, R, p, theta, *kin)
+        a, S = self.arrays, self._S
+        S["y"][:] = y[:13]
+        _put(S["theta_last"], theta_last, "leg joints")
+        _put(S["R_last"], R_last, "R")
+        _put(S["c_last"], c_last, "c")
+        S["J_inv_last"][...] = self._nan666 if J_inv_last is None else J_inv_last
+        it = kernels.state_follow_y(a.G.buffer, a.prism, a.ks, S.buffer, self._P, 1e-9, 8,
+                                    max_jump)
+        R, p, theta = S["R"].copy(), S["p"].copy(), S["theta"].copy()
+        kin = tuple(S[name].copy() for name in _KINEMATICS)
         pose = Pose.trusted(p, R)
         if it == -3:
             return pose, theta, None
@@ -169,14 +186,14 @@ class CombinedDynamics:
                    ) -> tuple[Array, ...] | None:
         """(J_J, J_J⁻¹, T, θ̇_J, θ̈_J) at C_M, at the twist and its rate (default: zero
         platform acceleration), or None if the configuration is singular."""
-        a = self.arrays
-        c = pose.p + pose.R @ a.com
-        kin = _kinematics_buffers()
-        rate = self._zero6 if tdot is None else _vec(tdot, (6,), "twist rate")
-        if kernels.state_kinematics(*a.geometry, a.ks, _vec(theta, (6, 6), "leg joints"), c,
-                                    _vec(twist, (6,), "twist"), rate, *kin):
+        a, S = self.arrays, self._S
+        S["c"][:] = pose.p + pose.R @ a.com
+        _put(S["theta"], theta, "leg joints")
+        _put(S["tw"], twist, "twist")
+        _put(S["tw_dot"], self._zero6 if tdot is None else tdot, "twist rate")
+        if kernels.state_kinematics(a.G.buffer, a.prism, a.ks, S.buffer, self._P):
             return None
-        return kin
+        return tuple(S[name].copy() for name in _KINEMATICS)
 
     def _kinematics_or_raise(self, pose: Pose, theta: Array, twist: Array,
                              tdot: Array | None = None) -> tuple[Array, ...]:

@@ -27,6 +27,17 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from . import aot
+from .packing import Pack
+
+# the packed kernels' buffers (kernels_base.ROBOT_SLOTS, kernels_closed_form.LEG_SLOTS,
+# the kernels' copies: a test holds them equal)
+ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "rows_T", "cols_T", "rows_J", "cols_J",
+               "com", "end_R", "end_p")
+LEG_SLOTS = ("params", "Ru", "branch", "q_home", "R0T", "A", "ER", "Ep")
+KINEMATICS_SLOTS = ("theta", "c", "tw", "tw_dot", "J_inv", "T", "theta_d", "theta_dd",
+                    "bound_T", "bound_J")
+STATE_SLOTS = ("R", "p", "theta_last", "R_last", "c_last", "J_inv_last", "tw", "tw_dot",
+               "y", "c", "theta", "J", "J_inv", "T", "theta_d", "theta_dd")
 
 AOT_SAMPLES = 20_000  # the longest run the single-core ahead-of-time build takes
 
@@ -154,23 +165,36 @@ def closed_form_leg(architecture: str, params, Ru, branch, q_home, R0, A, ER, Ep
     l2) for SRU; ``Ru`` the RUS crank-to-universal rotation. R, p, out and ok must be
     C-contiguous; the leg's own arrays are copied to the kernels' one array type here.
     ``n``: the run's length, choosing the build (:func:`kernel`)."""
-    c = np.ascontiguousarray
-    kernel(CLOSED_FORMS[architecture], n)(
-        c(params, dtype=float), c(Ru, dtype=float), float(branch), c(q_home, dtype=float),
-        c(np.transpose(R0), dtype=float), c(A, dtype=float), c(ER, dtype=float),
-        c(Ep, dtype=float), R, p, out, ok, start, stop)
+    L = Pack(LEG_SLOTS, float, {
+        "params": np.asarray(params, dtype=float), "Ru": np.asarray(Ru, dtype=float),
+        "branch": np.array([float(branch)]), "q_home": np.asarray(q_home, dtype=float),
+        "R0T": np.transpose(np.asarray(R0, dtype=float)), "A": np.asarray(A, dtype=float),
+        "ER": np.asarray(ER, dtype=float), "Ep": np.asarray(Ep, dtype=float)})
+    kernel(CLOSED_FORMS[architecture], n)(L.buffer, L.places, R, p, out, ok, start, stop)
 
 
 class LegArrays:
     """The legs of a robot as the kernels take them (from the Pinocchio leg models)."""
 
     def __init__(self, robot) -> None:
-        self.XR = np.empty((6, 6, 3, 3))
-        self.Xp = np.empty((6, 6, 3))
-        self.axis = np.empty((6, 6, 3))
+        # the robot's buffer G (packing): every float array below is a view of it
+        length = robot.length
+        ends = [leg.end_in_platform for leg in robot.legs]
+        self.G = G = Pack(ROBOT_SLOTS, float, {
+            "XR": (6, 6, 3, 3), "Xp": (6, 6, 3), "axis": (6, 6, 3), "tipR": (6, 3, 3),
+            "tipp": (6, 3),
+            # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
+            "rows_T": np.array([length] * 3 + [1.0] * 3),
+            "cols_T": np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float),
+            "rows_J": np.array([1.0] * 3 + [1.0 / length] * 3),
+            "cols_J": np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
+                               dtype=float),
+            "com": np.asarray(robot.com, dtype=float),
+            "end_R": np.array([e.rotation for e in ends]),
+            "end_p": np.array([e.translation for e in ends])})
+        self.XR, self.Xp, self.axis = G["XR"], G["Xp"], G["axis"]
+        self.tipR, self.tipp = G["tipR"], G["tipp"]
         self.prism = np.zeros((6, 6), dtype=np.bool_)
-        self.tipR = np.empty((6, 3, 3))
-        self.tipp = np.empty((6, 3))
         for j, leg in enumerate(robot.legs):
             for k in range(6):
                 joint = leg.model.joints[k + 1]
@@ -184,13 +208,8 @@ class LegArrays:
         self.inertia = np.ascontiguousarray(robot.inertia, dtype=float)
         self.mass = float(robot.mass)
         self.gravity = np.ascontiguousarray(robot.gravity, dtype=float)
-        self.com = np.ascontiguousarray(robot.com, dtype=float)
+        self.com = G["com"]
         self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
-        # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
-        length = robot.length
-        self.rows_T = np.array([length] * 3 + [1.0] * 3)
-        self.cols_T = np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float)
-        self.rows_J = np.array([1.0] * 3 + [1.0 / length] * 3)
-        self.cols_J = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
-                               dtype=float)
+        self.rows_T, self.cols_T, self.rows_J, self.cols_J = (
+            G["rows_T"], G["cols_T"], G["rows_J"], G["cols_J"])
         self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)

@@ -200,3 +200,40 @@ def _log3(R, out):
     if u[0] * wx + u[1] * wy + u[2] * wz < 0.0:
         sgn = -1.0
     out[0], out[1], out[2] = sgn * a * u[0], sgn * a * u[1], sgn * a * u[2]
+
+
+# --- packed arguments -------------------------------------------------------------------
+
+# The entry points that take many arrays take them as views of flat buffers (the
+# robot's G, a run's or a state's X), with P, each one's place (offset, then its shape
+# padded with ones): P's rows are G's (these, as compiled.LegArrays packs them: a test
+# holds the two lists equal), then the other buffer's (each entry point's own list).
+ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "rows_T", "cols_T", "rows_J", "cols_J",
+               "com", "end_R", "end_p")
+(G_XR, G_XP, G_AXIS, G_TIPR, G_TIPP, G_ROWS_T, G_COLS_T, G_ROWS_J, G_COLS_J, G_COM, G_END_R,
+ G_END_P) = range(12)
+
+
+@_inner
+def _a1(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1]]
+
+
+@_inner
+def _a2(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1] * P[k, 2]].reshape((P[k, 1], P[k, 2]))
+
+
+@_inner
+def _a3(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1] * P[k, 2] * P[k, 3]].reshape((P[k, 1], P[k, 2], P[k, 3]))
+
+
+@_inner
+def _a4(b, P, k):
+    o = P[k, 0]
+    return b[o:o + P[k, 1] * P[k, 2] * P[k, 3] * P[k, 4]].reshape(
+        (P[k, 1], P[k, 2], P[k, 3], P[k, 4]))

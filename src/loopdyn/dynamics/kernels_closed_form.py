@@ -5,7 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels_base import _inner, _mm_into, _mtm_into, _mv_into, jit
+from .kernels_base import _a1, _a2, _inner, _mm_into, _mtm_into, _mv_into, jit
+
+# a leg's buffer L, its rows of P: parameters, crank-to-universal rotation, branch, q_home,
+# base rotation (transposed) and position, the last joint's frame in the platform's
+LEG_SLOTS = ("params", "Ru", "branch", "q_home", "R0T", "A", "ER", "Ep")
+L_PARAMS, L_RU, L_BRANCH, L_Q_HOME, L_R0T, L_A, L_ER, L_EP = range(8)
 
 # --- closed-form leg inverse kinematics (see kinematics.closed_form) ----------------------
 
@@ -88,14 +93,23 @@ def _leg_target(R, p, R0T, A, ER, Ep, R6, W, d):
         d[a] = R0T[a, 0] * e[0] + R0T[a, 1] * e[1] + R0T[a, 2] * e[2]
 
 
-
 # The closed forms of one leg for the platform poses R (n, 3, 3), p (n, 3) of samples
 # [start, stop): joint values into out (n, 6), ok (n,) False where the leg cannot reach.
 # One kernel per architecture (a robot compiles only its own), all with the arguments of
-# :func:`closed_form_leg` after the code.
+# :func:`loopdyn.dynamics.compiled.closed_form_leg` after the code.
+
 
 @jit
-def closed_form_ups(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
+def closed_form_ups(L, P, R, p, out, ok, start, stop):
+    """:func:`_closed_form_ups`, the leg's arrays unpacked from its buffer L
+    (:data:`LEG_SLOTS`)."""
+    _closed_form_ups(_a1(L, P, L_PARAMS), _a2(L, P, L_RU), _a1(L, P, L_BRANCH)[0],
+                     _a1(L, P, L_Q_HOME), _a2(L, P, L_R0T), _a1(L, P, L_A),
+                     _a2(L, P, L_ER), _a1(L, P, L_EP), R, p, out, ok, start, stop)
+
+
+@_inner
+def _closed_form_ups(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
                     stop):
     """UPS leg: universal (x, y), prismatic, spherical (x, y, z)."""
     m = np.empty((6, 3, 3))
@@ -118,7 +132,16 @@ def closed_form_ups(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, s
 
 
 @jit
-def closed_form_rus(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
+def closed_form_rus(L, P, R, p, out, ok, start, stop):
+    """:func:`_closed_form_rus`, the leg's arrays unpacked from its buffer L
+    (:data:`LEG_SLOTS`)."""
+    _closed_form_rus(_a1(L, P, L_PARAMS), _a2(L, P, L_RU), _a1(L, P, L_BRANCH)[0],
+                     _a1(L, P, L_Q_HOME), _a2(L, P, L_R0T), _a1(L, P, L_A),
+                     _a2(L, P, L_ER), _a1(L, P, L_EP), R, p, out, ok, start, stop)
+
+
+@_inner
+def _closed_form_rus(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
                     stop):
     """RUS leg: revolute crank (z) of length h = params[0], rod of length l = params[1]
     from the crank's universal joint (rotated by ``Ru`` from the crank) to a spherical
@@ -154,7 +177,16 @@ def closed_form_rus(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, s
 
 
 @jit
-def closed_form_sru(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
+def closed_form_sru(L, P, R, p, out, ok, start, stop):
+    """:func:`_closed_form_sru`, the leg's arrays unpacked from its buffer L
+    (:data:`LEG_SLOTS`)."""
+    _closed_form_sru(_a1(L, P, L_PARAMS), _a2(L, P, L_RU), _a1(L, P, L_BRANCH)[0],
+                     _a1(L, P, L_Q_HOME), _a2(L, P, L_R0T), _a1(L, P, L_A),
+                     _a2(L, P, L_ER), _a1(L, P, L_EP), R, p, out, ok, start, stop)
+
+
+@_inner
+def _closed_form_sru(params, Ru, branch, q_home, R0T, A, ER, Ep, R, p, out, ok, start,
                     stop):
     """SRU leg: spherical (x, y, z), upper link l1 = params[0], revolute knee, lower link
     l2 = params[1], universal joint."""

@@ -6,7 +6,28 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels_base import _inner, _log3, _mv_into, _rot_axis, _scratch, inv6, jit
+from .kernels_base import (
+    G_AXIS,
+    G_COLS_J,
+    G_COLS_T,
+    G_ROWS_J,
+    G_ROWS_T,
+    G_TIPP,
+    G_TIPR,
+    G_XP,
+    G_XR,
+    _a1,
+    _a2,
+    _a3,
+    _a4,
+    _inner,
+    _log3,
+    _mv_into,
+    _rot_axis,
+    _scratch,
+    inv6,
+    jit,
+)
 
 # --- leg kinematics ---------------------------------------------------------------------
 
@@ -175,10 +196,30 @@ def _frobenius_condition(A, A_inv, rows, cols):
 
 
 
+# batch_kinematics' run buffer X: its rows of P after the robot's
+KINEMATICS_SLOTS = ("theta", "c", "tw", "tw_dot", "J_inv", "T", "theta_d", "theta_dd",
+                    "bound_T", "bound_J")
+(K_THETA, K_C, K_TW, K_TW_DOT, K_J_INV, K_T, K_THETA_D, K_THETA_DD, K_BOUND_T,
+ K_BOUND_J) = range(12, 22)
+
+
 @jit
-def batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                     J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
-                     bound_T, bound_J, start, stop):
+def batch_kinematics(G, prism, ks, X, P, start, stop):
+    """:func:`_batch_kinematics` of samples [start, stop), its arrays unpacked from the
+    robot's buffer G and the run's X (:data:`KINEMATICS_SLOTS`)."""
+    return _batch_kinematics(
+        _a4(G, P, G_XR), _a3(G, P, G_XP), _a3(G, P, G_AXIS), prism, _a3(G, P, G_TIPR),
+        _a2(G, P, G_TIPP), ks, _a3(X, P, K_THETA), _a2(X, P, K_C), _a2(X, P, K_TW),
+        _a2(X, P, K_TW_DOT), _a4(X, P, K_J_INV), _a3(X, P, K_T), _a3(X, P, K_THETA_D),
+        _a3(X, P, K_THETA_DD), _a1(G, P, G_ROWS_T), _a1(G, P, G_COLS_T),
+        _a1(G, P, G_ROWS_J), _a2(G, P, G_COLS_J), _a1(X, P, K_BOUND_T),
+        _a2(X, P, K_BOUND_J), start, stop)
+
+
+@_inner
+def _batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
+                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
+                      bound_T, bound_J, start, stop):
     """:func:`_sample_kinematics` for samples [start, stop) (leading axis), with the
     Frobenius bounds of the scaled condition numbers of T (n,) and of the legs (n, 6): T
     scaled by rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is

@@ -7,6 +7,18 @@ from __future__ import annotations
 import numpy as np
 
 from .kernels_base import (
+    G_AXIS,
+    G_COM,
+    G_END_P,
+    G_END_R,
+    G_TIPP,
+    G_TIPR,
+    G_XP,
+    G_XR,
+    _a1,
+    _a2,
+    _a3,
+    _a4,
     _inner,
     _log3,
     _mm_into,
@@ -122,12 +134,25 @@ def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
 # --- one state at a time (simulator, control loops) ---------------------------------------
 
 
+# the one-state buffer S of state_kinematics, state_follow and state_follow_y: its rows of
+# P after the robot's (inputs, then outputs; state_follow_y writes R and p, and takes the
+# twist from y)
+STATE_SLOTS = ("R", "p", "theta_last", "R_last", "c_last", "J_inv_last", "tw", "tw_dot",
+               "y", "c", "theta", "J", "J_inv", "T", "theta_d", "theta_dd")
+(S_R, S_P, S_THETA_LAST, S_R_LAST, S_C_LAST, S_J_INV_LAST, S_TW, S_TW_DOT, S_Y, S_C,
+ S_THETA, S_J, S_J_INV, S_T, S_THETA_D, S_THETA_DD) = range(12, 28)
+
+
 @jit
-def state_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                     J, J_inv, T, theta_d, theta_dd):
-    """:func:`_sample_kinematics` for one state, its work arrays allocated here."""
-    return _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                              J, J_inv, T, theta_d, theta_dd, _scratch())
+def state_kinematics(G, prism, ks, S, P):
+    """:func:`_sample_kinematics` for one state (its leg joints ``theta``, C_M at ``c``,
+    the twist and its rate of the state's buffer S, :data:`STATE_SLOTS`), its work
+    arrays allocated here."""
+    return _sample_kinematics(_a4(G, P, G_XR), _a3(G, P, G_XP), _a3(G, P, G_AXIS), prism,
+                              _a3(G, P, G_TIPR), _a2(G, P, G_TIPP), ks, _a2(S, P, S_THETA),
+                              _a1(S, P, S_C), _a1(S, P, S_TW), _a1(S, P, S_TW_DOT),
+                              _a3(S, P, S_J), _a3(S, P, S_J_INV), _a2(S, P, S_T),
+                              _a2(S, P, S_THETA_D), _a2(S, P, S_THETA_DD), _scratch())
 
 
 
@@ -253,20 +278,36 @@ def _follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_
 
 
 @jit
-def state_follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
-                 R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
-                 J_inv, T, theta_d, theta_dd):
-    """:func:`_follow` (for control loops)."""
-    return _follow(XR, Xp, axis, prism, tipR, tipp, ks, R, p, com, end_R, end_p, theta_last,
-                   R_last, c_last, J_inv_last, tol, max_iter, max_jump, tw, tw_dot, theta, J,
-                   J_inv, T, theta_d, theta_dd)
+def state_follow(G, prism, ks, S, P, tol, max_iter, max_jump):
+    """:func:`_follow` (for control loops), its arrays unpacked from the robot's buffer G
+    and the state's S (:data:`STATE_SLOTS`)."""
+    return _follow(_a4(G, P, G_XR), _a3(G, P, G_XP), _a3(G, P, G_AXIS), prism,
+                   _a3(G, P, G_TIPR), _a2(G, P, G_TIPP), ks, _a2(S, P, S_R), _a1(S, P, S_P),
+                   _a1(G, P, G_COM), _a3(G, P, G_END_R), _a2(G, P, G_END_P),
+                   _a2(S, P, S_THETA_LAST), _a2(S, P, S_R_LAST), _a1(S, P, S_C_LAST),
+                   _a3(S, P, S_J_INV_LAST), tol, max_iter, max_jump, _a1(S, P, S_TW),
+                   _a1(S, P, S_TW_DOT), _a2(S, P, S_THETA), _a3(S, P, S_J),
+                   _a3(S, P, S_J_INV), _a2(S, P, S_T), _a2(S, P, S_THETA_D),
+                   _a2(S, P, S_THETA_DD))
 
 
 
 @jit
-def state_follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
-                   R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
-                   T, theta_d, theta_dd):
+def state_follow_y(G, prism, ks, S, P, tol, max_iter, max_jump):
+    """:func:`_follow_y`, its arrays unpacked as :func:`state_follow`'s."""
+    return _follow_y(_a4(G, P, G_XR), _a3(G, P, G_XP), _a3(G, P, G_AXIS), prism,
+                     _a3(G, P, G_TIPR), _a2(G, P, G_TIPP), ks, _a1(S, P, S_Y),
+                     _a1(G, P, G_COM), _a3(G, P, G_END_R), _a2(G, P, G_END_P),
+                     _a2(S, P, S_THETA_LAST), _a2(S, P, S_R_LAST), _a1(S, P, S_C_LAST),
+                     _a3(S, P, S_J_INV_LAST), tol, max_iter, max_jump, _a2(S, P, S_R),
+                     _a1(S, P, S_P), _a2(S, P, S_THETA), _a3(S, P, S_J), _a3(S, P, S_J_INV),
+                     _a2(S, P, S_T), _a2(S, P, S_THETA_D), _a2(S, P, S_THETA_DD))
+
+
+@_inner
+def _follow_y(XR, Xp, axis, prism, tipR, tipp, ks, y, com, end_R, end_p, theta_last,
+              R_last, c_last, J_inv_last, tol, max_iter, max_jump, R, p, theta, J, J_inv,
+              T, theta_d, theta_dd):
     """:func:`_follow` from the simulator's state y = (c_M, quaternion (x, y, z, w),
     t_M): the platform pose is written to R, p first (whatever the outcome)."""
     x, yq, z, w = y[3], y[4], y[5], y[6]

@@ -115,15 +115,16 @@ def batched_robot(robot: ParallelRobot) -> BatchedRobot:
 
 def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
                first_index: int = 0, from_home: bool = False, checks: bool = True,
-               run_length: int | None = None) -> Array:
+               run_length: int | None = None, out: Array | None = None) -> Array:
     """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
     ``previous`` = (pose, joints) before the first sample (``from_home``: that is home,
     reached along the straight path, so no jump is looked for before the first sample).
     ``run_length``: the samples of the whole run (this call's by default), choosing the
-    kernels' build (:func:`loopdyn.dynamics.compiled.kernel`)."""
+    kernels' build (:func:`loopdyn.dynamics.compiled.kernel`). ``out``: the array
+    (n, 6, 6) to write them into (a new one by default)."""
     robot = b.robot
     n = len(p)
-    theta = np.empty((n, 6, 6))
+    theta = np.empty((n, 6, 6)) if out is None else out
     R = np.ascontiguousarray(R, dtype=float)
     p = np.ascontiguousarray(p, dtype=float)
     q = np.empty((6, n, 6))
