@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 import test_real_urdf as tr  # noqa: E402
 
 import loopdyn  # noqa: E402
+from loopdyn.dynamics import compiled  # noqa: E402
 from loopdyn.io.csvfiles import Trajectory  # noqa: E402
 from loopdyn.io.derivatives import with_derivatives  # noqa: E402
 from loopdyn.spatial import rpy_from_rotation  # noqa: E402
@@ -52,7 +53,11 @@ def main(argv=None) -> int:
     print(f"textbook, {args.subset} samples: {textbook:.0f} µs a sample")
     for n in (int(x) for x in args.sizes.split(",")):
         traj = motion(robot, n)
-        loopdyn.inverse_trajectory(robot, motion(robot, min(n, 500)))  # this size's build
+        # warm this size's build: a run longer than compiled.AOT_SAMPLES takes numba's JIT
+        # (its import and cache load are then not in the timing), a shorter one the
+        # kernels built at install
+        warm = min(n, 500) if n <= compiled.AOT_SAMPLES else compiled.AOT_SAMPLES + 1
+        loopdyn.inverse_trajectory(robot, motion(robot, warm))
         t0 = time.perf_counter()
         loopdyn.inverse_trajectory(robot, traj)
         batched = (time.perf_counter() - t0) / n * 1e6
