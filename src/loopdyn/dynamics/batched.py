@@ -154,7 +154,7 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     theta, c, tw, tw_dot = X["theta"], X["c"], X["tw"], X["tw_dot"]
     leg_joints(b, R, p, t, previous=previous or (robot.home, robot.theta_home),
                first_index=first_index, from_home=previous is None, checks=checks,
-               run_length=run_length, out=theta)
+               run_length=run_length, out=theta, rates=(tw, tw_dot))
     J_inv, T, theta_d, theta_dd = X["J_inv"], X["T"], X["theta_d"], X["theta_dd"]
     bound_T, bound_legs = X["bound_T"], X["bound_J"]
     P = places(arr.G, X)

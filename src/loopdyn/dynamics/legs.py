@@ -44,13 +44,16 @@ class BatchedRobot:
         self._mechanism = None  # the robot as a mechanism, made when a leg needs it
 
     def general_legs(self, R: Array, p: Array, t: Array, previous: tuple[Pose, Array],
-                     first_index: int) -> Array:
+                     first_index: int, rates: tuple[Array, Array] | None = None) -> Array:
         """Every leg's joint values (n, 6, 6) at platform poses (R, p), the assembly
         branch followed from ``previous`` = (pose, joints): the closure solve of the
         compiled mechanism engine (:mod:`loopdyn.mechanism.fast`) on the robot as a
         mechanism (:mod:`loopdyn.mechanism.stewart`: the platform the task, every leg a
         chain welded to it), for legs that no closed form solves. Its conditioning rule
-        is left out: the Stewart engine applies its own.
+        is left out: the Stewart engine applies its own. ``rates``: the platform's twist
+        and its rate at C_M, (n, 6) each, angular first, if known: the closure solve then
+        starts each sample from the second-order prediction (fewer Newton steps; the same
+        joints to the solve's tolerance).
 
         Raises:
             WorkspaceError, BranchLostError: naming the sample (its index in the run).
@@ -58,7 +61,7 @@ class BatchedRobot:
         from ..mechanism.fast import inverse_trajectory_fast
         from ..mechanism.model import build
         from ..mechanism.stewart import stewart_spec
-        from ..spatial import quaternion_from_rotation, rpy_from_rotation
+        from ..spatial import motion_at_origin, quaternion_from_rotation, rpy_from_rotation
 
         if self._mechanism is None:
             mech = build(stewart_spec(self.robot))
@@ -79,9 +82,16 @@ class BatchedRobot:
                 q0[i:i + 2] = np.cos(value), np.sin(value)
             else:
                 q0[i] = value
-        zero = np.zeros((n, 6))
+        if rates is None:
+            ud = udd = np.zeros((n, 6))
+        else:  # the platform frame's origin's [v; ω] and [a; ω̇]: the task's rates
+            tw, tw_dot = rates
+            v, a = motion_at_origin(R @ self.robot.com, tw[:, :3], tw[:, 3:], tw_dot[:, :3],
+                                    tw_dot[:, 3:])
+            ud = np.concatenate([v, tw[:, :3]], axis=1)
+            udd = np.concatenate([a, tw_dot[:, :3]], axis=1)
         try:
-            res = inverse_trajectory_fast(mech, t, u, zero, zero, q_start=q0, rule=False,
+            res = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, rule=False,
                                           efforts=False)
         except TrajectoryError as err:
             index = None if err.index is None else first_index + err.index
@@ -115,13 +125,15 @@ def batched_robot(robot: ParallelRobot) -> BatchedRobot:
 
 def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple[Pose, Array],
                first_index: int = 0, from_home: bool = False, checks: bool = True,
-               run_length: int | None = None, out: Array | None = None) -> Array:
+               run_length: int | None = None, out: Array | None = None,
+               rates: tuple[Array, Array] | None = None) -> Array:
     """Leg joint values (n, 6, 6) for platform poses (R, p), branch followed from
     ``previous`` = (pose, joints) before the first sample (``from_home``: that is home,
     reached along the straight path, so no jump is looked for before the first sample).
     ``run_length``: the samples of the whole run (this call's by default), choosing the
     kernels' build (:func:`loopdyn.dynamics.compiled.kernel`). ``out``: the array
-    (n, 6, 6) to write them into (a new one by default)."""
+    (n, 6, 6) to write them into (a new one by default); ``rates``: the platform's twist
+    and its rate at C_M (:meth:`BatchedRobot.general_legs`)."""
     robot = b.robot
     n = len(p)
     theta = np.empty((n, 6, 6)) if out is None else out
@@ -164,7 +176,8 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
         theta[:, legs] = np.where(rev[None], np.unwrap(seq, axis=0)[1:], theta[:, legs])
     newton = [j for j, cf in enumerate(b.closed) if cf is None]
     if newton:  # the legs no closed form solves: the compiled mechanism engine's closure
-        theta[:, newton] = b.general_legs(R, p, t, previous, first_index)[:, newton]
+        theta[:, newton] = b.general_legs(R, p, t, previous, first_index,
+                                          rates)[:, newton]
     if not np.all(np.isfinite(theta)):
         i = int(np.argmax(~np.isfinite(theta).all(axis=(1, 2))))
         raise WorkspaceError(float(t[i]), "the legs cannot reach the pose", index=first_index + i)
