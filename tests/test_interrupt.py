@@ -278,3 +278,33 @@ def test_a_stop_just_after_the_rename_counts_the_file_written(
     assert out.read_text() == "whole\n"
     assert run.written == [out]
     assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+
+
+def test_a_stopped_run_ends_though_a_thread_of_it_would_not(tmp_path: Path,
+                                                             long_trajectory: Path) -> None:
+    """A stop ends the process even when one of its threads would never end (a worker
+    left waiting on a lock the stopped main thread held): once its line is printed the
+    process ends at once, not through the interpreter's shutdown, which would wait for
+    that thread for ever."""
+    out = tmp_path / "efforts.csv"
+    script = tmp_path / "run.py"
+    script.write_text(
+        "import sys, threading\n"
+        "threading.Thread(target=threading.Event().wait).start()  # never ends\n"
+        f"sys.argv = ['loopdyn', 'inverse', 'flight-simulator', {str(long_trajectory)!r},"
+        f" '-o', {str(out)!r}]\n"
+        "from loopdyn._entry import entry_point\n"
+        "entry_point()\n")
+    proc = subprocess.Popen([sys.executable, str(script)], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_sigint)
+    try:
+        assert _wait_for(lambda: _catches_stop_signals(proc.pid), proc, "ready")
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "loopdyn: interrupted by SIGINT; no output written"
+    assert not out.exists()
