@@ -332,12 +332,13 @@ def test_the_kernels_and_the_packer_agree_on_the_buffers_layout() -> None:
     """The entry points unpack their arrays by the rows of P: the kernels' list of them
     (tree_kernels.SLOTS) is the packer's (packing.SLOTS), name for name; a pack's views
     are its buffer's memory, at the places P says."""
+    from loopdyn.dynamics.packing import Pack
     from loopdyn.mechanism import packing, tree_kernels
 
     assert tree_kernels.SLOTS == packing.SLOTS
     assert len(set(packing.SLOTS)) == len(packing.SLOTS)
     a = np.arange(6.0).reshape(2, 3)
-    pack = packing.Pack(("x", "y", "z"), float, {"x": (4,), "y": a, "z": (2, 0)})
+    pack = Pack(("x", "y", "z"), float, {"x": (4,), "y": a, "z": (2, 0)})
     pack["x"][:] = 7.0
     np.testing.assert_array_equal(pack.buffer, [7, 7, 7, 7, 0, 1, 2, 3, 4, 5])
     np.testing.assert_array_equal(pack.places, [[0, 4, 1, 1, 1], [4, 2, 3, 1, 1],

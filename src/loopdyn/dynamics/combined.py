@@ -9,7 +9,6 @@ algebra; Pinocchio does the legs' dynamics on the combined model
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -24,26 +23,23 @@ from . import compiled, kernels
 from .packing import Pack, places
 
 
-def _vec(x, shape: tuple[int, ...], what: str) -> Array:
-    """``x`` as a fresh C-contiguous float array of ``shape`` (the compiled kernels take
-    one array type, so that no new specialisation is compiled for a read-only or strided
-    input)."""
-    a = np.array(x, dtype=float)
-    if a.shape != shape:
-        if a.size != math.prod(shape):
-            raise LoopdynError(f"{what} must have shape {shape}, got {np.shape(x)}")
-        a = a.reshape(shape)
-    return a
-
-
 def _put(view: Array, x, what: str) -> None:
-    """``x`` into the kernel buffer's ``view`` (its shape, or as many values)."""
+    """``x`` into ``view`` (a kernel buffer's): of its shape, or as many values."""
     a = np.asarray(x, dtype=float)
     if a.shape != view.shape:
         if a.size != view.size:
             raise LoopdynError(f"{what} must have shape {view.shape}, got {np.shape(x)}")
         a = a.reshape(view.shape)
     view[...] = a
+
+
+def _vec(x, shape: tuple[int, ...], what: str) -> Array:
+    """``x`` as a fresh C-contiguous float array of ``shape`` (the compiled kernels take
+    one array type, so that no new specialisation is compiled for a read-only or strided
+    input)."""
+    out = np.empty(shape)
+    _put(out, x, what)
+    return out
 
 
 _KINEMATICS = ("J", "J_inv", "T", "theta_d", "theta_dd")  # (J_J, J_J⁻¹, T, θ̇_J, θ̈_J)

@@ -77,6 +77,7 @@ import pinocchio as pin
 
 from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..dynamics import compiled
+from ..dynamics.packing import Pack, places
 from ..errors import JointLimitError, LoopdynError
 from ..spatial import Array
 from .dynamics import (
@@ -87,11 +88,10 @@ from .dynamics import (
     inverse_trajectory,
     trajectory_sample,
 )
+from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
 from .kinematics import Scratch, shaping
 from .model import Mechanism, position_limits
-
-from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
-from .packing import BLOCK_FLOATS, BLOCK_INTS, RUN_FLOATS, RUN_INTS, Pack, places
+from .packing import BLOCK_FLOATS, BLOCK_INTS, RUN_FLOATS, RUN_INTS
 
 BLOCK = 1024  # samples per block: bounds the work buffers
 

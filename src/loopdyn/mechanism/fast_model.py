@@ -11,9 +11,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import aot, compiled
+from ..dynamics.packing import Pack
 from ..spatial import orthonormal_from_z
 from .model import Mechanism
-from .packing import MODEL_FLOATS, MODEL_INTS, Pack
+from .packing import MODEL_FLOATS, MODEL_INTS
 
 
 _KINDS = {

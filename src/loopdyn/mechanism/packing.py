@@ -4,13 +4,10 @@ six flat buffers, the model's, the run's and the block's, float64 and int64 each
 a table P of their places; a call passes seven arrays and three numbers instead of
 some fifty arrays, each of which numba would unbox.
 
-Light (NumPy only): the stream uses it without importing numba. The packer itself,
-:class:`~loopdyn.dynamics.packing.Pack`, is the Stewart kernels' too.
+The packer is :class:`~loopdyn.dynamics.packing.Pack` (the Stewart kernels' too).
 """
 
 from __future__ import annotations
-
-from ..dynamics.packing import Pack, places  # noqa: F401 (the engine's, with SLOTS)
 
 # The buffers' arrays, in the order of P's rows (tree_kernels.SLOTS, the kernels' copy:
 # a test holds the two equal).

@@ -26,15 +26,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
+from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK, MAX_MAGNITUDE
+from ..dynamics.packing import Pack, places
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
-from ..defaults import MAX_MAGNITUDE
 from ..spatial import Array
 from .dynamics import start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
 from .kinematics import Scratch
 from .model import position_limits
-from .packing import RUN_FLOATS, RUN_INTS, Pack, places
+from .packing import RUN_FLOATS, RUN_INTS
 
 if TYPE_CHECKING:
     from .loading import Assembled
@@ -82,29 +82,15 @@ class MechanismStream:
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
-        # The state, the last good sample's q, v, v̇ and [t, 1 if there is one] (one
-        # buffer; as the chain carries them, in place), and a copy of the one before
-        self._state = np.concatenate([q0, np.zeros(2 * nv + 2)])
-        self._before = self._state.copy()
-        self._sq, self._sv, self._svd, self._st = (
-            self._state[:nq], self._state[nq:nq + nv], self._state[nq + nv:nq + 2 * nv],
-            self._state[nq + 2 * nv:])
-        self._finfo = np.zeros(4, dtype=np.int64)  # the chain's factorization: 0 none
         self._t_last = -math.inf
         self._idle: Array = np.zeros(0)  # the reference's idle force, or None: the kernels'
-        # one-sample inputs, as the kernels take them
-        self._t = np.zeros(1)
-        self._in = np.zeros((3, 1, self.n_u))  # u, u̇, ü
-        self._u, self._ud, self._udd = self._in
         fm = self._fm
-        if fm is None:
-            return
-        m = fm.n_k + fm.n_u
-        self._blk = blk = _Block(1, nv, fm.n_u, _idle_width(fm, mech, self._scratch, q0),
-                                 m if m == nv else 0)
+        m = 0 if fm is None else fm.n_k + fm.n_u
         winv = np.ascontiguousarray(1.0 / (np.ones(n_a) if weights is None else self.weights))
-        # the kernels' run buffers (packing); the stream's one-sample inputs and its state
-        # become views of them (u, u̇, ü adjacent, and so q, v, v̇, [t, 1 if any])
+        # the kernels' run buffers (packing; the reference alone uses only their inputs
+        # and state): the one-sample inputs u, u̇, ü (adjacent), and the state, the last
+        # good sample's q, v, v̇ and [t, 1 if there is one] (adjacent: one buffer, carried
+        # in place by the chain), with a copy of the one before
         n_u = self.n_u
         RF = Pack(RUN_FLOATS, float, {
             "t": (1,), "u": (1, n_u), "ud": (1, n_u), "udd": (1, n_u), "state_q": q0,
@@ -120,8 +106,13 @@ class MechanismStream:
         self._before = self._state.copy()
         self._sq, self._sv, self._svd, self._st = (RF[n] for n in (
             "state_q", "state_v", "state_vd", "state"))
-        self._t, self._finfo = RF["t"], RI["finfo"]
+        self._t = RF["t"]
+        self._finfo = RI["finfo"]  # the chain's factorization: 0 none
         self._Q, self._V, self._phi = RF["Q"], RF["V"], RF["phi"]
+        if fm is None:
+            return
+        self._blk = blk = _Block(1, nv, fm.n_u, _idle_width(fm, mech, self._scratch, q0),
+                                 m if m == nv else 0)
         data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
         self._chain, self._efforts, self._rnea = tkn.chain, tkn.efforts, pin.rnea
