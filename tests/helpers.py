@@ -293,3 +293,21 @@ def assert_refused(capsys, argv: list[str], out, *needles: str) -> str:
     assert not out.exists()
     assert not list(out.parent.glob(f".{out.name}.*")), "temporary file left behind"
     return lines[0]
+
+
+def mechanism_condition(robot, pose, theta, with_T: bool = False):
+    """κ of a Stewart robot at the platform pose with the legs' joints ``theta`` (6, 6),
+    by the general core on the robot's mechanism (its T, Sect. 12.2, and
+    loopdyn.mechanism.conditioning): independent of the Stewart engine's maps. With
+    ``with_T``: (κ, that T)."""
+    import numpy as np
+
+    from loopdyn.mechanism import kinematics as kin
+    from loopdyn.mechanism.conditioning import Conditioning
+    from loopdyn.spatial import quaternion_from_rotation
+
+    mech = robot.mech
+    q = np.concatenate([pose.p, quaternion_from_rotation(pose.R), np.ravel(theta)])
+    T = kin.shaping(mech, kin.Scratch.of(mech), q).T
+    kappa = float(Conditioning(mech, 1, None).condition(T[None])[0])
+    return (kappa, T) if with_T else kappa

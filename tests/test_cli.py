@@ -289,9 +289,10 @@ def test_failure_leaves_previous_output_untouched(tmp_path: Path,
 
 
 def test_report_condition_column(tmp_path: Path) -> None:
-    """--report-condition adds `cond`: the scaled condition number of T, here checked
-    sample by sample against the per-leg Jacobians (not the batched path)."""
-    from loopdyn.kinematics.jacobians import jacobians, scaled_condition
+    """--report-condition adds `cond`: κ, the scaled condition number of T of every
+    model, here checked sample by sample against the general core's on the robot's
+    mechanism (its own T, not the Stewart engine's maps)."""
+    from helpers import mechanism_condition
 
     traj = _short_trajectory(tmp_path, "servo-rus", n=12)
     out = tmp_path / "e.csv"
@@ -305,8 +306,8 @@ def test_report_condition_column(tmp_path: Path) -> None:
     for i in (0, 5, 11):
         pose = loopdyn.Pose.from_xyz_rpy(samples.xyz[i], samples.rpy[i])
         theta = loopdyn.solve_legs(robot, pose)
-        cond = scaled_condition(robot, jacobians(robot, theta), robot.length)[0]
-        assert data[i, -1] == pytest.approx(cond, rel=1e-9)
+        assert data[i, -1] == pytest.approx(mechanism_condition(robot, pose, theta),
+                                            rel=1e-9)
     assert out.stat().st_mode & 0o777 == 0o666 & ~_umask()  # not mkstemp's 0600
 
 

@@ -381,3 +381,72 @@ def test_the_compiled_figures_are_the_references(nv, n_u, act) -> None:
             assert np.array_equal(s_fast, s_ref) and (hi - lo == 1 or not s_ref.all())
             np.testing.assert_allclose(fast.last, ref.last, rtol=1e-15)
         assert compiled.is_jit(module.modes) or module is kernels(m)
+
+
+# --- one measure for every model: the Stewart engines' κ -----------------------------------
+
+
+def _turning_motion(robot, n: int = 9):
+    """A motion from home that shifts and turns the platform (a few % of its size, a
+    few degrees), at rest in its rates (κ depends on the pose alone)."""
+    import loopdyn
+
+    s = np.sin(np.linspace(0.0, 2.0 * np.pi, n))[:, None]
+    xyz = robot.home.p + 0.04 * robot.length * s * np.array([1.0, -0.6, 0.4])
+    rpy = robot.home.rpy + 0.06 * s * np.array([0.5, -1.0, 1.5])
+    zero = np.zeros((n, 3))
+    return loopdyn.Trajectory(np.linspace(0.0, 1.0, n), xyz, rpy, omega=zero, v=zero,
+                              domega=zero, a=zero)
+
+
+@pytest.mark.parametrize("name", ["flight-simulator", "servo-rus", "seed-sru"])
+def test_the_stewart_engines_measure_is_the_mechanisms(name: str) -> None:
+    """κ of the Stewart engines (the batched path's `cond`, the textbook path's, the
+    simulator's) is the general core's on the robot's mechanism, sample by sample (its
+    own T, loopdyn.mechanism.conditioning): the mechanism's T built from the Stewart
+    maps is the core's, and the scalings the same; the compiled bound the batched path
+    screens with lies between κ and 6 κ; a limit between the samples' values stops the
+    run at the first sample beyond it, with the one message of every model."""
+    from helpers import mechanism_condition
+
+    import loopdyn
+    from loopdyn.dynamics import kernels
+    from loopdyn.dynamics.compiled import LegArrays
+    from loopdyn.kinematics.jacobians import (
+        condition_at,
+        condition_scales,
+        jacobians,
+        mechanism_T,
+    )
+    from loopdyn.mechanism.conditioning import Conditioning
+
+    robot = loopdyn.load(name)
+    traj = _turning_motion(robot)
+    fast = loopdyn.inverse_trajectory(robot, traj)
+    textbook = loopdyn.inverse_trajectory(robot, traj, method="textbook")
+    scales = LegArrays(robot).scales
+    legs, task, act = condition_scales(robot)
+    general = Conditioning(robot.mech, 1, None)
+    np.testing.assert_array_equal(general.rows[6:].reshape(6, 6), legs)
+    np.testing.assert_array_equal(general.cols, task)
+    np.testing.assert_array_equal(general.rows[general.act], act)
+    expected = np.empty(len(traj))
+    for i in range(len(traj)):
+        pose = loopdyn.Pose.from_xyz_rpy(traj.xyz[i], traj.rpy[i])
+        expected[i], T = mechanism_condition(robot, pose, fast.theta[i], with_T=True)
+        jac = jacobians(robot, fast.theta[i])
+        mine = mechanism_T(robot, jac.J_inv[None], pose.R[None], (pose.R @ robot.com)[None])
+        np.testing.assert_allclose(mine[0], T, atol=1e-10 * np.abs(T).max())
+        assert condition_at(robot, jac, pose) == pytest.approx(expected[i], rel=1e-9)
+        bound = kernels.state_bound(jac.J_inv, jac.T, pose.R @ robot.com, *scales)
+        assert expected[i] * (1 - 1e-12) <= bound <= 6.0 * expected[i]
+    np.testing.assert_allclose(fast.condition, expected, rtol=1e-9)
+    np.testing.assert_allclose(textbook.condition, expected, rtol=1e-9)
+    assert np.ptp(expected) > 1e-3 * expected.max()  # the motion changes κ
+    limit = 0.5 * (np.sort(expected)[-1] + np.sort(expected)[-2])
+    first = int(np.flatnonzero(expected > limit)[0])
+    for method in ("recursive", "textbook"):
+        with pytest.raises(SingularConfigurationError,
+                           match="near-singular: the scaled condition number of T") as err:
+            loopdyn.inverse_trajectory(robot, traj, method=method, max_condition=limit)
+        assert err.value.t == pytest.approx(traj.t[first])

@@ -344,7 +344,7 @@ def test_a_singularity_crossed_between_samples_is_found(tmp_path: Path, method: 
     torsional singularity (yaw near pi/2 for this 6-6 platform) lies between them. It is
     refused, and the time named is where det T changes sign: checked against the
     condition number there, which a tiny step on either side keeps huge."""
-    from loopdyn.kinematics.jacobians import jacobians, scaled_condition
+    from loopdyn.kinematics.jacobians import condition_at, jacobians
 
     robot = loopdyn.load(_wide_flight_simulator(tmp_path))
     yaws = [0.0, 0.3, 0.6, 0.9, 1.15, 1.35, 1.45, 1.7]
@@ -356,7 +356,7 @@ def test_a_singularity_crossed_between_samples_is_found(tmp_path: Path, method: 
     for i in range(len(t)):  # every sample on its own is fine
         pose = loopdyn.Pose.from_xyz_rpy(traj.xyz[i], traj.rpy[i])
         theta = loopdyn.solve_legs(robot, pose, check=False)
-        assert scaled_condition(robot, jacobians(robot, theta), robot.length)[0] < 100
+        assert condition_at(robot, jacobians(robot, theta), pose) < 100
     with pytest.raises(loopdyn.SingularConfigurationError) as info:
         loopdyn.inverse_trajectory(robot, traj, method=method)
     err = info.value
@@ -364,7 +364,7 @@ def test_a_singularity_crossed_between_samples_is_found(tmp_path: Path, method: 
     yaw = 1.45 + (err.t - 3.0) / 0.5 * 0.25  # the straight path between the two samples
     pose = loopdyn.Pose.from_xyz_rpy(robot.home.p, [0, 0, yaw])
     theta = loopdyn.solve_legs(robot, pose, check=False)
-    assert scaled_condition(robot, jacobians(robot, theta), robot.length)[0] > 1e6
+    assert condition_at(robot, jacobians(robot, theta), pose) > 1e6
 
 
 def test_a_folded_heading_gives_the_unwrapped_torques(tmp_path: Path) -> None:

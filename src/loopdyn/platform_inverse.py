@@ -23,7 +23,7 @@ class InverseResult:
 
     ``q, qd`` are the actuated joint values and rates (n, 6); ``theta`` all leg joint
     values (n, 6, 6) (empty when not kept); ``condition`` the scaled 2-norm condition
-    number of T per sample.
+    number of T per sample, κ (the measure of every model: loopdyn.mechanism.conditioning).
     """
 
     t: Array
@@ -55,7 +55,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
         WorkspaceError, JointLimitError, SingularConfigurationError: naming the sample.
     """
     from .kinematics.crossing import orientation, singular_crossing
-    from .kinematics.jacobians import scaled_condition
+    from .kinematics.jacobians import condition_at
 
     traj = with_derivatives(traj)
     if method == "recursive":
@@ -99,7 +99,7 @@ def inverse_trajectory(robot: ParallelRobot, traj: Trajectory, *,
                 source=traj.source)
         prev_sign = sign
         efforts[i], q[i], qd[i], theta_all[i] = phi, motion.q, motion.qd, theta
-        cond[i] = scaled_condition(robot, jac, robot.length)[0]
+        cond[i] = condition_at(robot, jac, pose)
         prev_pose, prev_theta = pose, theta
         if progress is not None:
             progress(i + 1, n)

@@ -24,8 +24,8 @@ computed, or a fixed-step classical Runge-Kutta ``rk4`` (``dt``) for real-time u
 
 Events stop the run cleanly at the time they occur (located by bisection on the
 step's dense output): a leg joint reaches its limit, the scaled condition number of T
-or of a leg Jacobian exceeds ``max_condition``, or a leg cannot reach the pose (the
-platform leaves the workspace).
+(κ, the measure of every model: :mod:`loopdyn.mechanism.conditioning`) exceeds
+``max_condition``, or a leg cannot reach the pose (the platform leaves the workspace).
 """
 
 from __future__ import annotations
@@ -47,12 +47,7 @@ from .errors import (
 )
 from .io.csvfiles import Efforts, Trajectory
 from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
-from .kinematics.jacobians import (
-    jacobians,
-    scaled_condition,
-    scaled_condition_batch,
-    scaled_condition_batch_exact,
-)
+from .kinematics.jacobians import condition, condition_at, jacobians
 from .model.robot import ParallelRobot
 from .platform_inverse import DEFAULT_MAX_CONDITION
 from .spatial import (
@@ -207,14 +202,11 @@ class Simulator:
             try:
                 if self._kin is None:
                     raise np.linalg.LinAlgError("singular")
-                J, J_inv, T = self._kin[:3]
-                a = self._combined.arrays
-                worst = max(kernels.state_bounds(J, J_inv, T, a.ks, *a.scales))
-                if worst >= self.max_condition / 6:  # the bounds are within 6x: be exact
-                    cond_T, _ = scaled_condition_batch(self.robot, J[None], T[None],
-                                                       J_inv[None])
-                    legs = scaled_condition_batch_exact(self.robot, J[None])
-                    worst = max(float(cond_T[0]), float(legs.max()))
+                _, J_inv, T = self._kin[:3]
+                d = pose.R @ self.robot.com
+                worst = kernels.state_bound(J_inv, T, d, *self._combined.arrays.scales)
+                if worst >= self.max_condition / 6:  # the bound is within 6x: be exact
+                    worst = float(condition(self.robot, J_inv[None], pose.R[None], d[None])[0])
                 # far from the bound, the cheap bounds give a positive margin; near it
                 # (and so wherever the margin changes sign) the exact numbers do
                 cond = np.log(self.max_condition) - np.log(worst)
@@ -226,7 +218,7 @@ class Simulator:
 
     def event_error(self, t: float, y: Array) -> TrajectoryError:
         """The error describing why state ``y`` at ``t`` ends the run."""
-        _, theta = self.legs(y, t)
+        pose, theta = self.legs(y, t)
         lim, cond, _ = self.margins(t, y)
         if lim <= cond:
             worst = (np.inf, 0, 0, 0.0)
@@ -241,13 +233,8 @@ class Simulator:
             return JointLimitError(t, f"leg {j + 1} joint {leg.joint_names[i]} reached its "
                                    f"limit {bound:.6g} (limits [{leg.lower[i]:.6g}, "
                                    f"{leg.upper[i]:.6g}])")
-        jac = jacobians(self.robot, theta)
-        cond_T, cond_legs = scaled_condition(self.robot, jac, self.robot.length)
-        if cond_T >= cond_legs.max():
-            where = f"platform near-singular: condition number of T {cond_T:.3g}"
-        else:
-            where = (f"leg {int(np.argmax(cond_legs)) + 1} near-singular: condition number "
-                     f"of its Jacobian {cond_legs.max():.3g}")
+        kappa = condition_at(self.robot, jacobians(self.robot, theta), pose)
+        where = f"near-singular: the scaled condition number of T {kappa:.3g}"
         return SingularConfigurationError(t, f"{where} reached {self.max_condition:.3g}")
 
 

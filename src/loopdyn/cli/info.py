@@ -28,7 +28,7 @@ def robot_summary(robot: object) -> str:
     """The text of ``loopdyn info``."""
     import numpy as np
 
-    from ..kinematics.jacobians import jacobians, scaled_condition
+    from ..kinematics.jacobians import condition_at, jacobians
     from ..model.robot import ParallelRobot
 
     assert isinstance(robot, ParallelRobot)
@@ -38,8 +38,7 @@ def robot_summary(robot: object) -> str:
     loops = n_joints - n_links + 1  # Eq. 12.9
     dof = 6 * (n_links - 1) - 5 * n_joints  # Grübler-Kutzbach, one-dof joints
     leg_mass = sum(float(sum(leg.model.inertias[j].mass for j in range(1, 6))) for leg in legs)
-    jac = jacobians(robot, robot.theta_home)
-    cond_T, cond_legs = scaled_condition(robot, jac, robot.length)
+    kappa = condition_at(robot, jacobians(robot, robot.theta_home), robot.home)
     lines = [
         f"robot: {robot.name}  ({robot.description.source})",
         f"gravity: {np.round(robot.gravity, 6).tolist()} m/s^2",
@@ -58,8 +57,7 @@ def robot_summary(robot: object) -> str:
         f"dof (Gruebler-Kutzbach): 6(l - 1) - 5j = 6*{n_links - 1} - 5*{n_joints} = {dof}",
         f"mass: {robot.mass + leg_mass:.6g} kg moving (platform {robot.mass:.6g} kg, "
         f"legs {leg_mass:.6g} kg)",
-        f"conditioning at home (2-norm, dimensionless with length {robot.length:.4g} m): "
-        f"T {cond_T:.4g}, leg Jacobians {cond_legs.min():.4g} to {cond_legs.max():.4g}",
+        conditioning_line(kappa, robot.length),
     ]
     return "\n".join(lines)
 
@@ -112,9 +110,7 @@ def mechanism_summary(asm) -> str:
         from ..mechanism.conditioning import Conditioning, characteristic_length
 
         kappa = Conditioning(mech, 1, None).condition(shp.T[None])[0]
-        lines.append(f"conditioning at home: {kappa:.4g} (the scaled condition number of "
-                     f"T, length {characteristic_length(mech):.4g} m; refused beyond "
-                     "--max-condition)")
+        lines.append(conditioning_line(kappa, characteristic_length(mech)))
     else:
         lines.append(f"conditioning at home: singular ({shp.rank_UN} of {len(shp.UN)} "
                      "coordinates independent)")
@@ -123,3 +119,9 @@ def mechanism_summary(asm) -> str:
     for note in mech.notes:
         lines.append(f"note: {note}")
     return "\n".join(lines)
+
+
+def conditioning_line(kappa: float, length: float) -> str:
+    """The line of κ at home, for every model."""
+    return (f"conditioning at home: {kappa:.4g} (the scaled condition number of T, length "
+            f"{length:.4g} m; refused beyond --max-condition)")

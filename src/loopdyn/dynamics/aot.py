@@ -78,7 +78,7 @@ EXPORTED = tuple(INVERSE_ARGUMENTS)
 SIMULATE_ARGUMENTS = {
     "batch_closure": (None, "f4 f3 f3 b2 f3 f2 f3 f4 f3"),
     "batch_forward": (None, "f4 f3 f4 f3 f2 f f2 f2"),
-    "state_bounds": (None, "f3 f3 f2 i1 f1 f1 f1 f2"),
+    "state_bound": (None, "f3 f2 f1 f2 f1 f1"),
     "state_derivative": (None, "f3 f2 f1 f3 f2 f2 f f1 f1 f1 f1 f1"),
     "state_follow_y": (None, "f1 b2 i1 f1 i2 f n f"),  # (G, prism, ks, S, P, ...)
 }

@@ -76,7 +76,7 @@ def inverse_batch(robot: ParallelRobot, t: Array, xyz: Array, rpy: Array, omega:
                  condition=condition, run_length=run_length)
     b = batched_robot(robot)
     idx = np.arange(6)
-    cond = core["cond_T"] if core["cond_T"] is not None else np.full(len(t), np.nan)
+    cond = core["condition"] if core["condition"] is not None else np.full(len(t), np.nan)
     # (the legs' joints copied out of the kernels' run buffer, which can then go)
     return BatchEfforts(core["phi"], core["theta"][:, idx, b.ks],
                         core["theta_d"][:, idx, b.ks], core["theta"].copy(), cond)
@@ -139,7 +139,8 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
                     tw_dot: Array, *, wrench: Array | None, max_condition: float | None,
                     previous: tuple[Pose, Array] | None, first_index: int,
                     checks: bool, condition: bool, run_length: int) -> dict[str, Array]:
-    from ..kinematics.jacobians import scaled_condition_batch_exact, scaled_condition_T
+    from ..kinematics.jacobians import condition as kappa_of
+    from ..mechanism.fast_model import kernels as mechanism_kernels
 
     b = batched_robot(robot)
     n = len(t)
@@ -148,15 +149,16 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
     # inputs copied in, the outputs views of it)
     arr = b.arrays
     X = Pack(compiled.KINEMATICS_SLOTS, float, {
-        "theta": (n, 6, 6), "c": p + R @ robot.com, "tw": np.asarray(tw, dtype=float),
-        "tw_dot": np.asarray(tw_dot, dtype=float), "J_inv": (n, 6, 6, 6), "T": (n, 6, 6),
-        "theta_d": (n, 6, 6), "theta_dd": (n, 6, 6), "bound_T": (n,), "bound_J": (n, 6)})
-    theta, c, tw, tw_dot = X["theta"], X["c"], X["tw"], X["tw_dot"]
+        "theta": (n, 6, 6), "c": p + R @ robot.com, "offset": R @ robot.com,
+        "tw": np.asarray(tw, dtype=float), "tw_dot": np.asarray(tw_dot, dtype=float),
+        "J_inv": (n, 6, 6, 6), "T": (n, 6, 6), "theta_d": (n, 6, 6), "theta_dd": (n, 6, 6),
+        "bound": (n,)})
+    theta, tw, tw_dot = X["theta"], X["tw"], X["tw_dot"]
     leg_joints(b, R, p, t, previous=previous or (robot.home, robot.theta_home),
                first_index=first_index, from_home=previous is None, checks=checks,
                run_length=run_length, out=theta, rates=(tw, tw_dot))
     J_inv, T, theta_d, theta_dd = X["J_inv"], X["T"], X["theta_d"], X["theta_dd"]
-    bound_T, bound_legs = X["bound_T"], X["bound_J"]
+    offset, bound = X["offset"], X["bound"]
     P = places(arr.G, X)
     kinematics = compiled.kernel("batch_kinematics", run_length)
     found = [i for i in compiled.in_threads(
@@ -168,34 +170,21 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
         raise SingularConfigurationError(float(t[bad]), "singular configuration (T or a leg "
                                          "Jacobian is not invertible)",
                                          index=first_index + bad) from None
-    cond_T = scaled_condition_T(robot, T) if condition else None
+    # κ (kinematics.jacobians.condition): exact where asked for, else only where the
+    # cheap bound says it may exceed the limit
+    modes = mechanism_kernels(run_length).modes
+    kappa = kappa_of(robot, J_inv, R, offset, modes) if condition else None
     if max_condition is not None:
-        bad_legs = np.zeros(n, dtype=bool)
-        bad_T = np.zeros(n, dtype=bool)
-        maybe = np.flatnonzero(~(bound_legs.max(axis=1) < max_condition)
-                               | ~(bound_T < max_condition))
-        if len(maybe):  # exact 2-norms only where the cheap bounds say they may be too large
-            J = np.empty((len(maybe), 6, 6, 6))
-            compiled.kernel("batch_jacobians")(*arr.geometry, theta[maybe], c[maybe], J)
-            exact = scaled_condition_batch_exact(robot, J)
-            bad_legs[maybe[~(exact.max(axis=1) < max_condition)]] = True
-            exact_T = scaled_condition_T(robot, T[maybe])
-            bad_T[maybe[~(exact_T < max_condition)]] = True
-        if np.any(bad_T | bad_legs):
-            i = int(np.argmax(bad_T | bad_legs))
-            if bad_T[i]:
-                value = scaled_condition_T(robot, T[i:i + 1])[0]
-                msg = (f"platform near-singular: condition number of T {value:.3g} "
-                       f"exceeds {max_condition:.3g}")
-            else:
-                J = np.empty((1, 6, 6, 6))
-                compiled.kernel("batch_jacobians")(*arr.geometry, theta[i:i + 1],
-                                                   c[i:i + 1], J)
-                c_legs = scaled_condition_batch_exact(robot, J)[0]
-                leg = int(np.argmax(c_legs))
-                msg = (f"leg {leg + 1} near-singular: condition number of its Jacobian "
-                       f"{c_legs[leg]:.3g} exceeds {max_condition:.3g}")
-            raise SingularConfigurationError(float(t[i]), msg, index=first_index + i)
+        maybe = np.flatnonzero(~(bound < max_condition))
+        if len(maybe):
+            exact = kappa[maybe] if kappa is not None else \
+                kappa_of(robot, J_inv[maybe], R[maybe], offset[maybe], modes)
+            bad = np.flatnonzero(~(exact < max_condition))
+            if len(bad):
+                i = int(maybe[bad[0]])
+                raise SingularConfigurationError(
+                    float(t[i]), f"near-singular: the scaled condition number of T "
+                    f"{exact[bad[0]]:.3g} exceeds {max_condition:.3g}", index=first_index + i)
         # and no singular configuration crossed between samples
         _no_crossing(robot, t, R, p, theta, T, previous or (robot.home, robot.theta_home),
                      first_index)
@@ -219,7 +208,37 @@ def _core_unchecked(robot: ParallelRobot, t: Array, R: Array, p: Array, tw: Arra
         raise TrajectoryError(float(t[i]), "the efforts are not finite (velocities or "
                               "accelerations too large)", index=first_index + i)
     return {"phi": phi, "theta": theta, "theta_d": theta_d, "J_inv": J_inv, "T": T,
-            "cond_T": cond_T}
+            "condition": kappa}
+
+
+def condition_at_poses(robot: ParallelRobot, R: Array, p: Array, theta: Array) -> Array:
+    """κ (n,) (:func:`loopdyn.kinematics.jacobians.condition`) at the platform poses R
+    (n, 3, 3), p (n, 3) with the legs' joints ``theta`` (n, 6, 6) there; inf where T or a
+    leg Jacobian is singular."""
+    from ..kinematics.jacobians import condition as kappa_of
+    from ..mechanism.fast_model import kernels as mechanism_kernels
+
+    n = len(R)
+    arr = batched_robot(robot).arrays
+    X = Pack(compiled.KINEMATICS_SLOTS, float, {
+        "theta": np.asarray(theta, dtype=float), "c": p + R @ robot.com,
+        "offset": R @ robot.com, "tw": (n, 6), "tw_dot": (n, 6), "J_inv": (n, 6, 6, 6),
+        "T": (n, 6, 6), "theta_d": (n, 6, 6), "theta_dd": (n, 6, 6), "bound": (n,)})
+    P = places(arr.G, X)
+    kinematics = compiled.kernel("batch_kinematics", n)
+    singular = np.zeros(n, dtype=bool)
+    start = 0
+    while start < n:  # past each singular pose
+        bad = kinematics(arr.G.buffer, arr.prism, arr.ks, X.buffer, P, start, n)
+        if bad < 0:
+            break
+        singular[bad] = True
+        start = bad + 1
+    kappa = np.full(n, np.inf)
+    ok = ~singular
+    kappa[ok] = kappa_of(robot, X["J_inv"][ok], R[ok], X["offset"][ok],
+                         mechanism_kernels(n).modes)
+    return kappa
 
 
 def _no_crossing(robot: ParallelRobot, t: Array, R: Array, p: Array, theta: Array, T: Array,

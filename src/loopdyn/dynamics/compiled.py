@@ -31,11 +31,11 @@ from .packing import Pack
 
 # the packed kernels' buffers (kernels_base.ROBOT_SLOTS, kernels_closed_form.LEG_SLOTS,
 # the kernels' copies: a test holds them equal)
-ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "rows_T", "cols_T", "rows_J", "cols_J",
+ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "scale_legs", "scale_task", "scale_act",
                "com", "end_R", "end_p")
 LEG_SLOTS = ("params", "Ru", "branch", "q_home", "R0T", "A", "ER", "Ep")
-KINEMATICS_SLOTS = ("theta", "c", "tw", "tw_dot", "J_inv", "T", "theta_d", "theta_dd",
-                    "bound_T", "bound_J")
+KINEMATICS_SLOTS = ("theta", "c", "offset", "tw", "tw_dot", "J_inv", "T", "theta_d",
+                    "theta_dd", "bound")
 STATE_SLOTS = ("R", "p", "theta_last", "R_last", "c_last", "J_inv_last", "tw", "tw_dot",
                "y", "c", "theta", "J", "J_inv", "T", "theta_d", "theta_dd")
 
@@ -178,17 +178,15 @@ class LegArrays:
 
     def __init__(self, robot) -> None:
         # the robot's buffer G (packing): every float array below is a view of it
-        length = robot.length
+        from ..kinematics.jacobians import condition_scales
+
+        legs, task, act = condition_scales(robot)
         ends = [leg.end_in_platform for leg in robot.legs]
         self.G = G = Pack(ROBOT_SLOTS, float, {
             "XR": (6, 6, 3, 3), "Xp": (6, 6, 3), "axis": (6, 6, 3), "tipR": (6, 3, 3),
             "tipp": (6, 3),
-            # scalings of the condition numbers (see kinematics.jacobians.scaled_condition)
-            "rows_T": np.array([length] * 3 + [1.0] * 3),
-            "cols_T": np.where(robot.actuated_prismatic, 1.0, 1.0 / length).astype(float),
-            "rows_J": np.array([1.0] * 3 + [1.0 / length] * 3),
-            "cols_J": np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs],
-                               dtype=float),
+            # the scalings of κ (kinematics.jacobians.condition)
+            "scale_legs": legs, "scale_task": task, "scale_act": act,
             "com": np.asarray(robot.com, dtype=float),
             "end_R": np.array([e.rotation for e in ends]),
             "end_p": np.array([e.translation for e in ends])})
@@ -210,6 +208,4 @@ class LegArrays:
         self.gravity = np.ascontiguousarray(robot.gravity, dtype=float)
         self.com = G["com"]
         self.geometry = (self.XR, self.Xp, self.axis, self.prism, self.tipR, self.tipp)
-        self.rows_T, self.cols_T, self.rows_J, self.cols_J = (
-            G["rows_T"], G["cols_T"], G["rows_J"], G["cols_J"])
-        self.scales = (self.rows_T, self.cols_T, self.rows_J, self.cols_J)
+        self.scales = (G["scale_legs"], G["scale_task"], G["scale_act"])

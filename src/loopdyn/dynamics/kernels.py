@@ -55,7 +55,7 @@ from .kernels_platform import (  # noqa: F401
     batch_closure,
     batch_efforts,
     batch_forward,
-    state_bounds,
+    state_bound,
     state_derivative,
     state_efforts,
     state_follow,

@@ -208,10 +208,11 @@ def _log3(R, out):
 # robot's G, a run's or a state's X), with P, each one's place (offset, then its shape
 # padded with ones): P's rows are G's (these, as compiled.LegArrays packs them: a test
 # holds the two lists equal), then the other buffer's (each entry point's own list).
-ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "rows_T", "cols_T", "rows_J", "cols_J",
+ROBOT_SLOTS = ("XR", "Xp", "axis", "tipR", "tipp", "scale_legs", "scale_task", "scale_act",
                "com", "end_R", "end_p")
-(G_XR, G_XP, G_AXIS, G_TIPR, G_TIPP, G_ROWS_T, G_COLS_T, G_ROWS_J, G_COLS_J, G_COM, G_END_R,
- G_END_P) = range(12)
+(G_XR, G_XP, G_AXIS, G_TIPR, G_TIPP, G_SCALE_LEGS, G_SCALE_TASK, G_SCALE_ACT, G_COM, G_END_R,
+ G_END_P) = range(11)
+N_ROBOT = len(ROBOT_SLOTS)  # the other buffer's rows of P follow G's
 
 
 @_inner

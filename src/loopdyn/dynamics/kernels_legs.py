@@ -8,14 +8,14 @@ import numpy as np
 
 from .kernels_base import (
     G_AXIS,
-    G_COLS_J,
-    G_COLS_T,
-    G_ROWS_J,
-    G_ROWS_T,
+    G_SCALE_ACT,
+    G_SCALE_LEGS,
+    G_SCALE_TASK,
     G_TIPP,
     G_TIPR,
     G_XP,
     G_XR,
+    N_ROBOT,
     _a1,
     _a2,
     _a3,
@@ -180,27 +180,42 @@ def _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot
 
 
 @_inner
-def _frobenius_condition(A, A_inv, rows, cols):
-    """‖D_r A D_c‖_F ‖D_c⁻¹ A⁻¹ D_r⁻¹‖_F, an upper bound of the scaled 2-norm condition
-    number (and at most 6 times it)."""
-    s1 = 0.0
+def _condition_bound(J_inv, T, d, legs, task, act):
+    """‖T̂‖_F ‖T̂_a⁻¹‖_F, an upper bound of κ (and at most 6 times it; the measure and
+    its terms: :func:`loopdyn.kinematics.jacobians.condition`) from J_J⁻¹ (6, 6, 6) and T
+    (6, 6) at C_M, d (3,) C_M from the platform's origin; legs (6, 6), task (6,), act (6,)
+    its scalings."""
+    s1 = 6.0  # the platform's free joint: orthonormal rows
+    for j in range(6):
+        for k in range(6):
+            r0, r1, r2 = J_inv[j, k, 0], J_inv[j, k, 1], J_inv[j, k, 2]
+            v0, v1, v2 = J_inv[j, k, 3], J_inv[j, k, 4], J_inv[j, k, 5]
+            a0 = r0 + d[1] * v2 - d[2] * v1
+            a1 = r1 + d[2] * v0 - d[0] * v2
+            a2 = r2 + d[0] * v1 - d[1] * v0
+            row = (task[0] * task[0] * v0 * v0 + task[1] * task[1] * v1 * v1
+                   + task[2] * task[2] * v2 * v2 + task[3] * task[3] * a0 * a0
+                   + task[4] * task[4] * a1 * a1 + task[5] * task[5] * a2 * a2)
+            s1 += legs[j, k] * legs[j, k] * row
     s2 = 0.0
-    for a in range(6):
-        ra, ia = rows[a], 1.0 / rows[a]
-        for b in range(6):
-            x = ra * A[a, b] * cols[b]
-            y = A_inv[b, a] * ia / cols[b]
-            s1 += x * x
-            s2 += y * y
+    for k in range(6):
+        w0, w1, w2 = T[0, k], T[1, k], T[2, k]
+        u0 = T[3, k] - (w1 * d[2] - w2 * d[1])
+        u1 = T[4, k] - (w2 * d[0] - w0 * d[2])
+        u2 = T[5, k] - (w0 * d[1] - w1 * d[0])
+        col = (u0 * u0 / (task[0] * task[0]) + u1 * u1 / (task[1] * task[1])
+               + u2 * u2 / (task[2] * task[2]) + w0 * w0 / (task[3] * task[3])
+               + w1 * w1 / (task[4] * task[4]) + w2 * w2 / (task[5] * task[5]))
+        s2 += col / (act[k] * act[k])
     return np.sqrt(s1 * s2)
 
 
 
 # batch_kinematics' run buffer X: its rows of P after the robot's
-KINEMATICS_SLOTS = ("theta", "c", "tw", "tw_dot", "J_inv", "T", "theta_d", "theta_dd",
-                    "bound_T", "bound_J")
-(K_THETA, K_C, K_TW, K_TW_DOT, K_J_INV, K_T, K_THETA_D, K_THETA_DD, K_BOUND_T,
- K_BOUND_J) = range(12, 22)
+KINEMATICS_SLOTS = ("theta", "c", "offset", "tw", "tw_dot", "J_inv", "T", "theta_d",
+                    "theta_dd", "bound")
+(K_THETA, K_C, K_OFFSET, K_TW, K_TW_DOT, K_J_INV, K_T, K_THETA_D, K_THETA_DD,
+ K_BOUND) = range(N_ROBOT, N_ROBOT + 10)
 
 
 @jit
@@ -209,34 +224,26 @@ def batch_kinematics(G, prism, ks, X, P, start, stop):
     robot's buffer G and the run's X (:data:`KINEMATICS_SLOTS`)."""
     return _batch_kinematics(
         _a4(G, P, G_XR), _a3(G, P, G_XP), _a3(G, P, G_AXIS), prism, _a3(G, P, G_TIPR),
-        _a2(G, P, G_TIPP), ks, _a3(X, P, K_THETA), _a2(X, P, K_C), _a2(X, P, K_TW),
-        _a2(X, P, K_TW_DOT), _a4(X, P, K_J_INV), _a3(X, P, K_T), _a3(X, P, K_THETA_D),
-        _a3(X, P, K_THETA_DD), _a1(G, P, G_ROWS_T), _a1(G, P, G_COLS_T),
-        _a1(G, P, G_ROWS_J), _a2(G, P, G_COLS_J), _a1(X, P, K_BOUND_T),
-        _a2(X, P, K_BOUND_J), start, stop)
+        _a2(G, P, G_TIPP), ks, _a3(X, P, K_THETA), _a2(X, P, K_C), _a2(X, P, K_OFFSET),
+        _a2(X, P, K_TW), _a2(X, P, K_TW_DOT), _a4(X, P, K_J_INV), _a3(X, P, K_T),
+        _a3(X, P, K_THETA_D), _a3(X, P, K_THETA_DD), _a2(G, P, G_SCALE_LEGS),
+        _a1(G, P, G_SCALE_TASK), _a1(G, P, G_SCALE_ACT), _a1(X, P, K_BOUND), start, stop)
 
 
 @_inner
-def _batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, tw, tw_dot,
-                      J_inv, T, theta_d, theta_dd, rows_T, cols_T, rows_J, cols_J,
-                      bound_T, bound_J, start, stop):
+def _batch_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta, c, offset, tw, tw_dot,
+                      J_inv, T, theta_d, theta_dd, legs, task, act, bound, start, stop):
     """:func:`_sample_kinematics` for samples [start, stop) (leading axis), with the
-    Frobenius bounds of the scaled condition numbers of T (n,) and of the legs (n, 6): T
-    scaled by rows_T, cols_T (6,), leg j by rows_J (6,), cols_J[j] (6,). J_J itself is
-    not kept (:func:`batch_jacobians` gives it). Returns the index of the first singular
-    sample, or -1."""
+    Frobenius bound of κ (:func:`_condition_bound`; offset (n, 3): C_M from the
+    platform's origin). J_J itself is not kept (:func:`batch_jacobians` gives it).
+    Returns the index of the first singular sample, or -1."""
     sc = _scratch()
-    T_inv = np.empty((6, 6))
     J = np.empty((6, 6, 6))
     for i in range(start, stop):
         if _sample_kinematics(XR, Xp, axis, prism, tipR, tipp, ks, theta[i], c[i], tw[i],
                               tw_dot[i], J, J_inv[i], T[i], theta_d[i], theta_dd[i], sc):
             return i
-        for j in range(6):
-            for b in range(6):
-                T_inv[j, b] = J_inv[i, j, ks[j], b]
-            bound_J[i, j] = _frobenius_condition(J[j], J_inv[i, j], rows_J, cols_J[j])
-        bound_T[i] = _frobenius_condition(T[i], T_inv, rows_T, cols_T)
+        bound[i] = _condition_bound(J_inv[i], T[i], offset[i], legs, task, act)
     return -1
 
 

@@ -15,6 +15,7 @@ from .kernels_base import (
     G_TIPR,
     G_XP,
     G_XR,
+    N_ROBOT,
     _a1,
     _a2,
     _a3,
@@ -30,7 +31,7 @@ from .kernels_base import (
     inv6,
     jit,
 )
-from .kernels_legs import _frobenius_condition, _sample_kinematics, leg_screws, newton_legs
+from .kernels_legs import _condition_bound, _sample_kinematics, leg_screws, newton_legs
 
 # --- the platform -----------------------------------------------------------------------
 
@@ -140,7 +141,7 @@ def batch_forward(J_inv, T, blocks, R, inertia, mass, phi_minus_bias, tdot):
 STATE_SLOTS = ("R", "p", "theta_last", "R_last", "c_last", "J_inv_last", "tw", "tw_dot",
                "y", "c", "theta", "J", "J_inv", "T", "theta_d", "theta_dd")
 (S_R, S_P, S_THETA_LAST, S_R_LAST, S_C_LAST, S_J_INV_LAST, S_TW, S_TW_DOT, S_Y, S_C,
- S_THETA, S_J, S_J_INV, S_T, S_THETA_D, S_THETA_DD) = range(12, 28)
+ S_THETA, S_J, S_J_INV, S_T, S_THETA_D, S_THETA_DD) = range(N_ROBOT, N_ROBOT + 16)
 
 
 @jit
@@ -354,14 +355,6 @@ def state_derivative(J_inv, T, tau_bias, blocks, R, inertia, mass, gravity, y, w
 
 
 @jit
-def state_bounds(J, J_inv, T, ks, rows_T, cols_T, rows_J, cols_J):
-    """The Frobenius bounds of :func:`batch_kinematics` for one state: (bound for T,
-    largest bound over the legs)."""
-    T_inv = np.empty((6, 6))
-    worst = 0.0
-    for j in range(6):
-        for b in range(6):
-            T_inv[j, b] = J_inv[j, ks[j], b]
-        f = _frobenius_condition(J[j], J_inv[j], rows_J, cols_J[j])
-        worst = f if f > worst else worst  # noqa: FURB136 (max(worst, f))
-    return _frobenius_condition(T, T_inv, rows_T, cols_T), worst
+def state_bound(J_inv, T, d, legs, task, act):
+    """The Frobenius bound of κ of :func:`batch_kinematics` for one state."""
+    return _condition_bound(J_inv, T, d, legs, task, act)

@@ -188,7 +188,7 @@ class ForwardSample(NamedTuple):
     M: Mat6
 
 
-def _jacobians_checked(robot: ParallelRobot, theta: Array, t_s: float,
+def _jacobians_checked(robot: ParallelRobot, theta: Array, pose, t_s: float,
                        max_condition: float | None) -> Jacobians:
     try:
         jac = jacobians(robot, theta)
@@ -196,18 +196,13 @@ def _jacobians_checked(robot: ParallelRobot, theta: Array, t_s: float,
         raise SingularConfigurationError(t_s, "singular configuration (T or a leg "
                                          "Jacobian is not invertible)") from None
     if max_condition is not None:
-        from ..kinematics.jacobians import scaled_condition
+        from ..kinematics.jacobians import condition_at
 
-        cond_T, cond_legs = scaled_condition(robot, jac, robot.length)
-        if not cond_T < max_condition:
+        kappa = condition_at(robot, jac, pose)
+        if not kappa < max_condition:
             raise SingularConfigurationError(
-                t_s, f"platform near-singular: condition number of T {cond_T:.3g} "
+                t_s, f"near-singular: the scaled condition number of T {kappa:.3g} "
                 f"exceeds {max_condition:.3g}")
-        worst = int(np.argmax(cond_legs))
-        if not cond_legs[worst] < max_condition:
-            raise SingularConfigurationError(
-                t_s, f"leg {worst + 1} near-singular: condition number of its Jacobian "
-                f"{cond_legs[worst]:.3g} exceeds {max_condition:.3g}")
     return jac
 
 
@@ -233,7 +228,7 @@ def inverse_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     if jac is None:
-        jac = _jacobians_checked(robot, theta, t_s, max_condition)
+        jac = _jacobians_checked(robot, theta, state.pose, t_s, max_condition)
     t, tdot = platform_twist(robot, state)
     motion = leg_motion(robot, theta, jac, t, tdot)
     wW = robot.wrench_at_com(state.pose.R, wrench)
@@ -263,7 +258,7 @@ def _textbook(robot: ParallelRobot, state: PlatformState, jac: Jacobians, motion
 def sample_dynamics(robot: ParallelRobot, state: PlatformState, theta: Array, *,
                     wrench: Array | None = None) -> SampleDynamics:
     """M, N, Λ, τ^W and φ at one sample, by the textbook path."""
-    jac = _jacobians_checked(robot, theta, 0.0, None)
+    jac = _jacobians_checked(robot, theta, None, 0.0, None)
     t, tdot = platform_twist(robot, state)
     motion = leg_motion(robot, theta, jac, t, tdot)
     return _textbook(robot, state, jac, motion, robot.wrench_at_com(state.pose.R, wrench),

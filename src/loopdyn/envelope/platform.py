@@ -165,23 +165,20 @@ def _evaluate(robot, xyz: Array, rpy: Array, R: Array, theta: Array, vel: Array,
     return phi, qd
 
 
-def _conditioning(robot, rpy: Array, R_rate: Array) -> tuple[Array, Array]:
-    """Scaled condition number of T (n,) and the sign of det T (n,) from the rate map
-    q̇ = R_v v + R_ω ω: at the mass center C_M (r = R c from the platform origin),
-    q̇ = R_v ċ + (R_ω + R_v [r]×) ω, so T⁻¹ = [R_ω + R_v [r]×, R_v]."""
-    from ..kinematics.jacobians import scaled_condition_T
-    from ..spatial import rotation_from_rpy, skew
+def _conditioning(robot, R: Array, xyz: Array, theta: Array, R_rate: Array
+                  ) -> tuple[Array, Array]:
+    """κ (n,), the scaled condition number of T of every model
+    (:func:`loopdyn.dynamics.batched.condition_at_poses`), and the sign of det T (n,)
+    from the rate map q̇ = R_v v + R_ω ω: at the mass center C_M (r = R c from the
+    platform origin), q̇ = R_v ċ + (R_ω + R_v [r]×) ω, so T⁻¹ = [R_ω + R_v [r]×, R_v]."""
+    from ..dynamics.batched import condition_at_poses
+    from ..spatial import skew
 
-    r = rotation_from_rpy(rpy) @ robot.com
+    r = R @ robot.com
     Rv, Rw = R_rate[:, :, :3], R_rate[:, :, 3:]
     T_inv = np.concatenate([Rw + Rv @ np.array([skew(x) for x in r]), Rv], axis=2)
-    det = np.linalg.det(T_inv)
-    sign = np.sign(det)
-    cond = np.full(len(rpy), np.inf)
-    ok = np.abs(det) > 0
-    if ok.any():
-        cond[ok] = scaled_condition_T(robot, np.linalg.inv(T_inv[ok]))
-    return cond, sign
+    sign = np.sign(np.linalg.det(T_inv))
+    return condition_at_poses(robot, R, xyz, theta), sign
 
 
 def evaluate(task) -> tuple[dict[str, Array], Array, Array, list[str], Array, Array, Array]:
@@ -205,7 +202,7 @@ def evaluate(task) -> tuple[dict[str, Array], Array, Array, list[str], Array, Ar
     parts = bounds.split(phi[ok], qd[ok], vel_step, acc_step)
     cond = np.full(n, np.nan)
     if len(ok):
-        c, sign = _conditioning(robot, rpy[ok], parts["R"])
+        c, sign = _conditioning(robot, R[ok], xyz[ok], theta[ok], parts["R"])
         cond[ok] = c
         home_sign = orientation(robot, robot.theta_home)
         for i, ci, si in zip(ok, c, sign):
@@ -213,8 +210,8 @@ def evaluate(task) -> tuple[dict[str, Array], Array, Array, list[str], Array, Ar
                 status[i], messages[i] = 3, ("past a singular configuration from home (det T "
                                              "has the other sign)")
             elif not ci <= task.max_condition:
-                status[i], messages[i] = 3, (f"near-singular: condition number of T {ci:.3g}"
-                                             f" exceeds {task.max_condition:.3g}")
+                status[i], messages[i] = 3, (f"near-singular: the scaled condition number of "
+                                             f"T {ci:.3g} exceeds {task.max_condition:.3g}")
         keep = status[ok] == 0
         parts = {k: v[keep] for k, v in parts.items()}
         ok = ok[keep]

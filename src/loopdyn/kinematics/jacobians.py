@@ -13,7 +13,7 @@ import numpy as np
 from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import ModelError
 from ..model.robot import ParallelRobot
-from ..spatial import Array, Mat6
+from ..spatial import Array, Mat6, Pose
 
 
 @dataclass(frozen=True)
@@ -39,18 +39,16 @@ def check_home(robot: ParallelRobot) -> None:
     """Refuse a robot whose home pose is singular or near-singular.
 
     Raises:
-        ModelError: naming T or the leg whose Jacobian is ill conditioned.
+        ModelError: κ at home beyond the default limit.
     """
     try:
-        cond_T, cond_legs = scaled_condition(robot, jacobians(robot, robot.theta_home), robot.length)
+        kappa = condition_at(robot, jacobians(robot, robot.theta_home), robot.home)
     except np.linalg.LinAlgError:
-        cond_T, cond_legs = np.inf, np.zeros(6)
-    worst = max(cond_T, float(cond_legs.max()))
-    if not worst < DEFAULT_MAX_CONDITION:
-        where = "T" if cond_T >= cond_legs.max() else \
-            f"leg {int(np.argmax(cond_legs)) + 1}'s Jacobian"
-        raise ModelError(f"{robot.description.source}: the home pose is singular (condition "
-                         f"number of {where} {worst:.3g}, limit {DEFAULT_MAX_CONDITION:g})")
+        kappa = np.inf
+    if not kappa < DEFAULT_MAX_CONDITION:
+        raise ModelError(f"{robot.description.source}: the home pose is singular (the scaled "
+                         f"condition number of T {kappa:.3g}, limit "
+                         f"{DEFAULT_MAX_CONDITION:g})")
 
 
 def leg_jacobians(robot: ParallelRobot, theta: Array) -> Array:
@@ -74,63 +72,57 @@ def jacobians(robot: ParallelRobot, theta: Array) -> Jacobians:
     return Jacobians(J, J_inv, T, T_inv, L)
 
 
-def scaled_condition(robot: ParallelRobot, jac: Jacobians, length: float) -> tuple[float, Array]:
-    """Dimensionless 2-norm condition numbers of T and of each J_J.
-
-    Angular rows are scaled by ``length`` and columns of prismatic joints / revolute
-    actuators so that every entry is dimensionless.
-    """
-    s_rows = np.array([length] * 3 + [1.0] * 3)
-    prism = robot.actuated_prismatic
-    T_hat = (s_rows[:, None] * jac.T) * np.where(prism, 1.0, 1.0 / length)[None, :]
-    cond_T = float(np.linalg.cond(T_hat))
-    leg_cond = np.empty(6)
-    r = np.array([1.0] * 3 + [1.0 / length] * 3)
-    for j, leg in enumerate(robot.legs):
-        c = np.where(leg.prismatic, length, 1.0)
-        leg_cond[j] = np.linalg.cond((r[:, None] * jac.J[j]) * c[None, :])
-    return cond_T, leg_cond
+def condition_scales(robot: ParallelRobot) -> tuple[Array, Array, Array]:
+    """The scalings of κ (:mod:`loopdyn.mechanism.conditioning`) for the robot's
+    mechanism, L its characteristic length (``robot.length``): (legs (6, 6), the rows of
+    the legs' joints, 1/L where prismatic; task (6,), the columns of the platform's
+    coordinates (x y z, then the rotation), L for the linear ones; act (6,), the
+    actuated joints' rows)."""
+    L = robot.length
+    legs = np.array([np.where(leg.prismatic, 1.0 / L, 1.0) for leg in robot.legs])
+    return legs, np.array([L] * 3 + [1.0] * 3), np.where(robot.actuated_prismatic, 1.0 / L, 1.0)
 
 
-def scaled_condition_batch(robot: ParallelRobot, J: Array, T: Array, J_inv: Array
-                           ) -> tuple[Array, Array]:
-    """For stacks J (n, 6, 6, 6), T (n, 6, 6): the 2-norm condition numbers of T (n,) as in
-    :func:`scaled_condition`, and for the legs (n, 6) the Frobenius-norm condition number
-    ‖Ĵ‖_F ‖Ĵ⁻¹‖_F, an upper bound of the 2-norm one (and at most 6 times it) that needs
-    no SVD."""
-    length = robot.length
-    s_rows = np.array([length] * 3 + [1.0] * 3)
-    prism = robot.actuated_prismatic
-    T_hat = (s_rows[None, :, None] * T) * np.where(prism, 1.0, 1.0 / length)[None, None, :]
-    cond_T = np.linalg.cond(T_hat)
-    r = np.array([1.0] * 3 + [1.0 / length] * 3)
-    c = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs])  # (6, 6)
-    J_hat = (r[None, None, :, None] * J) * c[None, :, None, :]
-    J_hat_inv = (J_inv / c[None, :, :, None]) / r[None, None, None, :]
-    fro = np.sqrt(np.einsum("njab,njab->nj", J_hat, J_hat)
-                  * np.einsum("njab,njab->nj", J_hat_inv, J_hat_inv))
-    return cond_T, fro
+def mechanism_T(robot: ParallelRobot, J_inv: Array, R: Array, offset: Array) -> Array:
+    """T (n, 42, 6) of the robot's mechanism (``robot.mech``: the platform on a free
+    joint, then the legs' joints; the platform's pose the coordinates, its rates (v, ω)
+    of the frame's origin, world axes; Sect. 12.2) from the Stewart engine's maps: J_J⁻¹
+    (n, 6, 6, 6) at C_M, the platform's rotations R (n, 3, 3) and ``offset`` (n, 3), C_M
+    from the platform's origin (R c, world axes). The free joint's rates are (Rᵀ v,
+    Rᵀ ω); the legs' θ̇ = J_J⁻¹ [ω; v + ω × d] (Eq. 12.17)."""
+    J_inv = np.asarray(J_inv, dtype=float)
+    n = len(J_inv)
+    Rt = np.asarray(R, dtype=float).transpose(0, 2, 1)
+    d = np.asarray(offset, dtype=float)[:, None, :]
+    out = np.zeros((n, 42, 6))
+    out[:, 0:3, 0:3] = Rt
+    out[:, 3:6, 3:6] = Rt
+    rows = J_inv.reshape(n, 36, 6)
+    w, v = rows[..., :3], rows[..., 3:]
+    legs = out[:, 6:, :]
+    legs[..., :3] = v
+    legs[..., 3] = w[..., 0] + d[..., 1] * v[..., 2] - d[..., 2] * v[..., 1]
+    legs[..., 4] = w[..., 1] + d[..., 2] * v[..., 0] - d[..., 0] * v[..., 2]
+    legs[..., 5] = w[..., 2] + d[..., 0] * v[..., 1] - d[..., 1] * v[..., 0]
+    return out
 
 
-def scaled_condition_batch_exact(robot: ParallelRobot, J: Array) -> Array:
-    """2-norm scaled condition numbers (n, 6) of stacked leg Jacobians (n, 6, 6, 6)."""
-    length = robot.length
-    r = np.array([1.0] * 3 + [1.0 / length] * 3)
-    c = np.array([np.where(leg.prismatic, length, 1.0) for leg in robot.legs])
-    return np.linalg.cond((r[None, None, :, None] * J) * c[None, :, None, :])
+def condition(robot: ParallelRobot, J_inv: Array, R: Array, offset: Array, kernel=None
+              ) -> Array:
+    """κ (n,), the scaled condition number of T of every model
+    (:mod:`loopdyn.mechanism.conditioning`), of the robot's mechanism at the Stewart
+    engine's samples (:func:`mechanism_T`); ``kernel``: the compiled form
+    (:meth:`loopdyn.mechanism.conditioning.Conditioning.kappa`)."""
+    from ..mechanism.conditioning import Conditioning
+
+    mech = robot.mech
+    measure = mech.__dict__.get("_measure")
+    if measure is None:  # (its scalings, once a mechanism)
+        measure = mech.__dict__["_measure"] = Conditioning(mech, 0, None)
+    return measure.kappa(mechanism_T(robot, J_inv, R, offset), kernel)
 
 
-def _T_scales(robot: ParallelRobot) -> tuple[Array, Array]:
-    length = robot.length
-    rows = np.array([length] * 3 + [1.0] * 3)
-    cols = np.where(robot.actuated_prismatic, 1.0, 1.0 / length)
-    return rows, cols
-
-
-def scaled_condition_T(robot: ParallelRobot, T: Array) -> Array:
-    """2-norm scaled condition numbers (n,) of stacked T (n, 6, 6), as in
-    :func:`scaled_condition`."""
-    rows, cols = _T_scales(robot)
-    return np.linalg.cond((rows[None, :, None] * T) * cols[None, None, :])
-
-
+def condition_at(robot: ParallelRobot, jac: Jacobians, pose: Pose) -> float:
+    """κ (:func:`condition`) at one configuration: its maps and the platform's pose."""
+    R = np.asarray(pose.R, dtype=float)
+    return float(condition(robot, jac.J_inv[None], R[None], (R @ robot.com)[None])[0])

@@ -59,8 +59,13 @@ def characteristic_length(mech: Mechanism) -> float:
     """L [m]: the mean distance from a joint of the tree to its parent joint, over the
     joints where it is not zero (1 m when there are none)."""
     model = mech.model
-    d = [float(np.linalg.norm(model.jointPlacements[j].translation))
-         for j in range(1, model.njoints)]
+    return mean_length(model.jointPlacements[j].translation for j in range(1, model.njoints))
+
+
+def mean_length(offsets) -> float:
+    """The mean norm of the offsets (3,) that are not zero (1 m when there are none):
+    :func:`characteristic_length` from a tree's joint offsets."""
+    d = [float(np.linalg.norm(x)) for x in offsets]
     d = [x for x in d if x > 1e-9]
     return float(np.mean(d)) if d else 1.0
 
@@ -147,16 +152,11 @@ class Conditioning:
         (m, nv, n_u), and the last sample becomes T's last. ``kernel``: the compiled
         form (:func:`loopdyn.mechanism.tree_kernels.modes`, T C-contiguous), else this
         module's NumPy."""
-        m = len(T)
         if kernel is not None:
-            kappa, same = np.empty(m), np.empty(m, dtype=np.int64)
             last = self.last if self.last is not None else np.full(T.shape[1:], np.nan)
-            kernel(T, last, self.rows, self.cols, self.act_rows, 0, m, kappa, same)
+            kappa, same = self._compiled(T, last, kernel)
             self.last = last
-            rough = np.flatnonzero(~(kappa < ACCURATE))  # the Gram's κ is not accurate
-            if rough.size:
-                kappa[rough] = self._kappa(self.scaled(T[rough]))
-            return kappa, same.astype(bool)
+            return kappa, same
         Th = self.scaled(np.asarray(T, dtype=float))
         kappa = self._kappa(Th)
         if self.last is not None:
@@ -165,6 +165,23 @@ class Conditioning:
             same = np.concatenate([[True], self.same_mode(Th[:-1], Th[1:])])
         self.last = Th[-1].copy()
         return kappa, same
+
+    def kappa(self, T: Array, kernel=None) -> Array:
+        """κ (m,) of stacked T (m, nv, n_u) alone: no comparison of modes, the last
+        sample left as it was. ``kernel`` as :meth:`figures`."""
+        if kernel is None:
+            return self.condition(T)
+        return self._compiled(np.ascontiguousarray(T, dtype=float),
+                              np.full(T.shape[1:], np.nan), kernel)[0]
+
+    def _compiled(self, T: Array, last: Array, kernel) -> tuple[Array, Array]:
+        m = len(T)
+        kappa, same = np.empty(m), np.empty(m, dtype=np.int64)
+        kernel(T, last, self.rows, self.cols, self.act_rows, 0, m, kappa, same)
+        rough = np.flatnonzero(~(kappa < ACCURATE))  # the Gram's κ is not accurate
+        if rough.size:
+            kappa[rough] = self._kappa(self.scaled(T[rough]))
+        return kappa, same.astype(bool)
 
     def check(self, t: Array, T: Array, first: int, source: object = None, kernel=None
               ) -> None:

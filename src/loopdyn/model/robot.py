@@ -64,10 +64,12 @@ class ParallelRobot(Assembled):
         self.theta_home = np.array([leg.q_home for leg in desc.legs])
         self._assembly = None  # the mechanism, built when asked
         self._check_home()
-        tips = [self.tip_target(leg, self.home).translation for leg in self.legs]
-        c = self.com_world(self.home)
-        # [m] mean distance from C_M to the legs' end frames at home: scales conditioning
-        self.length = float(np.mean([np.linalg.norm(p - c) for p in tips]))
+        # [m] the characteristic length of its mechanism's tree (the legs' joint offsets;
+        # the platform's free joint has none), which scales the condition number
+        from ..mechanism.conditioning import mean_length
+
+        self.length = mean_length(leg.model.jointPlacements[j].translation
+                                  for leg in self.legs for j in range(1, 7))
 
     def _check_home(self) -> None:
         for leg, q in zip(self.legs, self.theta_home):
