@@ -120,8 +120,9 @@ class Stream:
     - a mechanism (an ``Assembled``): u its actuated joints, or its task frame's masked
       pose with the rates of the same mask (:class:`~loopdyn.mechanism.MechanismStream`).
 
-    ``options``: a mechanism's ``q_start``, ``weights``, ``max_condition``; a Stewart
-    robot's ``wrench`` (f, m) at the platform's mass centre, applied at every step.
+    ``options``: ``max_condition`` (the conditioning rule of every model, default
+    1e4; None: off); a mechanism's ``q_start``, ``weights``; a Stewart robot's
+    ``wrench`` (f, m) at the platform's mass centre, applied at every step.
     ``step`` returns the efforts (one per actuator) and raises the engines' errors.
 
     >>> stream = loopdyn.Stream(loopdyn.load("flight-simulator"))
@@ -142,10 +143,10 @@ class Stream:
             return
         from .dynamics.combined import InverseStream
 
-        unknown = set(options) - {"wrench"}
+        unknown = set(options) - {"wrench", "max_condition"}
         if unknown:
             raise InputError(None, sorted(unknown)[0], "applies to a mechanism: a Stewart "
-                             "robot's stream takes wrench= only")
+                             "robot's stream takes wrench= and max_condition= only")
         if options.get("wrench") is not None:
             import numpy as np
 
@@ -153,7 +154,10 @@ class Stream:
             if w.shape != (6,) or not np.all(np.isfinite(w)):
                 raise InputError(None, "wrench", "six finite numbers FX FY FZ MX MY MZ")
             self._wrench = w
-        self._engine = InverseStream(model)
+        if "max_condition" in options:
+            self._engine = InverseStream(model, max_condition=options["max_condition"])
+        else:
+            self._engine = InverseStream(model)
         self._platform = True
 
     def step(self, t: float, u, ud, udd):

@@ -204,7 +204,9 @@ class Simulator:
                     raise np.linalg.LinAlgError("singular")
                 _, J_inv, T = self._kin[:3]
                 d = pose.R @ self.robot.com
-                worst = kernels.state_bound(J_inv, T, d, *self._combined.arrays.scales)
+                worst = abs(kernels.state_bound(J_inv, T, d, *self._combined.arrays.scales))
+                if not np.isfinite(worst):
+                    raise np.linalg.LinAlgError("singular")
                 if worst >= self.max_condition / 6:  # the bound is within 6x: be exact
                     worst = float(condition(self.robot, J_inv[None], pose.R[None], d[None])[0])
                 # far from the bound, the cheap bounds give a positive margin; near it

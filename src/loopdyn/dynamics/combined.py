@@ -14,8 +14,11 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import LoopdynError, SingularConfigurationError
+from ..kinematics.crossing import orientation
 from ..kinematics.ik import MAX_JUMP, solve_legs
+from ..kinematics.jacobians import condition
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose, cross
@@ -262,15 +265,34 @@ class InverseStream:
     followed from the previous sample (first-order prediction, one all-legs Newton step
     and a polish), everything on the combined legs model.
 
+    The conditioning rule of every model (:mod:`loopdyn.mechanism.conditioning`), as
+    the mechanism stream has it: a step whose κ exceeds ``max_condition`` (None: not
+    checked), or that passed through a singular configuration since the previous step
+    (or home, for the first: det T changed sign), is refused, and the stream stays at
+    the last good step. κ itself is computed only where the compiled bound reaches the
+    limit; :attr:`condition` gives it for the last step.
+
     >>> stream = InverseStream(robot)
     >>> phi = stream.step(pose, omega, v, domega, a)   # efforts [N or N·m], leg order
     """
 
-    def __init__(self, robot: ParallelRobot) -> None:
+    def __init__(self, robot: ParallelRobot,
+                 max_condition: float | None = DEFAULT_MAX_CONDITION) -> None:
         self.robot = robot
         self.combined = CombinedDynamics(robot)
         self.pose, self.theta = robot.home, np.array(robot.theta_home)
         self.J_inv: Array | None = None
+        self.max_condition = max_condition
+        self._sign = orientation(robot, robot.theta_home)  # det T's, at the last good step
+
+    @property
+    def condition(self) -> float:
+        """κ at the last good step (NaN before the first)."""
+        if self.J_inv is None:
+            return float("nan")
+        R = self.pose.R
+        return float(condition(self.robot, self.J_inv[None], R[None],
+                               (R @ self.robot.com)[None])[0])
 
     def step(self, pose: Pose, omega: Array, v: Array, domega: Array, a: Array,
              wrench: Array | None = None, t: float = float("nan")) -> Array:
@@ -296,9 +318,36 @@ class InverseStream:
         if kin is None:
             raise SingularConfigurationError(t, "singular configuration (T or a leg "
                                              "Jacobian is not invertible)")
+        sign = self._conditioned(t, pose, kin[1], kin[2], r)
         w_cm = None
         if wrench is not None:
             w_cm = robot.wrench_at_com(pose.R, np.asarray(wrench, dtype=float))
         phi = combined.efforts(kin, pose, twist, tdot, theta, w_cm)
-        self.pose, self.theta, self.J_inv = pose, theta, kin[1]
+        self.pose, self.theta, self.J_inv, self._sign = pose, theta, kin[1], sign
         return phi
+
+    def _conditioned(self, t: float, pose: Pose, J_inv: Array, T: Array, r: Array) -> float:
+        """The sign of det T at this step, after the conditioning rule (see the class).
+
+        Raises:
+            SingularConfigurationError: κ beyond the limit, or det T's sign changed.
+        """
+        bound = kernels.state_bound(J_inv, T, r, *self.combined.arrays.scales)
+        if not np.isfinite(bound):
+            raise SingularConfigurationError(t, "singular configuration (T is not "
+                                             "invertible)")
+        sign = 1.0 if bound > 0 else -1.0
+        limit = self.max_condition
+        if limit is None:
+            return sign
+        if sign != self._sign:
+            raise SingularConfigurationError(
+                t, "since the previous sample the motion passed through a singular "
+                "configuration (det T changed sign): no efforts can carry it there")
+        if not abs(bound) < limit:
+            kappa = float(condition(self.robot, J_inv[None], pose.R[None], r[None])[0])
+            if not kappa < limit:
+                raise SingularConfigurationError(
+                    t, f"near-singular: the scaled condition number of T {kappa:.3g} "
+                    f"exceeds {limit:.3g}")
+        return sign

@@ -41,9 +41,11 @@ def _scratch():
 @jit
 def inv6(A, out, W):
     """Inverse of the 6×6 ``A`` into ``out`` by Gauss-Jordan elimination with partial
-    pivoting, W a (6, 12) scratch. Returns False (``out`` undefined) if a pivot is zero
-    or not finite."""
+    pivoting, W a (6, 12) scratch. Returns the sign of det A (+1 or -1: the pivots'
+    signs and the row swaps'), or 0 (``out`` undefined) if a pivot is zero or not
+    finite."""
     n = 6
+    sign = 1
     for i in range(n):
         for j in range(n):
             W[i, j] = A[i, j]
@@ -56,12 +58,15 @@ def inv6(A, out, W):
             if v > best:
                 best, piv = v, r
         if not (best > 0.0) or not np.isfinite(best):
-            return False
+            return 0
         if piv != col:
+            sign = -sign
             for j in range(2 * n):
                 tmp = W[col, j]
                 W[col, j] = W[piv, j]
                 W[piv, j] = tmp
+        if W[col, col] < 0.0:
+            sign = -sign
         d = 1.0 / W[col, col]
         for j in range(2 * n):
             W[col, j] *= d
@@ -75,8 +80,8 @@ def inv6(A, out, W):
         for j in range(n):
             out[i, j] = W[i, 6 + j]
             if not np.isfinite(out[i, j]):  # overflow: as good as singular
-                return False
-    return True
+                return 0
+    return sign
 
 
 

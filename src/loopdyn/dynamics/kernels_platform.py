@@ -356,5 +356,11 @@ def state_derivative(J_inv, T, tau_bias, blocks, R, inertia, mass, gravity, y, w
 
 @jit
 def state_bound(J_inv, T, d, legs, task, act):
-    """The Frobenius bound of κ of :func:`batch_kinematics` for one state."""
-    return _condition_bound(J_inv, T, d, legs, task, act)
+    """The Frobenius bound of κ of :func:`batch_kinematics` for one state, with the sign
+    of det T (negative where det T is; NaN where T is singular): the stream's rule."""
+    T_inv = np.empty((6, 6))
+    sign = inv6(T, T_inv, np.empty((6, 12)))
+    if sign == 0:
+        return np.nan
+    bound = _condition_bound(J_inv, T, d, legs, task, act)
+    return bound if sign > 0 else -bound
