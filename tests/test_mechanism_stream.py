@@ -48,7 +48,9 @@ def test_a_stream_gives_the_reference_efforts(name: str) -> None:
     """Redundant weighted actuation, massive and massless idle modes, two arms on one
     object, a free-flyer Stewart, a continuous joint: φ to 1e-10 of the largest effort
     and the states to 1e-9 against the reference; the batched compiled engine, which
-    runs the same kernels, to 1e-12."""
+    runs the same kernels, to 1e-12 (its closure solve started from the prediction as
+    the stream's: the Stewart legs' closed forms, which the batch starts from, give the
+    same joints to the closure tolerance, tests/test_closed_legs.py)."""
     mech, t, u, ud, udd, q0, options = case(name)
     assert can_run_fast(mech)
     phi, q, v, idle = _stream_run(mech, t, u, ud, udd, q0, options)
@@ -59,7 +61,8 @@ def test_a_stream_gives_the_reference_efforts(name: str) -> None:
     if ref.idle_force.size:
         scale = max(1.0, np.abs(ref.phi).max())
         assert np.abs(idle - np.linalg.norm(ref.idle_force, axis=1)).max() < 1e-9 * scale
-    batched = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, **options)
+    batched = inverse_trajectory_fast(mech, t, u, ud, udd, q_start=q0, closed_forms=False,
+                                      **options)
     assert rel(phi, batched.phi) < 1e-12
     assert np.abs(q - batched.q).max() < 1e-12
 

@@ -61,6 +61,38 @@ def quaternion_from_rotation(R: Mat3) -> Array:
     return np.array(pin.Quaternion(np.array(R, dtype=float)).coeffs())
 
 
+def quaternions_from_rotations(R: Array) -> Array:
+    """Unit quaternions (n, 4) (x, y, z, w) of rotations (n, 3, 3), accurate to
+    round-off for any rotation (from the largest of |w|, |x|, |y|, |z|: Shepperd's
+    choice); the sign is not chosen (q and -q are the same rotation)."""
+    R = np.asarray(R, dtype=float)
+    n = len(R)
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    big = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)  # ~ w², x², y², z²
+    k = np.argmax(big, axis=1)
+    q = np.empty((n, 4))
+    for case in range(4):
+        m = k == case
+        if not m.any():
+            continue
+        r = R[m]
+        if case == 0:
+            s = 2.0 * np.sqrt(1.0 + tr[m])
+            q[m] = np.stack([(r[:, 2, 1] - r[:, 1, 2]) / s, (r[:, 0, 2] - r[:, 2, 0]) / s,
+                             (r[:, 1, 0] - r[:, 0, 1]) / s, 0.25 * s], axis=1)
+        else:
+            a = case - 1
+            b, c = (a + 1) % 3, (a + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + r[:, a, a] - r[:, b, b] - r[:, c, c])
+            v = np.empty((len(r), 4))
+            v[:, a] = 0.25 * s
+            v[:, b] = (r[:, b, a] + r[:, a, b]) / s
+            v[:, c] = (r[:, c, a] + r[:, a, c]) / s
+            v[:, 3] = (r[:, c, b] - r[:, b, c]) / s
+            q[m] = v
+    return q / np.linalg.norm(q, axis=1)[:, None]
+
+
 def rotation_from_quaternion(q: Array) -> Array:
     """Rotations (..., 3, 3) of quaternions (..., 4) (x, y, z, w), normalised first."""
     q = np.asarray(q, dtype=float)

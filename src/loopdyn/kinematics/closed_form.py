@@ -85,14 +85,35 @@ def _is(M: pin.SE3, translation: Array | None = None, tol: float = 1e-12) -> boo
                 < tol)
 
 
+def _axis_name(joint) -> str | None:
+    """x, y or z: the axis of a one-axis joint along one (an aligned joint, RX … PZ, by
+    its kind; an unaligned one by its axis), else None."""
+    short = joint.shortname()
+    if short[-1] in "XYZ" and short[:-1] in ("JointModelR", "JointModelP"):
+        return short[-1].lower()
+    axis = getattr(joint.extract(), "axis", None)
+    if axis is None:
+        return None
+    a = np.asarray(axis, dtype=float)
+    return next((n for n, v in _AXES.items() if np.abs(a - v).max() < 1e-12), None)
+
+
 def recognise(leg: LegModel) -> ClosedFormLeg | None:
     """The closed form for this leg, if its structure is one of the shipped ones."""
-    model = leg.model
-    kinds = "".join("P" if p else "R" for p in leg.prismatic)
+    return recognise_chain(leg.model, leg.prismatic,
+                           np.array(leg.description.q_home, dtype=float), leg.tip_in_joint6)
+
+
+def recognise_chain(model: pin.Model, prismatic, q_home: Array, tip_in_joint6: pin.SE3
+                    ) -> ClosedFormLeg | None:
+    """The closed form of a chain of six one-axis joints from the world (``model``: those
+    joints alone, ``prismatic`` (6,) which slide, ``q_home`` a configuration on the
+    branch to keep, ``tip_in_joint6`` the leg's end in the last joint's frame), if its
+    structure is one of the shipped ones; None otherwise."""
+    kinds = "".join("P" if p else "R" for p in prismatic)
     axes = []
     for j in range(1, 7):
-        a = np.asarray(model.joints[j].extract().axis, dtype=float)
-        name = next((n for n, v in _AXES.items() if np.abs(a - v).max() < 1e-12), None)
+        name = _axis_name(model.joints[j])
         if name is None:
             return None
         axes.append(name)
@@ -119,12 +140,13 @@ def recognise(leg: LegModel) -> ClosedFormLeg | None:
                 and _is(M[4], np.array([0, 0, l2])) and _is(M[5]) and l1 > 0 and l2 > 0):
             return None
         params = {"l1": l1, "l2": l2}
-    q_home = np.array(leg.description.q_home, dtype=float)
-    pin.framesForwardKinematics(model, leg.data, q_home)
-    X6 = leg.data.oMi[6]
+    q_home = np.array(q_home, dtype=float)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q_home)
+    X6 = data.oMi[6]
     for branch in (1.0, -1.0):
         cf = ClosedFormLeg(arch, pin.SE3(M[0]), params, branch, q_home,
-                           leg.tip_in_joint6.inverse())
+                           tip_in_joint6.inverse())
         q, ok = cf.solve_one(np.array(X6.rotation), np.array(X6.translation))
         if ok and np.abs(q - q_home).max() < 1e-9:
             return cf

@@ -88,6 +88,7 @@ from .dynamics import (
     inverse_trajectory,
     trajectory_sample,
 )
+from .closed_legs import closed_legs
 from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
 from .kinematics import Scratch, shaping
 from .model import Mechanism, position_limits
@@ -139,7 +140,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             wrench: tuple[int, Array] | None = None,
                             source: object | None = None, block: int | None = None,
                             threads: int | None = None, rule: bool = True,
-                            efforts: bool = True) -> MechanismInverse:
+                            efforts: bool = True, closed_forms: bool = True
+                            ) -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
     docstring): the same arguments, result and errors. ``block``: samples per block
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
@@ -151,6 +153,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     with this engine (:func:`loopdyn.dynamics.legs.leg_joints`); ``efforts=False``
     the closure solve only (``q`` and ``v``; ``phi`` NaN but at samples the reference
     took), for a caller that needs the tree's positions alone (the same caller).
+    ``closed_forms``: the solve starts from the Stewart legs' closed forms where the
+    mechanism has such legs and no idle modes (:mod:`loopdyn.mechanism.closed_legs`;
+    False: from the prediction alone, as the tests compare).
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -190,12 +195,18 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
     # the kernels' run buffers (packing): the samples, the chain's state (the last
     # sample's q, v, v̇, [t, 1 if any] and the factorization of its [K; U]), the outputs
+    # the coordinates the closed forms give (the Stewart legs and their platform), per
+    # sample, where the mechanism has such legs
+    legs = closed_legs(mech, q_start) if closed_forms and dmax == 0 else None
+    guess_at = np.zeros(0, dtype=np.int64) if legs is None else legs.q_at
+    guess = (n, 0) if legs is None else legs.guess(u, q_start)
     RF = Pack(RUN_FLOATS, float, {
         "t": t, "u": u, "ud": ud, "udd": udd, "state_q": np.asarray(q_start, dtype=float).reshape(nq),
         "state_v": (nv,), "state_vd": (nv,), "state": (2,), "B": (m_rows, nv),
         "ftau": (m_rows,), "AL": (m_rows, m_rows) if m_rows == nv else (0, 0),
-        "Q": (n, nq), "V": (n, nv), "winv": winv, "phi": (n, n_a)})
-    RI = Pack(RUN_INTS, np.int64, {"perm": (m_rows,), "rowp": (m_rows,), "finfo": (4,)})
+        "Q": (n, nq), "V": (n, nv), "winv": winv, "phi": (n, n_a), "guess": guess})
+    RI = Pack(RUN_INTS, np.int64, {"perm": (m_rows,), "rowp": (m_rows,), "finfo": (4,),
+                                   "guess_at": guess_at})
     P = places(fm.MF, fm.MI, RF, RI, bufs[0].BF, bufs[0].BI)
     MFb, MIb, RFb, RIb = fm.MF.buffer, fm.MI.buffer, RF.buffer, RI.buffer
     Q, V, phi = RF["Q"], RF["V"], RF["phi"]

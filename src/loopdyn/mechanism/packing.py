@@ -15,8 +15,8 @@ MODEL_FLOATS = ("jf", "dsl", "jin", "frp", "clf", "grav", "arm", "damp", "gear")
 MODEL_INTS = ("ji", "anc", "dofj", "colp", "segs", "srow", "last", "cdof", "frj", "cl", "co",
               "tk", "act_v")
 RUN_FLOATS = ("t", "u", "ud", "udd", "state_q", "state_v", "state_vd", "state", "B", "ftau",
-              "AL", "Q", "V", "winv", "phi")
-RUN_INTS = ("perm", "rowp", "finfo")
+              "AL", "Q", "V", "winv", "phi", "guess")
+RUN_INTS = ("perm", "rowp", "finfo", "guess_at")
 BLOCK_FLOATS = ("VD", "TB", "NB", "LB", "tau", "idle")
 BLOCK_INTS = ("RB", "KB", "nid", "out", "skip", "flag")
 SLOTS = (MODEL_FLOATS + MODEL_INTS + RUN_FLOATS + RUN_INTS + BLOCK_FLOATS + BLOCK_INTS)

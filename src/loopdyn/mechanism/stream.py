@@ -96,8 +96,9 @@ class MechanismStream:
             "t": (1,), "u": (1, n_u), "ud": (1, n_u), "udd": (1, n_u), "state_q": q0,
             "state_v": (nv,), "state_vd": (nv,), "state": (2,), "B": (m, nv), "ftau": (m,),
             "AL": (m, m) if m == nv else (0, 0), "Q": (1, nq), "V": (1, nv), "winv": winv,
-            "phi": (1, n_a)})
-        RI = Pack(RUN_INTS, np.int64, {"perm": (m,), "rowp": (m,), "finfo": (4,)})
+            "phi": (1, n_a), "guess": (1, 0)})
+        RI = Pack(RUN_INTS, np.int64, {"perm": (m,), "rowp": (m,), "finfo": (4,),
+                                       "guess_at": (0,)})
         at = RF.places[:, 0]
         i_u, i_q = RUN_FLOATS.index("u"), RUN_FLOATS.index("state_q")
         self._in = RF.buffer[at[i_u]:at[i_u] + 3 * n_u].reshape(3, 1, n_u)

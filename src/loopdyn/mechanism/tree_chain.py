@@ -18,7 +18,8 @@ from .tree_linalg import _apply_q_rows, _lu, _lu_columns, _lu_solve, _qr, _solve
 @_inner
 def _chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, cl, clf, co,
            tk, grav, arm, damp, t, u, ud, udd, state_q, state_v, state_vd, state, B, perm,
-           tau, AL, rowp, finfo, Q, V, VD, TB, NB, LB, RB, KB, nid, out, start, stop, base):
+           tau, AL, rowp, finfo, Q, V, VD, TB, NB, LB, RB, KB, nid, guess, gq, out, start,
+           stop, base):
     """The sequential part of the inverse dynamics for samples [start, stop): per sample
     the closure solve from the previous sample's prediction, the branch check, the
     shaping T and the idle modes, v = T u̇ (+ the idle modes' carried rates), v̇ from the
@@ -32,6 +33,11 @@ def _chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, 
     steps; its first steps reuse the previous sample's factorization of [K; U] (the
     chord method: the residual turned to K's rows), and it goes on with the exact
     Newton matrix, factorized at each step, when that does not contract by 4 per step.
+
+    Where the run knows some of the tree's coordinates in closed form (the Stewart legs
+    and their platform, :mod:`loopdyn.mechanism.closed_legs`), ``guess[i, g]`` is sample
+    i's value of coordinate ``gq[g]`` (NaN: not known there): the solve starts from it in
+    place of the prediction, and so checks it.
 
     Returns the first sample not done (stop when all are), its status code in out[0]
     (OK when all are done)."""
@@ -114,6 +120,9 @@ def _chain(ji, jf, dsl, jin, anc, dofj, colp, segs, srow, last, cdof, frj, frp, 
         else:
             for k in range(nq):
                 qn[k] = state_q[k]
+        for kg in range(gq.shape[0]):  # the coordinates known in closed form
+            if guess[i, kg] == guess[i, kg]:
+                qn[gq[kg]] = guess[i, kg]
         # the closure solve (kinematics.solve_positions)
         status = NEWTON
         chord = finfo[0] == 1  # (with idle modes, chord steps would move them: exact Newton)

@@ -73,16 +73,16 @@ SLOTS = ("jf", "dsl", "jin", "frp", "clf", "grav", "arm", "damp", "gear",
          "ji", "anc", "dofj", "colp", "segs", "srow", "last", "cdof", "frj", "cl", "co", "tk",
          "act_v",
          "t", "u", "ud", "udd", "state_q", "state_v", "state_vd", "state", "B", "ftau", "AL",
-         "Q", "V", "winv", "phi",
-         "perm", "rowp", "finfo",
+         "Q", "V", "winv", "phi", "guess",
+         "perm", "rowp", "finfo", "guess_at",
          "VD", "TB", "NB", "LB", "tau", "idle",
          "RB", "KB", "nid", "out", "skip", "flag")
 (_JF, _DSL, _JIN, _FRP, _CLF, _GRAV, _ARM, _DAMP, _GEAR,
  _JI, _ANC, _DOFJ, _COLP, _SEGS, _SROW, _LAST, _CDOF, _FRJ, _CL, _CO, _TK, _ACT_V,
- _T, _U, _UD, _UDD, _SQ, _SV, _SVD, _ST, _B, _FTAU, _AL, _Q, _V, _WINV, _PHI,
- _PERM, _ROWP, _FINFO,
+ _T, _U, _UD, _UDD, _SQ, _SV, _SVD, _ST, _B, _FTAU, _AL, _Q, _V, _WINV, _PHI, _GUESS,
+ _PERM, _ROWP, _FINFO, _GUESS_AT,
  _VD, _TB, _NB, _LB, _TAU, _IDLE,
- _RB, _KB, _NID, _OUT, _SKIP, _FLAG) = range(52)
+ _RB, _KB, _NID, _OUT, _SKIP, _FLAG) = range(54)
 
 
 @_inner
@@ -118,8 +118,8 @@ def chain(MF, MI, RF, RI, BF, BI, P, start, stop, base):
                   _a2(RF, P, _B), _a1(RI, P, _PERM), _a1(RF, P, _FTAU), _a2(RF, P, _AL),
                   _a1(RI, P, _ROWP), _a1(RI, P, _FINFO), _a2(RF, P, _Q), _a2(RF, P, _V),
                   _a2(BF, P, _VD), _a3(BF, P, _TB), _a3(BF, P, _NB), _a3(BF, P, _LB),
-                  _a2(BI, P, _RB), _a1(BI, P, _KB), _a1(BI, P, _NID), _a1(BI, P, _OUT),
-                  start, stop, base)
+                  _a2(BI, P, _RB), _a1(BI, P, _KB), _a1(BI, P, _NID), _a2(RF, P, _GUESS),
+                  _a1(RI, P, _GUESS_AT), _a1(BI, P, _OUT), start, stop, base)
 
 
 @jit
