@@ -38,7 +38,8 @@ from loopdyn.dynamics.parallel import (
 )
 from loopdyn.io.csvfiles import Efforts, efforts_text, read_trajectory, trajectory_text
 from loopdyn.samples import sample_trajectory
-from loopdyn.simulation import Simulator, simulate
+from loopdyn.simulation import simulate
+from loopdyn.simulator import Simulator
 
 
 def _exact_efforts(robot: loopdyn.ParallelRobot, name: str):

@@ -32,6 +32,7 @@ from mujoco_checks import mujoco_efforts
 from loopdyn.mechanism import kinematics as kin
 from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
 from loopdyn.mechanism.mjcf import load_mjcf
+from loopdyn.mechanism.mobility import check_mobility
 from loopdyn.mechanism.model import Task, build
 
 G = 9.81  # [m/s²] MuJoCo's default gravity, along -z
@@ -141,7 +142,7 @@ def test_rss_mobility_is_six_plus_six_rod_spins(rss) -> None:
     q = q_home
     for du in ([0, 0, 0, 0, 0, 0], [0.02, -0.01, 0.03, 0.05, -0.04, 0.1]):
         q, _ = kin.assemble(mech, s, q, u0 + du)
-        shp = kin.check_mobility(mech, s, q)
+        shp = check_mobility(mech, s, q)
         assert shp.rank_K == 18 and shp.N.shape[1] == 12  # mobility 6 + 6
         assert shp.rank_UN == 6 and shp.idle.shape[1] == 6
         np.testing.assert_allclose(spin @ (spin.T @ shp.idle), shp.idle, atol=1e-12)
@@ -327,7 +328,7 @@ def test_delta_mobility_is_three_translations_plus_six_rod_spins(delta) -> None:
     q = q_home
     for du in ([0, 0, 0], [0.05, -0.03, 0.04], [-0.06, 0.02, -0.05]):
         q, _ = kin.assemble(mech, s, q, u0 + du)
-        shp = kin.check_mobility(mech, s, q)
+        shp = check_mobility(mech, s, q)
         assert shp.rank_K == 18 and shp.N.shape[1] == 9 and shp.rank_UN == 3
         assert shp.idle.shape[1] == 6
         np.testing.assert_allclose(spin @ (spin.T @ shp.idle), shp.idle, atol=1e-12)

@@ -336,55 +336,6 @@ def _reason(err: BaseException) -> str:
     return getattr(err, "strerror", None) or str(err)
 
 
-def read_toml(text: str, source: str | Path) -> dict:
-    """The table of a TOML text (``source`` names the file in errors).
-
-    Raises:
-        InputError: Malformed TOML (the parser's message), or nested too deeply.
-    """
-    import tomllib
-
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(source, None, f"malformed TOML: {err}") from None
-    except RecursionError:
-        raise InputError(source, None, "malformed TOML: nested too deeply") from None
-
-
-def read_json(path: str | os.PathLike[str]) -> object:
-    """A JSON input file, parsed (one line naming the file and line when malformed).
-
-    Raises:
-        InputError: as :func:`read_input_text`, or malformed JSON (nested too deeply,
-            an integer too long).
-    """
-    import json
-
-    text = read_input_text(path)
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(path, f"line {err.lineno}", f"malformed JSON: {err.msg}") from None
-    except (RecursionError, ValueError) as err:  # nesting too deep, an integer too long
-        raise InputError(path, None, f"malformed JSON: {type(err).__name__}: "
-                         f"{str(err)[:200]}") from None
-
-
-def read_json_document(path: str | os.PathLike[str], fmt: str) -> dict:
-    """A JSON file that must be an object whose ``format`` is ``fmt``.
-
-    Raises:
-        InputError: as :func:`read_json`; not an object; another format.
-    """
-    data = read_json(path)
-    if not isinstance(data, dict):
-        raise InputError(path, None, "expected a JSON object")
-    if data.get("format") != fmt:
-        raise InputError(path, "format", f"expected '{fmt}', got {data.get('format')!r}")
-    return data
-
-
 @contextlib.contextmanager
 def captured_stderr() -> Iterator[list[str]]:
     """The process's standard error (file descriptor 2, where C++ parsers write) sent to

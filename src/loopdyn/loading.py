@@ -78,7 +78,7 @@ def model_kind(model: str | Path, loops: str | Path | None = None) -> str:
     if path.is_dir() and (path / "assembly.json").is_file():  # an assembly's folder
         path, suffix = path / "assembly.json", ".json"
     if suffix == ".json" and path.is_file():
-        from .fileutil import read_json
+        from .documents import read_json
 
         try:
             data = read_json(path)

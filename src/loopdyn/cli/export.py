@@ -106,7 +106,7 @@ def urdf_of(spec, model: str) -> str:
     p = Path(str(model))
     if p.suffix.lower() == ".urdf":
         return str(p)
-    from ..fileutil import read_json
+    from ..documents import read_json
 
     data = read_json(p)
     return str((p.parent / data["urdf"]))

@@ -103,7 +103,7 @@ def mechanism_summary(asm) -> str:
         f"idle modes: {shp.idle.shape[1]}",
     ]
     for k in range(shp.idle.shape[1]):
-        from ..mechanism.kinematics import largest_coordinates
+        from ..mechanism.mobility import largest_coordinates
 
         lines.append(f"  {k + 1}: along {largest_coordinates(mech, shp.idle[:, k])}")
     if shp.rank_UN == len(shp.UN) and shp.rank_UN:

@@ -9,8 +9,9 @@ from typing import Any
 
 import numpy as np
 
+from ..documents import read_json_document
 from ..errors import InputError
-from ..fileutil import read_input_text, read_json_document
+from ..fileutil import read_input_text
 from ..spatial import Pose, rotation_from_rpy
 from .schema import LegDescription, PlatformInertia, RobotDescription
 

@@ -21,8 +21,9 @@ from typing import Any
 import numpy as np
 
 from ..defaults import DEFAULT_MAX_CONDITION
+from ..documents import read_toml
 from ..errors import InputError, did_you_mean
-from ..fileutil import read_input_text, read_toml
+from ..fileutil import read_input_text
 
 DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 """The platform's degrees of freedom in the order of every array of this package:

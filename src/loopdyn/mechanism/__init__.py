@@ -27,9 +27,10 @@ from ..defaults import DEFAULT_MAX_CONDITION
 from ..spatial import Array
 from .dynamics import MechanismInverse
 from .fast import inverse_trajectory_fast
-from .kinematics import Scratch, check_task
+from .kinematics import Scratch
 from .kinematics import assemble as _assemble
 from .loading import Assembled, load_mechanism
+from .mobility import check_task
 from .model import Closure, Mechanism, MechanismSpec, Task, build
 from .simulation import MechanismSimulation, simulate_mechanism
 from .stream import MechanismStream

@@ -9,6 +9,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.assembled import Assembled
 from . import kinematics as kin
+from .mobility import check_task
 from .model import MechanismSpec, build
 
 
@@ -38,5 +39,5 @@ def assemble_spec(spec: MechanismSpec) -> Assembled:
         q, corr = kin.assemble(mech, s, u=u)
     else:
         q, corr = kin.assemble(mech, s)
-    kin.check_task(mech, s, q)
+    check_task(mech, s, q)
     return Assembled(mech, q, corr)

@@ -42,10 +42,10 @@ from .kinematics import (
     Scratch,
     Shaping,
     closure_accelerations,
-    largest_coordinates,
     shaping,
     solve_positions,
 )
+from .mobility import largest_coordinates
 from .model import Mechanism, position_limits
 
 if TYPE_CHECKING:

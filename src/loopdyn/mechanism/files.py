@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..documents import read_json_document
 from ..errors import InputError
-from ..fileutil import read_input_text, read_json_document, write_atomic
+from ..fileutil import read_input_text, write_atomic
 from ..spatial import Array
 from .model import CLOSURE_ROWS, Closure, Mechanism, MechanismSpec, Task
 

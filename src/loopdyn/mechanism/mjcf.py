@@ -56,6 +56,7 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..spatial import Array, rotation_from_wxyz
+from .mjcf_compiled import _compile, _effort_range, _field, q_from_qpos
 from .model import Closure, MechanismSpec
 
 HOME_KEY = "home"
@@ -72,15 +73,6 @@ def _axis_angle(axis: Array, angle: float) -> Array:
 def _se3(R: Array | None = None, p: Array | None = None) -> pin.SE3:
     return pin.SE3(np.eye(3) if R is None else np.asarray(R, dtype=float),
                    np.zeros(3) if p is None else np.asarray(p, dtype=float))
-
-
-def _one_line(text: str) -> str:
-    """MuJoCo's message (several lines) as one line."""
-    out = ""
-    for line in (ln.strip() for ln in str(text).splitlines()):
-        if line:
-            out += (" " if out.endswith(":") else "; ") + line if out else line
-    return out or "MuJoCo refused the file"
 
 
 def _unique(name: str, taken: set[str]) -> str:
@@ -103,30 +95,6 @@ def _prismatic(axis: Array) -> pin.JointModel:
         if np.array_equal(axis, np.eye(3)[k]):
             return cls()
     return pin.JointModelPrismaticUnaligned(axis)
-
-
-def _compile(path: Path):
-    import mujoco  # a dependency; imported here, when an MJCF file is read
-    if path.is_dir():
-        raise InputError(str(path), None, "is a directory, not an MJCF file")
-    from .mjcf_files import model_files
-
-    model_files(path)
-    said: list[str] = []
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(said.append)  # no MUJOCO_LOG.TXT, no line of MuJoCo's
-    try:
-        return mujoco, mujoco.MjModel.from_xml_path(str(path))
-    except (ValueError, mujoco.FatalError) as err:  # MuJoCo's parser and compiler
-        raise InputError(str(path), None, _one_line(str(err))) from None
-    finally:
-        mujoco.set_mju_user_warning(previous)
-
-
-def _field(m, name: str, shape: tuple[int, ...]) -> Array:
-    """A compiled array, zeros if this MuJoCo has no such field (older versions)."""
-    value = getattr(m, name, None)
-    return np.zeros(shape) if value is None else np.asarray(value, dtype=float)
 
 
 def load_mjcf(path: str | Path) -> MechanismSpec:
@@ -380,51 +348,3 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
                          home=home, armature=armature, damping=damping, source=source,
                          effort_negative=negative if np.any(np.isfinite(negative)) else None,
                          notes=notes, friction=np.array(m.dof_frictionloss, dtype=float))
-
-
-def _effort_range(m, a: int, jid: int, mujoco) -> tuple[float, float] | None:
-    """How far actuator ``a`` can push its joint ``jid`` each way (joint side, N or N m):
-    (the largest negative generalized force's size, the largest positive one), from its
-    ``forcerange`` × gear, a motor's ``ctrlrange`` × its gain × gear (a motor's force is
-    gain × ctrl), and the joint's ``actuatorfrcrange``, per side the smallest; a side no
-    bound limits takes the other's size; None when the file limits none of them."""
-    gear = float(m.actuator_gear[a][0])
-    ranges = []
-    if m.actuator_forcelimited[a]:
-        ranges.append(gear * np.asarray(m.actuator_forcerange[a], dtype=float))
-    if (m.actuator_ctrllimited[a] and int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
-            and int(m.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
-            and int(m.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)):
-        ranges.append(gear * float(m.actuator_gainprm[a][0])
-                      * np.asarray(m.actuator_ctrlrange[a], dtype=float))
-    actfrc = getattr(m, "jnt_actfrclimited", None)
-    if actfrc is not None and actfrc[jid]:
-        ranges.append(np.asarray(m.jnt_actfrcrange[jid], dtype=float))
-    sides = []
-    for r in ranges:
-        lo, hi = float(np.min(r)), float(np.max(r))  # (a negative gear swaps the ends)
-        sides.append((max(-lo, 0.0), max(hi, 0.0)))
-    neg = [x for x, _ in sides if np.isfinite(x) and x > 0]
-    pos = [y for _, y in sides if np.isfinite(y) and y > 0]
-    if not neg and not pos:
-        return None
-    lo = min(neg) if neg else min(pos)
-    hi = min(pos) if pos else min(neg)
-    return lo, hi
-
-
-def q_from_qpos(m, qpos: Array) -> Array:
-    """Pinocchio's q of the tree :func:`load_mjcf` builds from MuJoCo's ``qpos`` (the
-    same slots; quaternions reordered from (w, x, y, z) to (x, y, z, w))."""
-    import mujoco
-
-    q = np.array(qpos, dtype=float)
-    for j in range(m.njnt):
-        a = int(m.jnt_qposadr[j])
-        t = int(m.jnt_type[j])
-        k = a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a
-        if t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
-            quat = np.asarray(qpos[k:k + 4], dtype=float)
-            quat = quat / np.linalg.norm(quat)
-            q[k:k + 3], q[k + 3] = quat[1:], quat[0]
-    return q

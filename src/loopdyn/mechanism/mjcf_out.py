@@ -63,10 +63,8 @@ import pinocchio as pin
 
 from ..errors import InputError, ModelError
 from ..spatial import Array
-from .model import Mechanism
 from .mjcf_parts import (  # noqa: F401 (HOME_KEY: the module's API)
     HOME_KEY,
-    INERTIA_FLOOR,
     _Body,
     _check_passive,
     _check_steps,
@@ -81,8 +79,9 @@ from .mjcf_parts import (  # noqa: F401 (HOME_KEY: the module's API)
     _unique,
     _unit,
     _value,
-    _xml,
 )
+from .mjcf_xml import INERTIA_FLOOR, _xml  # noqa: F401 (INERTIA_FLOOR: the module's API)
+from .model import Mechanism
 
 # MuJoCo's settings for the exported model: RK4 at 0.2 ms; equality constraints as stiff
 # as MuJoCo makes them: a time constant of twice the timestep (the smallest its safety

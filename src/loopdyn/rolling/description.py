@@ -21,8 +21,9 @@ from typing import Any
 import numpy as np
 
 from ..defaults import SHIPPED_ROLLING  # noqa: F401  (re-exported)
+from ..documents import read_toml
 from ..errors import InputError, did_you_mean
-from ..fileutil import read_input_text, read_toml
+from ..fileutil import read_input_text
 
 KINDS = ("omni", "diff-drive")
 MAX_MAGNITUDE = 1e6  # as for the parallel robots: no SI value of a robot is larger

@@ -15,11 +15,6 @@ import pinocchio as pin
 
 from ..errors import InputError
 from ..spatial import Array, rotation_from_wxyz
-from .scene import LINK_RGBA, Shape
-
-
-
-
 from .meshes import (
     capsule_mesh,
     ellipsoid_mesh,
@@ -28,6 +23,7 @@ from .meshes import (
     load_mesh,
     resolve_mesh,
 )
+from .scene import LINK_RGBA, Shape
 
 MJCF_DEFAULT_RGBA = (0.5, 0.5, 0.5, 1.0)
 
@@ -254,7 +250,7 @@ def mjcf_visuals(path: str | os.PathLike[str]) -> ModelVisuals:
     Raises:
         InputError: MuJoCo cannot read or compile the file.
     """
-    from ..mechanism.mjcf import _compile
+    from ..mechanism.mjcf_compiled import _compile
 
     path = Path(path)
     mujoco, m = _compile(path)
@@ -333,7 +329,7 @@ def model_visuals(model: str | os.PathLike[str], *, loops: str | os.PathLike[str
     if kind == "urdf-loops":
         return urdf_visuals(model)
     if kind == "mechanism":
-        from ..fileutil import read_json
+        from ..documents import read_json
 
         data = read_json(Path(model))
         return urdf_visuals(Path(model).parent / str(data["urdf"]))
