@@ -97,3 +97,20 @@ def test_the_closed_forms_are_found_only_where_they_apply() -> None:
     legs = closed_legs(mech, q_home)
     assert legs.count == 5
     assert mech.model.idx_qs[2] not in set(legs.q_at.tolist())  # leg 1: left to Newton
+
+
+def test_quaternions_of_many_rotations_are_pinocchios() -> None:
+    """spatial.quaternions_from_rotations (the platform's, for all samples at once) is
+    Pinocchio's quaternion up to its sign, to round-off, also at half turns."""
+    import pinocchio as pin
+
+    from loopdyn.spatial import quaternions_from_rotations
+
+    rng = np.random.default_rng(7)
+    R = [pin.Quaternion(*rng.normal(size=4)).normalized().matrix() for _ in range(500)]
+    R += [np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0]),
+          np.eye(3), pin.rpy.rpyToMatrix(np.pi - 1e-9, 0.3, -2.0)]
+    q = quaternions_from_rotations(np.array(R))
+    for Ri, qi in zip(R, q):
+        ref = pin.Quaternion(Ri).coeffs()
+        assert min(np.abs(qi - ref).max(), np.abs(qi + ref).max()) < 1e-14
