@@ -349,7 +349,8 @@ def test_the_kernels_and_the_packer_agree_on_the_buffers_layout() -> None:
 def test_the_kernels_constants_are_the_packages() -> None:
     """The kernels' module is built alone (no package imports): its copies of the
     package's thresholds are the package's, so that both engines decide alike."""
+    from loopdyn.defaults import BRANCH_JUMP
     from loopdyn.mechanism import dynamics, kinematics, tree_base
 
-    assert tree_base.MAX_JUMP == dynamics.MAX_JUMP
+    assert tree_base.MAX_JUMP == dynamics.MAX_JUMP == BRANCH_JUMP
     assert tree_base.RANK_TOL == kinematics.RANK_TOL

@@ -507,8 +507,8 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(mjcf_model: Path, tmp_path
     line = _one_line_error(capsys, ["preview", str(mjcf_model), str(bad), "--html",
                                     str(page)], page)
     assert "missing the actuated joints' column(s) motor" in line
-    far = tmp_path / "far.csv"  # 1 rad between two samples: the branch is lost
-    far.write_text("t,motor\n0,0\n0.1,0.02\n0.2,1.0\n0.3,1.02\n")
+    far = tmp_path / "far.csv"  # 1.5 rad between two samples: the branch is lost
+    far.write_text("t,motor\n0,0\n0.1,0.02\n0.2,1.5\n0.3,1.52\n")
     line = _one_line_error(capsys, ["preview", str(mjcf_model), str(far), "--html",
                                     str(page)], page)
     assert f"{far}: sample 3 (t=0.2 s)" in line and "jumps" in line, line

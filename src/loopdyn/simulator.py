@@ -17,7 +17,7 @@ from .dynamics import kernels
 from .dynamics.combined import CombinedDynamics
 from .dynamics.parallel import PlatformState, platform_state_from_twist
 from .errors import JointLimitError, SingularConfigurationError, TrajectoryError
-from .kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
+from .kinematics.ik import CONTINUATION_STEP, LIMIT_SLACK, solve_legs
 from .kinematics.jacobians import condition, condition_at, jacobians
 from .model.robot import ParallelRobot
 from .platform_inverse import DEFAULT_MAX_CONDITION
@@ -78,7 +78,7 @@ class Simulator:
             raise TrajectoryError(t, "the motion diverged (the state is not finite)")
         pose, theta, kin = self._combined.follow_state(y, last.theta, last.pose.R,
                                                        self._last_c, self._last_J_inv,
-                                                       MAX_JUMP)
+                                                       CONTINUATION_STEP)
         if theta is None:
             twist = y[7:13]
             theta = solve_legs(self.robot, pose, previous=self._last.pose,

@@ -17,7 +17,7 @@ import pinocchio as pin
 from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import LoopdynError, SingularConfigurationError
 from ..kinematics.crossing import orientation
-from ..kinematics.ik import MAX_JUMP, solve_legs
+from ..kinematics.ik import CONTINUATION_STEP, solve_legs
 from ..kinematics.jacobians import condition
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
@@ -310,7 +310,7 @@ class InverseStream:
         tdot = np.concatenate([domega, a + cross(domega, r) + cross(omega, cross(omega, r))])
         combined = self.combined
         theta, kin = combined.follow(pose, twist, tdot, self.theta, self.pose, self.J_inv,
-                                     MAX_JUMP)
+                                     CONTINUATION_STEP)
         if theta is None:  # Newton from the prediction failed or jumped: careful solve
             theta = solve_legs(robot, pose, previous=self.pose, guess=self.theta, t=t,
                                check=False)

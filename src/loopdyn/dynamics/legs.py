@@ -18,7 +18,8 @@ from ..errors import (
     WorkspaceError,
 )
 from ..kinematics.closed_form import ClosedFormLeg, recognise
-from ..kinematics.ik import LIMIT_SLACK, MAX_JUMP, solve_legs
+from ..defaults import BRANCH_JUMP
+from ..kinematics.ik import LIMIT_SLACK, solve_legs
 from ..model.legs import LegsModel
 from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose
@@ -190,8 +191,8 @@ def leg_joints(b: BatchedRobot, R: Array, p: Array, t: Array, *, previous: tuple
     jumps = np.abs(np.diff(before, axis=0)).max(axis=(1, 2))
     if from_home:
         jumps = np.concatenate([[0.0], jumps])
-    if np.any(jumps > 4 * MAX_JUMP):
-        i = int(np.argmax(jumps > 4 * MAX_JUMP))
+    if np.any(jumps > BRANCH_JUMP):
+        i = int(np.argmax(jumps > BRANCH_JUMP))
         if not bad[: i + 1].any():
             raise BranchLostError(float(t[i]), f"a leg joint jumps by {jumps[i]:.3g} from "
                                   "the previous sample: the assembly branch is lost",

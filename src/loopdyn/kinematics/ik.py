@@ -2,7 +2,7 @@
 
 Each leg is solved by Newton's method on its Pinocchio model, starting from the
 previous solution (continuation). A step that fails to converge, or that moves a
-joint by more than ``MAX_JUMP``, is split in halves (position linearly, rotation
+joint by more than ``CONTINUATION_STEP``, is split in halves (position linearly, rotation
 along the geodesic), down to ``MAX_DEPTH`` levels. From ``home`` to a first pose the
 straight path between the two poses is followed the same way.
 """
@@ -18,7 +18,7 @@ from ..model.robot import ParallelRobot
 from ..spatial import Array, Pose
 
 IK_TOL = 1e-12  # [m, rad] norm of the closure residual
-MAX_JUMP = 0.25  # [rad or m] largest joint change accepted in one Newton continuation step
+CONTINUATION_STEP = 0.25  # [rad or m] largest joint change of one Newton continuation step
 MAX_DEPTH = 10
 
 
@@ -33,7 +33,7 @@ def _leg_step(robot: ParallelRobot, j: int, a: Pose, b: Pose, q: Array, depth: i
     leg = robot.legs[j]
     target = robot.tip_target(leg, b)
     q_new, res, _ = leg.solve_ik(target, q, tol=IK_TOL)
-    if res < IK_TOL * 10 and np.abs(q_new - q).max() <= MAX_JUMP:
+    if res < IK_TOL * 10 and np.abs(q_new - q).max() <= CONTINUATION_STEP:
         return q_new
     if depth >= MAX_DEPTH:
         raise WorkspaceError(t, f"leg {j + 1} ({leg.name}) cannot reach the pose "

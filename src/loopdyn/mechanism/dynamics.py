@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK
+from ..defaults import BRANCH_JUMP, DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..errors import (
     BranchLostError,
     JointLimitError,
@@ -51,7 +51,7 @@ from .model import Mechanism, position_limits
 if TYPE_CHECKING:
     from .conditioning import Conditioning
 
-MAX_JUMP = 0.5  # [rad or m] the largest change of a tree coordinate between two samples
+MAX_JUMP = BRANCH_JUMP  # [rad or m] the largest change of a tree coordinate between samples
 MASSLESS = 1e-6  # an idle mode lighter than this, relative to the tree's heaviest, is held
 
 
