@@ -1,7 +1,9 @@
 """Benchmark: a Stewart assembly whose six-joint URDF legs match none of the closed
 forms (six UR5 arms of example-robot-data as legs, tests/test_real_urdf.py), along a
 smooth 2 s motion: the batched path (its legs' joints from the compiled mechanism
-engine's closure solve) at 1,000, 10,000 and 100,000 samples, warm, against the
+engine's closure solve) at 1,000, 10,000 and 100,000 samples, warm, as ``loopdyn
+inverse`` runs it (no κ but where a bound nears the limit) and with κ at every sample
+(``--report-condition``), against the
 textbook path (a Newton solve of each leg per sample, Eqs. 12.27-12.31) on the first
 ``--subset`` samples; µs per sample and the ratio, in one run.
 
@@ -58,11 +60,15 @@ def main(argv=None) -> int:
         # kernels built at install
         warm = min(n, 500) if n <= compiled.AOT_SAMPLES else compiled.AOT_SAMPLES + 1
         loopdyn.inverse_trajectory(robot, motion(robot, warm))
-        t0 = time.perf_counter()
-        loopdyn.inverse_trajectory(robot, traj)
+        t0 = time.perf_counter()  # as `loopdyn inverse` runs (no --report-condition)
+        loopdyn.inverse_trajectory(robot, traj, condition=False)
         batched = (time.perf_counter() - t0) / n * 1e6
+        t0 = time.perf_counter()  # and with κ at every sample
+        loopdyn.inverse_trajectory(robot, traj)
+        with_kappa = (time.perf_counter() - t0) / n * 1e6
         print(f"batched, {n} samples: {batched:.1f} µs a sample "
-              f"(textbook / batched {textbook / batched:.1f})")
+              f"(textbook / batched {textbook / batched:.1f}); with κ at every sample "
+              f"{with_kappa:.1f}")
     return 0
 
 

@@ -26,12 +26,15 @@ if TYPE_CHECKING:
 
 
 def load(model: str | Path | RobotDescription, *, loops: str | Path | None = None,
-         task: Task | str | None = None) -> Assembled:
+         task: Task | str | None = None, base: str | None = None) -> Assembled:
     """MODEL, as the command line reads it, assembled at its home: a ``ParallelRobot``
     (an ``Assembled`` with the legs' closed forms) for a version-1 robot the Stewart
     engine takes, else a plain ``Assembled``. ``task``: a
     :class:`~loopdyn.mechanism.model.Task` or ``"FRAME[:MASK]"``; ``loops``: a URDF's loop
-    closures (default: ``robot.yaml`` beside it).
+    closures (default: ``robot.yaml`` beside it); ``base``: ``"fixed"`` welds a floating
+    base (a free joint from the world that nothing holds: a legged robot as published)
+    to the world at its home pose; a floating base is refused otherwise
+    (:mod:`loopdyn.mechanism.base`).
 
     Raises:
         InputError, ModelError, AssemblyError: As the loaders (file and element named).
@@ -40,10 +43,11 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     from .loading import load as load_robot
     from .loading import load_description, model_kind
 
+    plain = task is None and loops is None and base is None
     if isinstance(model, RobotDescription):
-        if task is None and loops is None and not any(leg.general for leg in model.legs):
+        if plain and not any(leg.general for leg in model.legs):
             return load_robot(model)
-    elif task is None and loops is None and model_kind(model, None) == "robot":
+    elif plain and model_kind(model, None) == "robot":
         desc = load_description(model)
         if not any(leg.general for leg in desc.legs):
             return load_robot(desc)
@@ -52,7 +56,7 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     if isinstance(task, str):
         task = parse_task(task)
     source = model.source if isinstance(model, RobotDescription) else model
-    return load_mechanism(source, loops=loops, task=task)
+    return load_mechanism(source, loops=loops, task=task, base=base)
 
 
 def read_trajectory(path: str | Path, model: Assembled | None = None

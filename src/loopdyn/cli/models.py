@@ -29,6 +29,10 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loops", metavar="FILE.yaml", help="the loop closures of a URDF, in "
                    "the convention of example-parallel-robots (default: robot.yaml beside "
                    "the URDF)")
+    p.add_argument("--fix-base", action="store_true", help="weld a floating base (a free "
+                   "joint from the world that nothing holds: a legged robot as published) "
+                   "to the world at its home pose (MJCF keyframe home); without it such a "
+                   "model is refused")
 
 
 def load_model(args: argparse.Namespace):
@@ -38,7 +42,8 @@ def load_model(args: argparse.Namespace):
     from ..api import load
 
     return load(args.robot, loops=getattr(args, "loops", None),
-                task=getattr(args, "task", None) or None)
+                task=getattr(args, "task", None) or None,
+                base="fixed" if getattr(args, "fix_base", False) else None)
 
 
 def closed_form(model) -> bool:

@@ -113,12 +113,15 @@ def condition(robot: ParallelRobot, J_inv: Array, R: Array, offset: Array, kerne
     (:mod:`loopdyn.mechanism.conditioning`), of the robot's mechanism at the Stewart
     engine's samples (:func:`mechanism_T`); ``kernel``: the compiled form
     (:meth:`loopdyn.mechanism.conditioning.Conditioning.kappa`)."""
-    from ..mechanism.conditioning import Conditioning
+    measure = getattr(robot, "_measure", None)
+    if measure is None:  # its mechanism's scalings, without building it
+        from ..mechanism.conditioning import Conditioning
 
-    mech = robot.mech
-    measure = mech.__dict__.get("_measure")
-    if measure is None:  # (its scalings, once a mechanism)
-        measure = mech.__dict__["_measure"] = Conditioning(mech, 0, None)
+        legs, task, _ = condition_scales(robot)
+        L = robot.length
+        rows = np.concatenate([[1.0 / L] * 3 + [1.0] * 3, legs.ravel()])
+        act = 6 + 6 * np.arange(6) + np.array([leg.k for leg in robot.legs])
+        measure = robot._measure = Conditioning.measure(rows, task, act)
     return measure.kappa(mechanism_T(robot, J_inv, R, offset), kernel)
 
 

@@ -41,12 +41,12 @@ __all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSi
            "build", "export_mjcf", "inverse", "load", "read_trajectory", "simulate"]
 
 
-def load(model: str, *, loops: str | None = None, task: Task | str | None = None
-         ) -> Assembled:
+def load(model: str, *, loops: str | None = None, task: Task | str | None = None,
+         base: str | None = None) -> Assembled:
     """MODEL (a path, or a shipped robot's name) as an assembled mechanism (``task`` a
-    :class:`Task` or ``"FRAME[:MASK]"``): see
-    :func:`loopdyn.mechanism.loading.load_mechanism`."""
-    return load_mechanism(model, loops=loops, task=task)
+    :class:`Task` or ``"FRAME[:MASK]"``; ``base="fixed"`` a floating base welded at
+    home): see :func:`loopdyn.mechanism.loading.load_mechanism`."""
+    return load_mechanism(model, loops=loops, task=task, base=base)
 
 
 def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -> Assembled:

@@ -9,6 +9,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.assembled import Assembled
 from . import kinematics as kin
+from .base import BASES, check_base, fixed_base
 from .mobility import check_task
 from .model import MechanismSpec, build
 
@@ -24,8 +25,21 @@ def assemble_spec(spec: MechanismSpec) -> Assembled:
         InputError: A home pose without a task frame; an undetermined task.
         ClosureError: The loops cannot be closed (the closure and its distance named).
     """
+    if spec.base not in BASES:
+        raise InputError(spec.source or spec.name, "base", f"'{spec.base}' is not one of "
+                         f"{', '.join(BASES)}")
     mech = build(spec)
     s = kin.Scratch.of(mech)
+    q, corr = _closed(spec, mech, s)
+    if spec.base == "fixed":  # the floating base welded where it is at home: again
+        return assemble_spec(fixed_base(spec, mech, q))
+    check_base(mech)
+    check_task(mech, s, q)
+    return Assembled(mech, q, corr)
+
+
+def _closed(spec: MechanismSpec, mech, s) -> tuple:
+    """(q, correction): the spec's home, its loops closed."""
     if spec.home is not None:  # hold the actuated joints named, solve the rest
         joints = dataclasses.replace(mech, task=None, task_id=-1)
         u = kin.joint_values(joints, mech.q_guess)
@@ -39,5 +53,4 @@ def assemble_spec(spec: MechanismSpec) -> Assembled:
         q, corr = kin.assemble(mech, s, u=u)
     else:
         q, corr = kin.assemble(mech, s)
-    check_task(mech, s, q)
-    return Assembled(mech, q, corr)
+    return q, corr

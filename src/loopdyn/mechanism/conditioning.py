@@ -107,9 +107,25 @@ class Conditioning:
     def __init__(self, mech: Mechanism, n: int, max_condition: float | None,
                  locate: Callable[[int, float, Array | None], tuple[Array, Array] | None]
                  | None = None, T_start: Array | None = None) -> None:
-        self.rows, self.cols = scales(mech)
+        rows, cols = scales(mech)
         # with task coordinates, the actuated joints' rows of T too: T_a (n_a, n_u)
-        self.act = np.asarray(mech.act_v) if mech.task is not None else None
+        self._setup(rows, cols, np.asarray(mech.act_v) if mech.task is not None else None,
+                    n, max_condition, locate, T_start)
+
+    @classmethod
+    def measure(cls, rows: Array, cols: Array, act: Array | None) -> Conditioning:
+        """κ alone (:meth:`kappa`) for scalings given directly: D_v ``rows`` (nv,), D_u
+        ``cols`` (n_u,), ``act`` the actuated joints' rows with task coordinates (None:
+        the joints are the coordinates). For a model whose mechanism is not built (a
+        Stewart robot's, :func:`loopdyn.kinematics.jacobians.condition`)."""
+        self = cls.__new__(cls)
+        self._setup(np.asarray(rows, dtype=float), np.asarray(cols, dtype=float),
+                    None if act is None else np.asarray(act), 0, None, None, None)
+        return self
+
+    def _setup(self, rows: Array, cols: Array, act: Array | None, n: int,
+               max_condition: float | None, locate, T_start: Array | None) -> None:
+        self.rows, self.cols, self.act = rows, cols, act
         self.square = self.act is not None and len(self.act) == len(self.cols)
         self.act_rows = np.ascontiguousarray(self.act if self.act is not None else
                                              np.zeros(0), dtype=np.int64)

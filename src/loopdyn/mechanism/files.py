@@ -23,7 +23,7 @@ from .model import CLOSURE_ROWS, Closure, Mechanism, MechanismSpec, Task
 
 FORMAT = "loopdyn-mechanism/1"
 KEYS = {"format", "name", "urdf", "gravity", "closures", "actuated", "task", "home", "start",
-        "gear"}
+        "gear", "base"}
 
 
 def _numbers(path: Path, where: str, value: Any, n: int | None = None) -> Array:
@@ -134,10 +134,14 @@ def read_mechanism_file(path: str | Path) -> MechanismSpec:
             i, n = model.idx_qs[j], model.nqs[j]
             q_guess[i:i + n] = _numbers(path, f"start.{name}", values, n)
     gear = data.get("gear")
+    base = data.get("base", "free")
+    if base not in ("free", "fixed"):
+        raise InputError(path, "base", f"expected \"free\" or \"fixed\" (welded to the world at "
+                         f"its home pose), got {base!r}")
     return MechanismSpec(model.name, model, closures, list(actuated), task=task,
                          gear=None if gear is None else list(_numbers(path, "gear", gear)),
                          q_guess=q_guess, home=home, home_pose=home_pose,
-                         damping=np.array(model.damping), source=str(path))
+                         damping=np.array(model.damping), source=str(path), base=base)
 
 
 def mechanism_json(mech: Mechanism, urdf_name: str, q_home: Array) -> dict[str, Any]:

@@ -55,12 +55,14 @@ def parse_task(text: str) -> Task:
 
 
 def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | None = None,
-                   task: Task | str | None = None) -> Assembled:
+                   task: Task | str | None = None, base: str | None = None) -> Assembled:
     """MODEL as a mechanism, checked and assembled at its home.
 
     The home: the actuated joints' values the file gives (or the task pose), the other
     joints solved from the file's start pose; without a home, the loops are closed from
-    the start pose by the least-norm correction.
+    the start pose by the least-norm correction. ``base``: ``"fixed"`` welds a floating
+    base to the world at its home pose (:mod:`loopdyn.mechanism.base`; a floating base
+    is refused otherwise); None: as the file says.
 
     Raises:
         InputError: A malformed file; unknown names (the nearest ones given).
@@ -73,4 +75,6 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
     spec = model if isinstance(model, MechanismSpec) else mechanism_spec(model, loops=loops)
     if task is not None:
         spec = dataclasses.replace(spec, task=task)
+    if base is not None:
+        spec = dataclasses.replace(spec, base=base)
     return assemble_spec(spec)

@@ -88,6 +88,9 @@ class MechanismSpec:
     # (n_a,) per actuated joint the bound of its negative efforts (joint side) where it
     # differs from model.effortLimit (an asymmetric MJCF forcerange); NaN: symmetric
     effort_negative: Array | None = None
+    # how a floating base is held (loopdyn.mechanism.base): "free" as the file has it (a
+    # floating one refused), "fixed" welded to the world at its home pose
+    base: str = "free"
 
 
 @dataclass

@@ -1,0 +1,152 @@
+"""Floating bases (loopdyn.mechanism.base): a free joint from the world that nothing
+holds is refused, naming how to hold it; ``--fix-base`` (``base="fixed"``, ``"base":
+"fixed"`` in a mechanism file) welds it to the world at its home pose. Checked against
+the full model in Pinocchio with the base at rest at its home pose: the same frames,
+mass matrix and RNEA, and the efforts of a hanging arm are the full model's joint
+torques."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import assert_refused
+
+import loopdyn
+from loopdyn.cli import main
+from loopdyn.errors import InputError
+from loopdyn.mechanism.loading import mechanism_spec
+
+CASSIE = Path(__file__).resolve().parent / "data" / "menagerie-cassie" / "cassie.xml"
+
+ARM = """<mujoco model="hanging-arm">
+  <worldbody>
+    <body name="base" pos="0.2 -0.1 1.5" euler="10 -20 30">
+      <freejoint name="base"/>
+      <inertial pos="0 0 0" mass="8" diaginertia="0.2 0.3 0.4"/>
+      <body name="upper" pos="0.1 0 0">
+        <joint name="shoulder" type="hinge" axis="0 1 0"/>
+        <inertial pos="0 0 -0.2" mass="2" diaginertia="0.03 0.03 0.002"/>
+        <body name="fore" pos="0 0 -0.4">
+          <joint name="elbow" type="hinge" axis="0 1 0"/>
+          <inertial pos="0 0 -0.15" mass="1" diaginertia="0.01 0.01 0.001"/>
+          <site name="hand" pos="0 0 -0.3"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="shoulder" joint="shoulder"/>
+    <motor name="elbow" joint="elbow"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_a_floating_base_is_refused_naming_how_to_hold_it(tmp_path: Path, capsys) -> None:
+    """The Menagerie Cassie as published (a free joint on the pelvis): refused, in one
+    line, by the API and by every command, with the way to hold it."""
+    with pytest.raises(InputError, match="floats.*--fix-base"):
+        loopdyn.load(CASSIE)
+    line = assert_refused(capsys, ["info", str(CASSIE)], tmp_path / "none")
+    assert "cassie-pelvis" in line and "--fix-base" in line and "contacts" in line
+
+
+def test_a_fixed_base_is_the_robot_hanging_at_its_home_pose() -> None:
+    """Cassie with --fix-base: its tree is the full one's with the pelvis at its keyframe
+    pose, at rest: every frame where the full model puts it, the mass matrix the full
+    one's block of the other joints, the RNEA the full one's other rows, and the joints'
+    limits, damping and armature kept joint by joint."""
+    asm = loopdyn.load(CASSIE, base="fixed")
+    mech, model = asm.mech, asm.mech.model
+    full_spec = mechanism_spec(CASSIE)
+    full = full_spec.model
+    assert (model.nq, model.nv) == (full.nq - 7, full.nv - 6)
+    pelvis = np.asarray(full_spec.q_guess, dtype=float)[:7]  # the keyframe home's
+    rng = np.random.default_rng(3)
+    data, fdata = model.createData(), full.createData()
+    for _ in range(3):
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        v, a = rng.normal(size=model.nv), rng.normal(size=model.nv)
+        qf = np.concatenate([pelvis, q])
+        vf, af = np.concatenate([np.zeros(6), v]), np.concatenate([np.zeros(6), a])
+        pin.framesForwardKinematics(model, data, q)
+        pin.framesForwardKinematics(full, fdata, qf)
+        for f in model.frames[1:]:
+            g = full.getFrameId(f.name)
+            M, Mf = data.oMf[model.getFrameId(f.name)], fdata.oMf[g]
+            assert np.abs(M.homogeneous - Mf.homogeneous).max() < 1e-12, f.name
+        Mr = pin.crba(model, data, q)
+        Mfull = pin.crba(full, fdata, qf)
+        assert np.abs(np.triu(Mr) - np.triu(Mfull[6:, 6:])).max() < 1e-12
+        tau = pin.rnea(model, data, q, v, a)
+        assert np.abs(tau - pin.rnea(full, fdata, qf, vf, af)[6:]).max() < 1e-10
+    for j in range(1, model.njoints):
+        jf = full.getJointId(model.names[j])
+        for field in ("lowerPositionLimit", "upperPositionLimit"):
+            a_, b_ = model.idx_qs[j], full.idx_qs[jf]
+            np.testing.assert_array_equal(getattr(model, field)[a_:a_ + model.nqs[j]],
+                                          getattr(full, field)[b_:b_ + full.nqs[jf]])
+        a_, b_ = model.idx_vs[j], full.idx_vs[jf]
+        np.testing.assert_array_equal(mech.damping[a_:a_ + model.nvs[j]],
+                                      np.asarray(full_spec.damping)[b_:b_ + full.nvs[jf]])
+        np.testing.assert_array_equal(mech.armature[a_:a_ + model.nvs[j]],
+                                      np.asarray(full_spec.armature)[b_:b_ + full.nvs[jf]])
+    assert len(mech.actuated) == 10  # the ten motors
+
+
+def test_a_hanging_arm_gives_the_full_models_joint_torques(tmp_path: Path) -> None:
+    """A two-joint arm under a floating base, welded at home: `loopdyn inverse
+    --fix-base` gives the full model's RNEA with the base at rest, joint by joint."""
+    xml = tmp_path / "arm.xml"
+    xml.write_text(ARM)
+    t = np.linspace(0.0, 1.0, 41)
+    q = np.column_stack([0.6 * np.sin(2 * t), -0.4 + 0.5 * t**2])
+    qd = np.column_stack([1.2 * np.cos(2 * t), t])
+    qdd = np.column_stack([-2.4 * np.sin(2 * t), np.ones_like(t)])
+    traj = tmp_path / "arm.csv"
+    header = "t,shoulder,elbow,shoulder_d,elbow_d,shoulder_dd,elbow_dd"
+    np.savetxt(traj, np.column_stack([t, q, qd, qdd]), delimiter=",", header=header,
+               comments="", fmt="%.17g")
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(xml), str(traj), "-o", str(out), "--fix-base",
+                 "--quiet"]) == 0
+    got = np.genfromtxt(out, delimiter=",", names=True)
+    spec = mechanism_spec(xml)
+    full = spec.model
+    data = full.createData()
+    base = np.asarray(spec.q_guess, dtype=float)[:7]
+    for i in (0, 17, 40):
+        tau = pin.rnea(full, data, np.concatenate([base, q[i]]),
+                       np.concatenate([np.zeros(6), qd[i]]),
+                       np.concatenate([np.zeros(6), qdd[i]]))[6:]
+        assert got["shoulder"][i] == pytest.approx(tau[0], rel=1e-9, abs=1e-9)
+        assert got["elbow"][i] == pytest.approx(tau[1], rel=1e-9, abs=1e-9)
+    assert np.abs(got["shoulder"]).max() > 1.0  # the arm's weight is carried
+
+
+def test_fix_base_is_refused_where_nothing_floats(tmp_path: Path, capsys) -> None:
+    """--fix-base on a model whose free joint the closures carry (a Stewart platform)
+    or with none; a mechanism file's base neither free nor fixed."""
+    none = tmp_path / "none"
+    line = assert_refused(capsys, ["info", "flight-simulator", "--fix-base"], none)
+    assert "no floating base" in line and "carried by the closures" in line
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text("""<robot name="a"><link name="base"/><link name="l1">
+      <inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0"
+      iyz="0"/></inertial></link>
+      <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+      <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+    </robot>""")
+    doc = {"format": "loopdyn-mechanism/1", "urdf": "arm.urdf", "closures": [],
+           "actuated": ["j1"], "base": "wobbly"}
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    line = assert_refused(capsys, ["info", str(tmp_path / "m.json")], none)
+    assert "base" in line and "wobbly" in line
+    doc["base"] = "fixed"
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    line = assert_refused(capsys, ["info", str(tmp_path / "m.json")], none)
+    assert "no floating base" in line and "no free joint" in line
