@@ -87,11 +87,15 @@ MATRIX = {
                            {"stewart": "cond", "joints": "cond", "task": "cond"}),
     "--report": (lambda kind: ["--report", "REPORT"],
                  {"stewart": "report", "joints": "report", "task": "report"}),
+    # none of these models floats (honoured on one that does: tests/test_floating_base.py)
+    "--fix-base": (lambda kind: ["--fix-base"],
+                   {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
 }
 WHY_REFUSED = {  # the words the one line gives, per option
     "--wrench": "task frame", "--wrench-frame": "applies to a mechanism",
     "--max-condition": "exceeds 1.5", "--rating": "exceeds its limit",
     "--weights": "redundant actuation", "--gear": "applies to a version-1 robot",
+    "--fix-base": "no floating base",
 }
 
 
