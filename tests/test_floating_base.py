@@ -150,3 +150,61 @@ def test_fix_base_is_refused_where_nothing_floats(tmp_path: Path, capsys) -> Non
     (tmp_path / "m.json").write_text(json.dumps(doc))
     line = assert_refused(capsys, ["info", str(tmp_path / "m.json")], none)
     assert "no floating base" in line and "no free joint" in line
+
+
+SPRINGS = ["left-shin", "right-shin", "left-heel-spring", "right-heel-spring"]
+
+
+def test_locked_joints_are_held_at_their_home_values(tmp_path: Path, capsys) -> None:
+    """Cassie hanging with its four spring joints locked (--lock): its tree is the
+    hanging one's with those joints at their home values, at rest: the same frames, the
+    mass matrix block and RNEA rows of the other joints; the loops still close at home;
+    an unknown or actuated joint is refused in one line."""
+    fixed = loopdyn.load(CASSIE, base="fixed")
+    rigid = loopdyn.load(CASSIE, base="fixed", lock=SPRINGS)
+    fm, rm = fixed.mech.model, rigid.mech.model
+    assert (rm.nq, rm.nv) == (fm.nq - 4, fm.nv - 4)
+    assert not any(rm.existJointName(n) for n in SPRINGS)
+    assert np.abs(rigid.correction).max(initial=0.0) < 1e-9
+    for n in SPRINGS:  # held where the hanging robot has them at home
+        j = fm.getJointId(n)
+        assert abs(fixed.q_home[fm.idx_qs[j]]) < np.pi
+    kept_v = np.concatenate([np.arange(fm.idx_vs[fm.getJointId(rm.names[j])],
+                                       fm.idx_vs[fm.getJointId(rm.names[j])] + rm.nvs[j])
+                             for j in range(1, rm.njoints)])
+    rng = np.random.default_rng(5)
+    rd, fd = rm.createData(), fm.createData()
+    for _ in range(3):
+        q = pin.randomConfiguration(rm, -np.ones(rm.nq), np.ones(rm.nq))
+        qf = np.array(fixed.q_home, dtype=float)
+        for j in range(1, rm.njoints):
+            jf = fm.getJointId(rm.names[j])
+            qf[fm.idx_qs[jf]:fm.idx_qs[jf] + fm.nqs[jf]] = q[rm.idx_qs[j]:rm.idx_qs[j]
+                                                             + rm.nqs[j]]
+        v, a = rng.normal(size=rm.nv), rng.normal(size=rm.nv)
+        vf, af = np.zeros(fm.nv), np.zeros(fm.nv)
+        vf[kept_v], af[kept_v] = v, a
+        pin.framesForwardKinematics(rm, rd, q)
+        pin.framesForwardKinematics(fm, fd, qf)
+        for f in rm.frames[1:]:
+            d = rd.oMf[rm.getFrameId(f.name)].homogeneous - \
+                fd.oMf[fm.getFrameId(f.name)].homogeneous
+            assert np.abs(d).max() < 1e-12, f.name
+        Mr, Mf = pin.crba(rm, rd, q), pin.crba(fm, fd, qf)
+        assert np.abs(np.triu(Mr) - np.triu(Mf[np.ix_(kept_v, kept_v)])).max() < 1e-12
+        tau = pin.rnea(rm, rd, q, v, a)
+        assert np.abs(tau - pin.rnea(fm, fd, qf, vf, af)[kept_v]).max() < 1e-10
+    none = tmp_path / "none"
+    line = assert_refused(capsys, ["info", str(CASSIE), "--fix-base", "--lock",
+                                   "left-shinn"], none)
+    assert "did you mean 'left-shin'" in line
+    line = assert_refused(capsys, ["info", str(CASSIE), "--fix-base", "--lock",
+                                   "left-knee"], none)
+    assert "is actuated" in line
+
+
+def test_a_locked_spring_is_no_longer_noted_as_unmodelled(capsys) -> None:
+    assert main(["info", str(CASSIE), "--fix-base"]) == 0
+    assert "stiffness (spring) of joint 'left-shin' is not modelled" in capsys.readouterr().out
+    assert main(["info", str(CASSIE), "--fix-base", "--lock", ",".join(SPRINGS)]) == 0
+    assert "stiffness" not in capsys.readouterr().out

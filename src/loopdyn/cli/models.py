@@ -33,6 +33,8 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
                    "joint from the world that nothing holds: a legged robot as published) "
                    "to the world at its home pose (MJCF keyframe home); without it such a "
                    "model is refused")
+    p.add_argument("--lock", metavar="JOINT,...", help="hold these joints at their home "
+                   "values (a rigid model of a compliant robot: its springs locked)")
 
 
 def load_model(args: argparse.Namespace):
@@ -43,7 +45,18 @@ def load_model(args: argparse.Namespace):
 
     return load(args.robot, loops=getattr(args, "loops", None),
                 task=getattr(args, "task", None) or None,
-                base="fixed" if getattr(args, "fix_base", False) else None)
+                base="fixed" if getattr(args, "fix_base", False) else None,
+                lock=_names(getattr(args, "lock", None)))
+
+
+def _names(text: str | None) -> tuple[str, ...]:
+    """``--lock``'s joint names."""
+    if text is None:
+        return ()
+    names = tuple(n.strip() for n in text.split(","))
+    if not all(names):
+        raise InputError(None, "--lock", f"expected JOINT,..., got {text!r}")
+    return names
 
 
 def closed_form(model) -> bool:

@@ -42,11 +42,11 @@ __all__ = ["Assembled", "Closure", "Mechanism", "MechanismInverse", "MechanismSi
 
 
 def load(model: str, *, loops: str | None = None, task: Task | str | None = None,
-         base: str | None = None) -> Assembled:
+         base: str | None = None, lock: tuple[str, ...] = ()) -> Assembled:
     """MODEL (a path, or a shipped robot's name) as an assembled mechanism (``task`` a
     :class:`Task` or ``"FRAME[:MASK]"``; ``base="fixed"`` a floating base welded at
     home): see :func:`loopdyn.mechanism.loading.load_mechanism`."""
-    return load_mechanism(model, loops=loops, task=task, base=base)
+    return load_mechanism(model, loops=loops, task=task, base=base, lock=lock)
 
 
 def assemble(mech: Mechanism, q0: Array | None = None, u: Array | None = None) -> Assembled:

@@ -12,6 +12,10 @@ robot would fall, with "efforts" of a robot in free fall; so such a model is ref
   world, its children hang from the world where it held them, every frame kept with its
   name and place).
 
+Any joint can be held the same way at its home value (``--lock JOINT,…``,
+:func:`lock_joints`: a compliant robot's springs locked), its body then part of its
+parent's.
+
 A free joint that the closures carry (a Stewart platform, a box two arms hold) is not a
 floating base.
 """
@@ -71,8 +75,7 @@ def check_base(mech: Mechanism) -> None:
 
 def fixed_base(spec: MechanismSpec, mech: Mechanism, q_home: Array) -> MechanismSpec:
     """The spec with its floating base locked at its home pose (the spec's start pose
-    for the free joint, ``q_home`` for the rest; the per-velocity arrays and the start
-    pose without the base's coordinates).
+    for the free joint, ``q_home`` for the rest).
 
     Raises:
         InputError: No floating base to fix.
@@ -90,24 +93,56 @@ def fixed_base(spec: MechanismSpec, mech: Mechanism, q_home: Array) -> Mechanism
         for j in floating:  # the base where the file puts it (its keyframe home)
             i = model.idx_qs[j]
             q_ref[i:i + 7] = np.asarray(spec.q_guess, dtype=float)[i:i + 7]
-    reduced = model
-    for j in sorted(floating, reverse=True):  # (ids below j keep their numbers)
-        i = reduced.idx_qs[j]
-        pose = pin.XYZQUATToSE3(q_ref[i:i + 7])
-        reduced = _welded(reduced, j, pose)
+    return locked_spec(dataclasses.replace(spec, base="free"), floating, q_ref)
+
+
+def lock_joints(spec: MechanismSpec, names, q_home: Array) -> MechanismSpec:
+    """The spec with the joints ``names`` held at their values in ``q_home`` (``--lock``:
+    a rigid model of a compliant robot, its springs locked).
+
+    Raises:
+        InputError: An unknown joint (the nearest names given), an actuated one.
+    """
+    from ..errors import did_you_mean
+
+    model = spec.model
+    source = spec.source or spec.name
+    ids = []
+    for name in names:
+        if not model.existJointName(name) or name == "universe":
+            raise InputError(source, "--lock", f"'{name}' is not a joint of the model"
+                             + did_you_mean(name, list(model.names)[1:]))
+        if name in spec.actuated:
+            raise InputError(source, "--lock", f"'{name}' is actuated: an actuator drives "
+                             "it, it cannot be held")
+        ids.append(int(model.getJointId(name)))
+    # what the loader could not keep of a joint now held (its spring) no longer applies
+    notes = [n for n in spec.notes if not any(f"joint '{name}'" in n for name in names)]
+    return locked_spec(dataclasses.replace(spec, notes=notes), sorted(set(ids)),
+                       np.asarray(q_home, dtype=float))
+
+
+def locked_spec(spec: MechanismSpec, joints: list[int], q_ref: Array) -> MechanismSpec:
+    """The spec with ``joints`` held at their values in ``q_ref``: the tree without them
+    (:func:`_locked`), the per-velocity arrays and the start pose without their
+    coordinates."""
+    model = spec.model
     keep_q = np.ones(model.nq, dtype=bool)
     keep_v = np.ones(model.nv, dtype=bool)
-    for j in floating:
-        keep_q[model.idx_qs[j]:model.idx_qs[j] + 7] = False
-        keep_v[model.idx_vs[j]:model.idx_vs[j] + 6] = False
+    for j in joints:
+        keep_q[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]] = False
+        keep_v[model.idx_vs[j]:model.idx_vs[j] + model.nvs[j]] = False
+    reduced, q = model, np.array(q_ref, dtype=float)
+    for j in sorted(joints, reverse=True):  # (the ids below j keep their numbers)
+        reduced, q = _locked(reduced, j, q)
 
     def per_v(a: Array | None) -> Array | None:
         return None if a is None else np.asarray(a, dtype=float)[keep_v]
 
-    return dataclasses.replace(
-        spec, model=reduced, base="free", q_guess=q_ref[keep_q],
-        armature=per_v(spec.armature), damping=per_v(spec.damping),
-        friction=per_v(spec.friction))
+    q_guess = None if spec.q_guess is None else q
+    return dataclasses.replace(spec, model=reduced, q_guess=q_guess,
+                               armature=per_v(spec.armature), damping=per_v(spec.damping),
+                               friction=per_v(spec.friction))
 
 
 _PER_V = ("effortLimit", "velocityLimit", "friction", "damping", "armature", "rotorInertia",
@@ -115,30 +150,38 @@ _PER_V = ("effortLimit", "velocityLimit", "friction", "damping", "armature", "ro
 _PER_Q = ("lowerPositionLimit", "upperPositionLimit")
 
 
-def _welded(model: pin.Model, j_free: int, pose: pin.SE3) -> pin.Model:
-    """``model`` with the root joint ``j_free`` welded to the world at ``pose``: its
-    body's inertia dropped (the world carries it), the joints and frames it carried
-    placed in the world where it held them, the other joints, bodies, frames and
-    per-joint limits as they were."""
+def _locked(model: pin.Model, j_lock: int, q: Array) -> tuple[pin.Model, Array]:
+    """``model`` with joint ``j_lock`` held at its value in ``q`` (and ``q`` without
+    it): its body part of its parent's (its inertia moved there; the world carries it
+    when the parent is the world), the joints and frames it carried placed on the
+    parent where it held them, everything else, limits included, as it was."""
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    X = pin.SE3(data.liMi[j_lock])  # the joint's body in its parent's, at q
+    parent = int(model.parents[j_lock])
     out = pin.Model()
     out.name = model.name
     out.gravity = model.gravity
-    new = {0: 0, j_free: 0}
+    new = {0: 0, j_lock: -1}
     for j in range(1, model.njoints):
-        if j == j_free:
+        if j == j_lock:
             continue
-        X = model.jointPlacements[j]
-        if model.parents[j] == j_free:
-            X = pose * X
-        jid = out.addJoint(new[int(model.parents[j])], model.joints[j], X, model.names[j])
+        p = int(model.parents[j])
+        M = model.jointPlacements[j]
+        if p == j_lock:
+            p, M = parent, X * M
+        jid = out.addJoint(new[p], model.joints[j], M, model.names[j])
         out.inertias[jid] = model.inertias[j]
         new[j] = jid
+    new[j_lock] = new[parent]
+    if parent > 0:
+        out.inertias[new[parent]] = out.inertias[new[parent]] + X.act(model.inertias[j_lock])
     for name in _PER_V + _PER_Q:
         if not hasattr(model, name):
             continue
         src, dst = getattr(model, name), np.array(getattr(out, name), dtype=float)
         for j in range(1, model.njoints):
-            if j == j_free:
+            if j == j_lock:
                 continue
             if name in _PER_V:
                 a, b, n = model.idx_vs[j], out.idx_vs[new[j]], model.nvs[j]
@@ -148,6 +191,7 @@ def _welded(model: pin.Model, j_free: int, pose: pin.SE3) -> pin.Model:
         setattr(out, name, dst)
     for f in list(model.frames)[1:]:  # (the universe's frame: out has its own)
         pj = int(f.parentJoint)
-        M = pose * f.placement if pj == j_free else f.placement
+        M = X * f.placement if pj == j_lock else f.placement
         out.addFrame(pin.Frame(f.name, new[pj], pin.SE3(M), f.type), False)
-    return out
+    i, n = model.idx_qs[j_lock], model.nqs[j_lock]
+    return out, np.concatenate([q[:i], q[i + n:]])

@@ -55,14 +55,16 @@ def parse_task(text: str) -> Task:
 
 
 def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | None = None,
-                   task: Task | str | None = None, base: str | None = None) -> Assembled:
+                   task: Task | str | None = None, base: str | None = None,
+                   lock: tuple[str, ...] | list[str] = ()) -> Assembled:
     """MODEL as a mechanism, checked and assembled at its home.
 
     The home: the actuated joints' values the file gives (or the task pose), the other
     joints solved from the file's start pose; without a home, the loops are closed from
     the start pose by the least-norm correction. ``base``: ``"fixed"`` welds a floating
     base to the world at its home pose (:mod:`loopdyn.mechanism.base`; a floating base
-    is refused otherwise); None: as the file says.
+    is refused otherwise); None: as the file says. ``lock``: joints held at their home
+    values (a compliant robot's springs locked).
 
     Raises:
         InputError: A malformed file; unknown names (the nearest ones given).
@@ -77,4 +79,6 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
         spec = dataclasses.replace(spec, task=task)
     if base is not None:
         spec = dataclasses.replace(spec, base=base)
+    if lock:
+        spec = dataclasses.replace(spec, locked=tuple(lock))
     return assemble_spec(spec)

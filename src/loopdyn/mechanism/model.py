@@ -91,6 +91,7 @@ class MechanismSpec:
     # how a floating base is held (loopdyn.mechanism.base): "free" as the file has it (a
     # floating one refused), "fixed" welded to the world at its home pose
     base: str = "free"
+    locked: tuple[str, ...] = ()  # joints held at their home values (loopdyn.mechanism.base)
 
 
 @dataclass
