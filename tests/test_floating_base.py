@@ -208,3 +208,51 @@ def test_a_locked_spring_is_no_longer_noted_as_unmodelled(capsys) -> None:
     assert "stiffness (spring) of joint 'left-shin' is not modelled" in capsys.readouterr().out
     assert main(["info", str(CASSIE), "--fix-base", "--lock", ",".join(SPRINGS)]) == 0
     assert "stiffness" not in capsys.readouterr().out
+
+
+def test_a_lost_branch_names_the_joint_and_its_rate(tmp_path: Path, capsys) -> None:
+    """Cassie hanging, springs locked, its motors swung at 100 Hz: the achilles rods'
+    spin (an idle mode of 0.375 ms) runs away between the samples; the one line names
+    the rod, the sample and the rod's rate there."""
+    asm = loopdyn.load(CASSIE, base="fixed", lock=SPRINGS)
+    from loopdyn.mechanism.kinematics import joint_values
+
+    u0 = joint_values(asm.mech, asm.q_home)
+    t = np.arange(0.0, 0.5, 0.01)
+    u = u0[None] + 0.1 * np.sin(np.pi * t)[:, None]
+    traj = tmp_path / "swing.csv"
+    np.savetxt(traj, np.column_stack([t, u]), delimiter=",", comments="", fmt="%.12g",
+               header="t," + ",".join(asm.mech.actuated))
+    line = assert_refused(capsys, ["inverse", str(CASSIE), str(traj), "-o",
+                                   str(tmp_path / "e.csv"), "--fix-base", "--lock",
+                                   ",".join(SPRINGS)], tmp_path / "e.csv")
+    assert "achilles-rod' jumps by" in line and "rad/s" in line and "sample " in line, line
+
+
+def test_actuated_names_the_motors_of_a_model_that_names_none(tmp_path: Path,
+                                                             capsys) -> None:
+    """An MJCF without <actuator>: refused in one line that says --actuated; with it,
+    the efforts of those joints (the hanging arm's, as with its motors); --actuated on
+    a model that names its own is refused."""
+    bare = tmp_path / "bare.xml"
+    bare.write_text(ARM.split("  <actuator>")[0] + "</mujoco>\n")
+    t = np.linspace(0.0, 1.0, 21)
+    traj = tmp_path / "arm.csv"
+    np.savetxt(traj, np.column_stack([t, 0.3 * t, -0.2 * t**2]), delimiter=",",
+               header="t,shoulder,elbow", comments="", fmt="%.17g")
+    out = tmp_path / "e.csv"
+    line = assert_refused(capsys, ["inverse", str(bare), str(traj), "-o", str(out),
+                                   "--fix-base"], out)
+    assert "no actuated joint" in line and "--actuated" in line
+    assert main(["inverse", str(bare), str(traj), "-o", str(out), "--fix-base",
+                 "--actuated", "shoulder,elbow", "--quiet"]) == 0
+    motors = tmp_path / "motors.xml"
+    motors.write_text(ARM)
+    ref = tmp_path / "ref.csv"
+    assert main(["inverse", str(motors), str(traj), "-o", str(ref), "--fix-base",
+                 "--quiet"]) == 0
+    assert out.read_text() == ref.read_text()
+    line = assert_refused(capsys, ["inverse", str(motors), str(traj), "-o",
+                                   str(tmp_path / "x.csv"), "--fix-base", "--actuated",
+                                   "shoulder"], tmp_path / "x.csv")
+    assert "names its actuated joints" in line

@@ -27,7 +27,8 @@ if TYPE_CHECKING:
 
 def load(model: str | Path | RobotDescription, *, loops: str | Path | None = None,
          task: Task | str | None = None, base: str | None = None,
-         lock: tuple[str, ...] | list[str] = ()) -> Assembled:
+         lock: tuple[str, ...] | list[str] = (),
+         actuated: tuple[str, ...] | list[str] = ()) -> Assembled:
     """MODEL, as the command line reads it, assembled at its home: a ``ParallelRobot``
     (an ``Assembled`` with the legs' closed forms) for a version-1 robot the Stewart
     engine takes, else a plain ``Assembled``. ``task``: a
@@ -35,7 +36,9 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     closures (default: ``robot.yaml`` beside it); ``base``: ``"fixed"`` welds a floating
     base (a free joint from the world that nothing holds: a legged robot as published)
     to the world at its home pose; a floating base is refused otherwise
-    (:mod:`loopdyn.mechanism.base`); ``lock``: joints held at their home values.
+    (:mod:`loopdyn.mechanism.base`); ``lock``: joints held at their home values;
+    ``actuated``: the actuated joints of a model that names none (an MJCF without
+    ``<actuator>``).
 
     Raises:
         InputError, ModelError, AssemblyError: As the loaders (file and element named).
@@ -44,7 +47,7 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     from .loading import load as load_robot
     from .loading import load_description, model_kind
 
-    plain = task is None and loops is None and base is None and not lock
+    plain = task is None and loops is None and base is None and not lock and not actuated
     if isinstance(model, RobotDescription):
         if plain and not any(leg.general for leg in model.legs):
             return load_robot(model)
@@ -57,7 +60,8 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     if isinstance(task, str):
         task = parse_task(task)
     source = model.source if isinstance(model, RobotDescription) else model
-    return load_mechanism(source, loops=loops, task=task, base=base, lock=lock)
+    return load_mechanism(source, loops=loops, task=task, base=base, lock=lock,
+                          actuated=actuated)
 
 
 def read_trajectory(path: str | Path, model: Assembled | None = None

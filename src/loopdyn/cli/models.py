@@ -35,6 +35,8 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
                    "model is refused")
     p.add_argument("--lock", metavar="JOINT,...", help="hold these joints at their home "
                    "values (a rigid model of a compliant robot: its springs locked)")
+    p.add_argument("--actuated", metavar="JOINT,...", help="the actuated joints of a model "
+                   "that names none (an MJCF without <actuator>)")
 
 
 def load_model(args: argparse.Namespace):
@@ -46,16 +48,17 @@ def load_model(args: argparse.Namespace):
     return load(args.robot, loops=getattr(args, "loops", None),
                 task=getattr(args, "task", None) or None,
                 base="fixed" if getattr(args, "fix_base", False) else None,
-                lock=_names(getattr(args, "lock", None)))
+                lock=_names(getattr(args, "lock", None), "--lock"),
+                actuated=_names(getattr(args, "actuated", None), "--actuated"))
 
 
-def _names(text: str | None) -> tuple[str, ...]:
-    """``--lock``'s joint names."""
+def _names(text: str | None, option: str) -> tuple[str, ...]:
+    """The joint names of ``--lock`` or ``--actuated``."""
     if text is None:
         return ()
     names = tuple(n.strip() for n in text.split(","))
     if not all(names):
-        raise InputError(None, "--lock", f"expected JOINT,..., got {text!r}")
+        raise InputError(None, option, f"expected JOINT,..., got {text!r}")
     return names
 
 

@@ -181,9 +181,7 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
                              f"{err:.3g} after the closure solve)", index=i, source=source)
     step = pin.difference(model, q_prev, q)
     if t_prev is not None and np.abs(step).max() > MAX_JUMP:
-        raise BranchLostError(float(t[i]), f"a tree coordinate jumps by "
-                              f"{np.abs(step).max():.3g} from the previous sample: the "
-                              "assembly branch is lost (sample more finely)", index=i,
+        raise BranchLostError(float(t[i]), _jump_message(mech, step, v_prev), index=i,
                               source=source)
     idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
     try:
@@ -212,6 +210,22 @@ class MechanismInverse:
     idle_force: Array
     redundant: bool
     condition: Array | None = None
+
+
+def _jump_message(mech: Mechanism, step: Array, v_prev: Array) -> str:
+    """The branch-lost line: the joint whose coordinate jumps most, by how much, and its
+    rate at the previous sample (a fast passive motion, such as a rod's spin, needs finer
+    samples even where the branch is kept)."""
+    from .conditioning import linear_velocities
+
+    model = mech.model
+    k = int(np.argmax(np.abs(step)))
+    j = next(j for j in range(1, model.njoints)
+             if model.idx_vs[j] <= k < model.idx_vs[j] + model.nvs[j])
+    unit = "m/s" if linear_velocities(mech)[k] else "rad/s"
+    return (f"joint '{model.names[j]}' jumps by {abs(step[k]):.3g} from the previous sample "
+            f"(its rate there {v_prev[k]:.3g} {unit}): the assembly branch is lost, or the "
+            "joint moves faster than the samples follow (sample more finely)")
 
 
 def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: Array, *,

@@ -56,7 +56,8 @@ def parse_task(text: str) -> Task:
 
 def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | None = None,
                    task: Task | str | None = None, base: str | None = None,
-                   lock: tuple[str, ...] | list[str] = ()) -> Assembled:
+                   lock: tuple[str, ...] | list[str] = (),
+                   actuated: tuple[str, ...] | list[str] = ()) -> Assembled:
     """MODEL as a mechanism, checked and assembled at its home.
 
     The home: the actuated joints' values the file gives (or the task pose), the other
@@ -64,7 +65,8 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
     the start pose by the least-norm correction. ``base``: ``"fixed"`` welds a floating
     base to the world at its home pose (:mod:`loopdyn.mechanism.base`; a floating base
     is refused otherwise); None: as the file says. ``lock``: joints held at their home
-    values (a compliant robot's springs locked).
+    values (a compliant robot's springs locked). ``actuated``: the actuated joints of a
+    model that names none (an MJCF without ``<actuator>``).
 
     Raises:
         InputError: A malformed file; unknown names (the nearest ones given).
@@ -81,4 +83,11 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
         spec = dataclasses.replace(spec, base=base)
     if lock:
         spec = dataclasses.replace(spec, locked=tuple(lock))
+    if actuated:
+        if spec.actuated:
+            raise InputError(spec.source or spec.name, "--actuated", "the model names its "
+                             f"actuated joints ({', '.join(spec.actuated)}): --actuated is "
+                             "for a model that names none")
+        spec = dataclasses.replace(spec, actuated=list(actuated), gear=None,
+                                   effort_negative=None)
     return assemble_spec(spec)

@@ -186,7 +186,8 @@ def build(spec: MechanismSpec) -> Mechanism:
             raise InputError(source, where, "closes a frame on itself")
         frame_ids.append((fa, fb))
     if not spec.actuated:
-        raise InputError(source, "actuated", "no actuated joint")
+        raise InputError(source, "actuated", "no actuated joint (name them with --actuated "
+                         "JOINT,...)")
     if len(set(spec.actuated)) != len(spec.actuated):
         raise InputError(source, "actuated", "a joint is named twice")
     joint_names = [model.names[j] for j in range(1, model.njoints)]
