@@ -5,8 +5,9 @@ conditioning of a version-1 robot or any mechanism.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
-from .models import MODEL_HELP, add_model_options, closed_form, load_model
+from .models import MODEL_HELP, add_model_options, closed_form, load_model, unit_of
 from .util import late
 
 
@@ -14,12 +15,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add ``info`` to the subparsers ``sub``."""
     info = sub.add_parser("info", help="bodies, joints, loops, dof, mass, conditioning")
     info.add_argument("robot", metavar="MODEL", help=MODEL_HELP)
+    info.add_argument("--json", action="store_true", help="the report as JSON, for "
+                      "scripts (any model: a Stewart robot's of its mechanism)")
     add_model_options(info)
     info.set_defaults(func=late(__name__, 'run'))
 
 
 def run(args: argparse.Namespace) -> int:
     model = load_model(args)
+    if args.json:
+        import json
+
+        print(json.dumps(mechanism_report(model), indent=1))
+        return 0
     print(robot_summary(model) if closed_form(model) else mechanism_summary(model))
     return 0
 
@@ -62,61 +70,115 @@ def robot_summary(robot: object) -> str:
     return "\n".join(lines)
 
 
-def mechanism_summary(asm) -> str:
-    """``loopdyn info MODEL`` for a mechanism: its tree, closures and their ranks,
-    mobility (Grübler-Kutzbach and by rank), idle modes, actuators, conditioning."""
+def mechanism_report(asm) -> dict:
+    """What ``loopdyn info`` says of a mechanism (``info --json`` writes it): its tree,
+    closures and their ranks, mobility (Grübler-Kutzbach and by rank), coordinates and
+    actuators with their home values, the task frame's home pose, the frames a task may
+    name, idle modes, κ at home, how closed the home is, the loader's notes."""
     import numpy as np
+    import pinocchio as pin
 
     from ..mechanism import kinematics as kin
+    from ..mechanism.conditioning import Conditioning, characteristic_length
+    from ..mechanism.mobility import largest_coordinates
 
     mech, q = asm.mech, asm.q_home
     model = mech.model
     s = kin.Scratch.of(mech)
     shp = kin.shaping(mech, s, q)
-    bodies = model.njoints  # the world and one body per joint
-    joints = model.njoints - 1
     dof_joints = sum(model.nvs[j] for j in range(1, model.njoints))
-    rows = mech.n_rows
-    gk = dof_joints - rows  # Grübler-Kutzbach with the closures' rows as constraints
-    lines = [f"mechanism: {mech.name}  ({mech.source})",
-             f"gravity: {np.round(model.gravity.linear, 6).tolist()} m/s^2",
-             f"tree: {bodies - 1} bodies, {joints} joints, {dof_joints} joint velocities"]
-    for j in range(1, model.njoints):
-        role = ", actuated" if j in set(int(a) for a in mech.act_j) else ""
-        lines.append(f"  {model.names[j]} ({model.joints[j].shortname()}, parent "
-                     f"{model.names[model.parents[j]]}{role})")
+    actuated = set(int(a) for a in mech.act_j)
     K = kin.constraint_jacobian(mech, s, q)
-    k0 = 0
-    lines.append(f"closures: {len(mech.closures)}, {rows} rows, rank {shp.rank_K}")
+    closures, k0 = [], 0
     for c in mech.closures:
         part = K[k0:k0 + c.rows]
         r = int(np.linalg.matrix_rank(part, tol=1e-9 * max(1.0, np.abs(part).max()))) \
             if part.size else 0
-        lines.append(f"  {c.kind} {c.frame_a} - {c.frame_b}: {c.rows} rows, rank {r}")
+        closures.append({"kind": c.kind, "frame_a": c.frame_a, "frame_b": c.frame_b,
+                         "rows": c.rows, "rank": r})
         k0 += c.rows
-    lines += [
-        f"mobility: Gruebler-Kutzbach {dof_joints} - {rows} = {gk}; by rank "
-        f"{dof_joints} - {shp.rank_K} = {shp.N.shape[1]}",
-        f"independent coordinates: {', '.join(mech.actuated) if mech.task is None else ''}"
-        + (f"task {mech.task.frame} ({mech.task.mask})" if mech.task else ""),
-        f"actuators: {len(mech.actuated)} ({', '.join(mech.actuated)})",
-        f"idle modes: {shp.idle.shape[1]}",
-    ]
-    for k in range(shp.idle.shape[1]):
-        from ..mechanism.mobility import largest_coordinates
-
-        lines.append(f"  {k + 1}: along {largest_coordinates(mech, shp.idle[:, k])}")
+    homes = kin.joint_values(dataclasses.replace(mech, task=None, task_id=-1), q)
+    prismatic = [unit_of(mech, j) == "N" for j in mech.act_j]
+    frames = {"bodies": [], "sites": [], "other": []}
+    for f in list(model.frames)[1:]:
+        kind = ("bodies" if f.type == pin.FrameType.BODY else
+                "sites" if f.type == pin.FrameType.OP_FRAME else "other")
+        frames[kind].append(f.name)
+    kappa = None
     if shp.rank_UN == len(shp.UN) and shp.rank_UN:
-        from ..mechanism.conditioning import Conditioning, characteristic_length
+        kappa = float(Conditioning(mech, 1, None).condition(shp.T[None])[0])
+    return {
+        "mechanism": mech.name, "source": str(mech.source),
+        "gravity": np.round(model.gravity.linear, 12).tolist(),
+        "joints": [{"name": model.names[j], "kind": model.joints[j].shortname(),
+                    "parent": model.names[model.parents[j]], "actuated": j in actuated}
+                   for j in range(1, model.njoints)],
+        "joint_velocities": int(dof_joints),
+        "closures": closures, "closure_rows": int(mech.n_rows), "rank_K": int(shp.rank_K),
+        "mobility": {"gruebler_kutzbach": int(dof_joints - mech.n_rows),
+                     "by_rank": int(shp.N.shape[1])},
+        "actuated": {n: {"home": float(v), "unit": "m" if pr else "rad"}
+                     for n, v, pr in zip(mech.actuated, homes, prismatic)},
+        "task": None if mech.task is None else {
+            "frame": mech.task.frame, "mask": mech.task.mask,
+            "home": [float(x) for x in kin.task_pose(mech, s, q)]},
+        "frames": frames,
+        "idle_modes": [largest_coordinates(mech, shp.idle[:, k])
+                       for k in range(shp.idle.shape[1])],
+        "independent_coordinates": int(len(shp.UN)), "independent_rank": int(shp.rank_UN),
+        "conditioning": kappa, "length": characteristic_length(mech),
+        "home_residual": float(np.abs(kin.residual(mech, s, q)).max(initial=0)),
+        "correction": float(np.abs(asm.correction).max(initial=0)),
+        "notes": list(mech.notes),
+    }
 
-        kappa = Conditioning(mech, 1, None).condition(shp.T[None])[0]
-        lines.append(conditioning_line(kappa, characteristic_length(mech)))
+
+def mechanism_summary(asm) -> str:
+    """``loopdyn info MODEL`` for a mechanism (:func:`mechanism_report`, as text)."""
+    import numpy as np
+
+    r = mechanism_report(asm)
+    lines = [f"mechanism: {r['mechanism']}  ({r['source']})",
+             f"gravity: {np.round(r['gravity'], 6).tolist()} m/s^2",
+             f"tree: {len(r['joints'])} bodies, {len(r['joints'])} joints, "
+             f"{r['joint_velocities']} joint velocities"]
+    for j in r["joints"]:
+        role = ", actuated" if j["actuated"] else ""
+        lines.append(f"  {j['name']} ({j['kind']}, parent {j['parent']}{role})")
+    lines.append(f"closures: {len(r['closures'])}, {r['closure_rows']} rows, rank "
+                 f"{r['rank_K']}")
+    for c in r["closures"]:
+        lines.append(f"  {c['kind']} {c['frame_a']} - {c['frame_b']}: {c['rows']} rows, "
+                     f"rank {c['rank']}")
+    task = r["task"]
+    dof = r["joint_velocities"]
+    lines += [
+        f"mobility: Gruebler-Kutzbach {dof} - {r['closure_rows']} = "
+        f"{r['mobility']['gruebler_kutzbach']}; by rank {dof} - {r['rank_K']} = "
+        f"{r['mobility']['by_rank']}",
+        f"independent coordinates: {', '.join(r['actuated']) if task is None else ''}"
+        + (f"task {task['frame']} ({task['mask']})" if task else ""),
+        f"actuators: {len(r['actuated'])} ({', '.join(r['actuated'])})",
+        "actuated joints at home: " + ", ".join(
+            f"{n} {a['home']:.6g} {a['unit']}" for n, a in r["actuated"].items()),
+    ]
+    if task is not None:
+        h = task["home"]
+        lines.append(f"task frame {task['frame']} at home: xyz "
+                     f"{np.round(h[:3], 6).tolist()} m, rpy {np.round(h[3:], 6).tolist()} rad")
+    lines.append("frames a task may name: " + "; ".join(
+        f"{kind} {', '.join(names)}" for kind, names in r["frames"].items() if names))
+    lines.append(f"idle modes: {len(r['idle_modes'])}")
+    for k, along in enumerate(r["idle_modes"]):
+        lines.append(f"  {k + 1}: along {along}")
+    if r["conditioning"] is not None:
+        lines.append(conditioning_line(r["conditioning"], r["length"]))
     else:
-        lines.append(f"conditioning at home: singular ({shp.rank_UN} of {len(shp.UN)} "
-                     "coordinates independent)")
-    lines.append(f"home: closed to {np.abs(kin.residual(mech, s, q)).max(initial=0):.2g}; "
-                 f"correction from the file's start pose {np.abs(asm.correction).max():.3g}")
-    for note in mech.notes:
+        lines.append(f"conditioning at home: singular ({r['independent_rank']} of "
+                     f"{r['independent_coordinates']} coordinates independent)")
+    lines.append(f"home: closed to {r['home_residual']:.2g}; correction from the file's "
+                 f"start pose {r['correction']:.3g}")
+    for note in r["notes"]:
         lines.append(f"note: {note}")
     return "\n".join(lines)
 
