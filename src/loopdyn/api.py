@@ -28,7 +28,8 @@ if TYPE_CHECKING:
 def load(model: str | Path | RobotDescription, *, loops: str | Path | None = None,
          task: Task | str | None = None, base: str | None = None,
          lock: tuple[str, ...] | list[str] = (),
-         actuated: tuple[str, ...] | list[str] = ()) -> Assembled:
+         actuated: tuple[str, ...] | list[str] = (), contacts: str | tuple = ()
+         ) -> Assembled:
     """MODEL, as the command line reads it, assembled at its home: a ``ParallelRobot``
     (an ``Assembled`` with the legs' closed forms) for a version-1 robot the Stewart
     engine takes, else a plain ``Assembled``. ``task``: a
@@ -38,7 +39,9 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     to the world at its home pose; a floating base is refused otherwise
     (:mod:`loopdyn.mechanism.base`); ``lock``: joints held at their home values;
     ``actuated``: the actuated joints of a model that names none (an MJCF without
-    ``<actuator>``).
+    ``<actuator>``); ``contacts``: bodies held to the world at their home placements,
+    ``"NAME[:point|:weld|:hinge:AXIS],…"`` or its parsed tuple
+    (:mod:`loopdyn.mechanism.contacts`).
 
     Raises:
         InputError, ModelError, AssemblyError: As the loaders (file and element named).
@@ -47,7 +50,8 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
     from .loading import load as load_robot
     from .loading import load_description, model_kind
 
-    plain = task is None and loops is None and base is None and not lock and not actuated
+    plain = (task is None and loops is None and base is None and not lock and not actuated
+             and not contacts)
     if isinstance(model, RobotDescription):
         if plain and not any(leg.general for leg in model.legs):
             return load_robot(model)
@@ -61,7 +65,7 @@ def load(model: str | Path | RobotDescription, *, loops: str | Path | None = Non
         task = parse_task(task)
     source = model.source if isinstance(model, RobotDescription) else model
     return load_mechanism(source, loops=loops, task=task, base=base, lock=lock,
-                          actuated=actuated)
+                          actuated=actuated, contacts=contacts)
 
 
 def read_trajectory(path: str | Path, model: Assembled | None = None

@@ -234,7 +234,9 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     with write_together():  # the efforts, the report and the figure, or none of them
         write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,
                             joint=res.phi * mech.gear if geared else None,
-                            extra={"cond": res.condition} if args.report_condition else None)
+                            extra=_contact_columns(args, use, res, s, weights, wrench)
+                            | ({"cond": res.condition} if args.report_condition else {})
+                            or None)
         if report is not None:
             write_atomic(report, sizing.to_json())
         if plot is not None:
@@ -247,9 +249,41 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     say(args, f"wrote {shown(out)} ({len(res.t)} rows, t {res.t[0]:g} to {res.t[-1]:g} s)"
         + "".join(f" and {shown(p)}" for p in also)
         + ("; redundant actuation: the least-norm efforts" if res.redundant else "")
+        + (f"; the contacts' wrenches (the world's on {', '.join(use.contacts)}) in "
+           "<name>.fx ... .mz" if use.contacts else "")
         + ("; efforts actuator side (MuJoCo's ctrl of a motor), the joints' (gear × effort) "
            "in <name>.joint" if geared else "")
         + ("; peak |effort|: " if friction is None else "; peak |effort + friction|: ")
         + ", ".join(f"{n} {number(f)} {u}" for n, f, u in zip(mech.actuated, peak, units))
         + ("" if sizing.worst() is None and report is None else f"; {sizing.summary()}"))
     return 0
+
+
+def _contact_columns(args, use, res, s, weights, wrench) -> dict:
+    """The contacts' wrenches as columns ``<name>.fx`` … ``.mz`` (the wrench the world
+    exerts on the body, world axes, the moment about the contact frame's origin), and
+    a warning where the least-norm efforts have a contact pull (f_z < 0) or slide
+    (|f_xy| > f_z): a stance is redundant, and the least-norm choice need not be one
+    the ground can give."""
+    if not use.contacts:
+        return {}
+    import warnings
+
+    import numpy as np
+
+    from ..mechanism.contacts import contact_wrenches
+
+    W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench)
+    out = {}
+    for k, name in enumerate(use.contacts):
+        for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
+            out[f"{name}.{axis}"] = W[:, k, m]
+        fz, ft = W[:, k, 2], np.hypot(W[:, k, 0], W[:, k, 1])
+        bad = np.flatnonzero((fz < 0) | (ft > np.abs(fz)))
+        if bad.size:
+            i = int(bad[0])
+            warnings.warn(f"contact {name}: at t={res.t[i]:g} s the least-norm efforts "
+                          f"{'pull on it' if fz[i] < 0 else 'need it to slide'} (f_z "
+                          f"{fz[i]:.3g} N, |f_xy| {ft[i]:.3g} N; {bad.size} sample(s)): a "
+                          "stance is redundant, and these efforts are one choice of many")
+    return out

@@ -37,6 +37,10 @@ def add_model_options(p: argparse.ArgumentParser) -> None:
                    "values (a rigid model of a compliant robot: its springs locked)")
     p.add_argument("--actuated", metavar="JOINT,...", help="the actuated joints of a model "
                    "that names none (an MJCF without <actuator>)")
+    p.add_argument("--contacts", metavar="NAME[:point|:weld|:hinge:AXIS],...",
+                   help="bodies, sites or frames held to the world at their home "
+                   "placements (weld by default; hinge: turning about AXIS, x, y, z or "
+                   "a:b:c, world axes); their wrenches are written as <name>.fx ... .mz")
 
 
 def load_model(args: argparse.Namespace):
@@ -49,7 +53,8 @@ def load_model(args: argparse.Namespace):
                 task=getattr(args, "task", None) or None,
                 base="fixed" if getattr(args, "fix_base", False) else None,
                 lock=_names(getattr(args, "lock", None), "--lock"),
-                actuated=_names(getattr(args, "actuated", None), "--actuated"))
+                actuated=_names(getattr(args, "actuated", None), "--actuated"),
+                contacts=getattr(args, "contacts", None))
 
 
 def _names(text: str | None, option: str) -> tuple[str, ...]:

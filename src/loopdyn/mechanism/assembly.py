@@ -10,6 +10,7 @@ from ..errors import InputError
 from ..model.assembled import Assembled
 from . import kinematics as kin
 from .base import BASES, check_base, fixed_base, lock_joints
+from .contacts import add_contacts
 from .mobility import check_task
 from .model import MechanismSpec, build
 
@@ -33,6 +34,8 @@ def assemble_spec(spec: MechanismSpec) -> Assembled:
     q, corr = _closed(spec, mech, s)
     if spec.base == "fixed":  # the floating base welded where it is at home: again
         return assemble_spec(fixed_base(spec, mech, q))
+    if spec.contacts:  # the bodies held to the world where they are at home: again
+        return assemble_spec(add_contacts(spec, mech, q))
     if spec.locked:  # the joints held at their home values: again
         return assemble_spec(lock_joints(dataclasses.replace(spec, locked=()), spec.locked,
                                          q))

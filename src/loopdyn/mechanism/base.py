@@ -16,6 +16,9 @@ Any joint can be held the same way at its home value (``--lock JOINT,…``,
 :func:`lock_joints`: a compliant robot's springs locked), its body then part of its
 parent's.
 
+- held by contacts (``--contacts``, :mod:`loopdyn.mechanism.contacts`): bodies it
+  carries (its feet) held to the world, closures that then hold it.
+
 A free joint that the closures carry (a Stewart platform, a box two arms hold) is not a
 floating base.
 """
@@ -69,8 +72,9 @@ def check_base(mech: Mechanism) -> None:
                          "from the world that neither the closures nor the coordinates hold "
                          "(its motions would be idle modes: the robot would fall). Say how it "
                          "is held: --fix-base welds it to the world at its home pose "
-                         "(\"base\": \"fixed\" in a mechanism file); holding it by contacts "
-                         "with the ground is not available yet")
+                         "(\"base\": \"fixed\" in a mechanism file), or --contacts "
+                         "NAME[:point|:weld|:hinge:AXIS],... holds bodies of it (feet) to "
+                         "the world where they are at home")
 
 
 def fixed_base(spec: MechanismSpec, mech: Mechanism, q_home: Array) -> MechanismSpec:

@@ -57,7 +57,8 @@ def parse_task(text: str) -> Task:
 def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | None = None,
                    task: Task | str | None = None, base: str | None = None,
                    lock: tuple[str, ...] | list[str] = (),
-                   actuated: tuple[str, ...] | list[str] = ()) -> Assembled:
+                   actuated: tuple[str, ...] | list[str] = (),
+                   contacts: str | tuple = ()) -> Assembled:
     """MODEL as a mechanism, checked and assembled at its home.
 
     The home: the actuated joints' values the file gives (or the task pose), the other
@@ -66,7 +67,8 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
     base to the world at its home pose (:mod:`loopdyn.mechanism.base`; a floating base
     is refused otherwise); None: as the file says. ``lock``: joints held at their home
     values (a compliant robot's springs locked). ``actuated``: the actuated joints of a
-    model that names none (an MJCF without ``<actuator>``).
+    model that names none (an MJCF without ``<actuator>``). ``contacts``: bodies held
+    to the world at their home placements (:mod:`loopdyn.mechanism.contacts`).
 
     Raises:
         InputError: A malformed file; unknown names (the nearest ones given).
@@ -90,4 +92,9 @@ def load_mechanism(model: str | Path | MechanismSpec, *, loops: str | Path | Non
                              "for a model that names none")
         spec = dataclasses.replace(spec, actuated=list(actuated), gear=None,
                                    effort_negative=None)
+    if contacts:
+        from .contacts import parse_contacts
+
+        spec = dataclasses.replace(spec, contacts=parse_contacts(contacts)
+                                   if isinstance(contacts, str) else tuple(contacts))
     return assemble_spec(spec)

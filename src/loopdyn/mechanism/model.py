@@ -92,6 +92,10 @@ class MechanismSpec:
     # floating one refused), "fixed" welded to the world at its home pose
     base: str = "free"
     locked: tuple[str, ...] = ()  # joints held at their home values (loopdyn.mechanism.base)
+    # bodies held to the world (loopdyn.mechanism.contacts): (name, kind, axis or None)
+    # still to be added; once added, their names (a closure each, frame_a the name)
+    contacts: tuple = ()
+    contact_names: tuple[str, ...] = ()
 
 
 @dataclass
@@ -126,6 +130,8 @@ class Mechanism:
     # (n_a,) the actuated joints' negative effort bounds where asymmetric (NaN elsewhere;
     # None: all symmetric): :func:`loopdyn.limits.mechanism_negative_ratings`
     effort_negative: Array | None = None
+    # the closures that hold a body to the world (--contacts): their frame_a names
+    contacts: tuple[str, ...] = ()
 
     @property
     def nv(self) -> int:
@@ -254,7 +260,7 @@ def build(spec: MechanismSpec) -> Mechanism:
     return Mechanism(spec.name, model, tuple(spec.closures), tuple(spec.actuated), spec.task,
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
                      armature, damping, q_guess, spec.home, source, tuple(spec.notes),
-                     friction, negative)
+                     friction, negative, tuple(spec.contact_names))
 
 
 MAX_SIZE = 1e6  # [kg, m, kg m^2] no body of a robot is heavier, larger or further away

@@ -1,0 +1,137 @@
+"""Bodies held to the world (issue 22: a legged robot standing on its feet).
+
+``--contacts NAME[:point|:weld|:hinge:AXIS],…`` holds each named body, site or frame
+to the world at its home placement: a closure like any other, between the frame and a
+frame of the world placed where it is at home (``NAME@world``): ``weld`` (the default)
+its whole pose, ``point`` its origin, ``hinge`` its origin with its rotation about AXIS
+(``x``, ``y``, ``z`` of the world, or a vector ``a:b:c``) left free — a foot rolling on
+its edge. Such closures hold a floating base (:mod:`loopdyn.mechanism.base`).
+
+The contact wrenches (:func:`closure_wrenches`): the generalized forces the closures
+supply are τ − S φ (Eq. 12.26's balance with the closures' own term), = Kᵀ λ with K the
+closures' rows (:func:`loopdyn.mechanism.kinematics.constraint_jacobian`: frame a's
+velocity minus frame b's, world axes, at the frames' origins), so λ is the wrench the
+closure exerts on frame a's body at its origin, world axes; for a contact, the wrench
+the world exerts on the body, its moment about the contact frame's origin.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, did_you_mean
+from ..spatial import Array
+from .model import Closure, Mechanism, MechanismSpec
+
+KINDS = ("weld", "point", "hinge")
+_AXES = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+def parse_contacts(text: str) -> tuple:
+    """``--contacts``' value: ((name, kind, axis (world) or None), …).
+
+    Raises:
+        InputError: A malformed item, an unknown kind, a hinge without a usable axis.
+    """
+    out = []
+    for item in text.split(","):
+        parts = [p.strip() for p in item.split(":")]
+        name, kind = parts[0], parts[1] if len(parts) > 1 else "weld"
+        if not name:
+            raise InputError(None, "--contacts", f"expected NAME[:point|:weld|:hinge:AXIS], "
+                             f"got {item!r}")
+        if kind not in KINDS:
+            raise InputError(None, "--contacts", f"{item!r}: '{kind}' is not one of "
+                             f"{', '.join(KINDS)}" + did_you_mean(kind, KINDS))
+        axis = None
+        if kind == "hinge":
+            rest = parts[2:]
+            try:
+                axis = _AXES[rest[0]] if len(rest) == 1 and rest[0] in _AXES else \
+                    tuple(float(x) for x in rest)
+            except ValueError:
+                axis = ()
+            if len(axis) != 3 or not np.all(np.isfinite(axis)) or \
+                    np.linalg.norm(axis) < 1e-9:
+                raise InputError(None, "--contacts", f"{item!r}: a hinge needs its axis: x, "
+                                 "y, z or a:b:c (world axes)")
+        elif len(parts) > 2:
+            raise InputError(None, "--contacts", f"{item!r}: only a hinge takes an axis")
+        out.append((name, kind, axis))
+    names = [c[0] for c in out]
+    if len(set(names)) != len(names):
+        raise InputError(None, "--contacts", "a body is held twice")
+    return tuple(out)
+
+
+def add_contacts(spec: MechanismSpec, mech: Mechanism, q_home: Array) -> MechanismSpec:
+    """The spec with its ``contacts`` as closures to frames of the world placed where
+    the contact frames are at ``q_home``.
+
+    Raises:
+        InputError: An unknown frame (the nearest names given).
+    """
+    model = spec.model.copy()
+    data = mech.model.createData()
+    pin.framesForwardKinematics(mech.model, data, np.asarray(q_home, dtype=float))
+    frames = [f.name for f in list(model.frames)[1:]]
+    closures, names = list(spec.closures), []
+    for name, kind, axis in spec.contacts:
+        if not model.existFrame(name):
+            raise InputError(spec.source or spec.name, "--contacts", f"'{name}' is not a "
+                             "body, site or frame of the model" + did_you_mean(name, frames))
+        home = pin.SE3(data.oMf[model.getFrameId(name)])
+        world = f"{name}@world"
+        model.addFrame(pin.Frame(world, 0, home, pin.FrameType.OP_FRAME), False)
+        local = None
+        if axis is not None:  # the closure's axis is in frame a's (the same in b's) axes
+            a = np.asarray(axis, dtype=float)
+            local = tuple(float(x) for x in home.rotation.T @ (a / np.linalg.norm(a)))
+        closures.append(Closure(kind, name, world, local))
+        names.append(name)
+    return dataclasses.replace(spec, model=model, closures=closures, contacts=(),
+                               contact_names=tuple(names))
+
+
+def closure_wrenches(mech: Mechanism, s, q: Array, tau: Array, phi: Array) -> Array:
+    """(closures, 6): per closure the wrench [f; m] it exerts on frame a's body, at
+    frame a's origin, world axes (a point: no moment; a hinge: none about its axis), at
+    one sample: λ of Kᵀ λ = τ − S φ, least squares (least-norm where the closures are
+    redundant)."""
+    from .kinematics import _hinge_normals, constraint_jacobian
+
+    K = constraint_jacobian(mech, s, q)
+    lam = np.linalg.lstsq(K.T, np.asarray(tau, dtype=float) - mech.S @ phi, rcond=None)[0]
+    out = np.zeros((len(mech.closures), 6))
+    row = 0
+    for k, c in enumerate(mech.closures):
+        out[k, :3] = lam[row:row + 3]
+        if c.kind == "weld":
+            out[k, 3:] = lam[row + 3:row + 6]
+        elif c.kind == "hinge":
+            R_a = s.data.oMf[mech.frame_ids[k][0]].rotation
+            out[k, 3:] = _hinge_normals(mech, k, R_a).T @ lam[row + 3:row + 5]
+        row += c.rows
+    return out
+
+
+def contact_wrenches(mech: Mechanism, result, ud: Array, udd: Array, weights=None,
+                     wrench=None) -> Array:
+    """(n, contacts, 6): the contacts' wrenches (:func:`closure_wrenches`) along an
+    inverse-dynamics result (its q and v), each sample's τ from the reference
+    (:func:`loopdyn.mechanism.dynamics.inverse_sample`)."""
+    from .dynamics import inverse_sample
+    from .kinematics import Scratch
+
+    s = Scratch.of(mech)
+    which = [k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
+             and c.frame_b == f"{c.frame_a}@world"]
+    out = np.zeros((len(result.t), len(which), 6))
+    for i in range(len(result.t)):
+        res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
+                             idle_rates=result.v[i], wrench=wrench)
+        out[i] = closure_wrenches(mech, s, res.q, res.tau, result.phi[i])[which]
+    return out

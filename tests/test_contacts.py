@@ -1,0 +1,167 @@
+"""Bodies held to the world (--contacts, loopdyn.mechanism.contacts): a floating torso
+on two six-joint legs, both feet welded to the ground, the torso swaying. The contact
+wrenches are checked against the whole robot's Newton-Euler equations, independently
+of the closures: Pinocchio's centroidal momentum rate (computeCentroidalMomentumTimeVariation)
+equals the sum of the contact wrenches and gravity, force and moment about the mass
+centre, at every sample."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import assert_refused
+
+import loopdyn
+from loopdyn.cli import main
+from loopdyn.mechanism.contacts import contact_wrenches, parse_contacts
+from loopdyn.mechanism.trajectory import read_coordinates
+
+LEG = """
+      <body name="{s}hip" pos="0 {y} -0.1">
+        <joint name="{s}hip_yaw" type="hinge" axis="0 0 1"/>
+        <inertial pos="0 0 -0.03" mass="1.0" diaginertia="0.002 0.002 0.002"/>
+        <body name="{s}hip2">
+          <joint name="{s}hip_roll" type="hinge" axis="1 0 0"/>
+          <inertial pos="0 0 0" mass="0.5" diaginertia="0.001 0.001 0.001"/>
+          <body name="{s}thigh" euler="0 -20 0">
+            <joint name="{s}hip_pitch" type="hinge" axis="0 1 0"/>
+            <inertial pos="0 0 -0.2" mass="3.0" diaginertia="0.04 0.04 0.004"/>
+            <body name="{s}shank" pos="0 0 -0.4" euler="0 40 0">
+              <joint name="{s}knee" type="hinge" axis="0 1 0"/>
+              <inertial pos="0 0 -0.2" mass="2.0" diaginertia="0.03 0.03 0.003"/>
+              <body name="{s}ankle" pos="0 0 -0.4" euler="0 -20 0">
+                <joint name="{s}ankle_pitch" type="hinge" axis="0 1 0"/>
+                <inertial pos="0 0 0" mass="0.3" diaginertia="0.0005 0.0005 0.0005"/>
+                <body name="{s}foot">
+                  <joint name="{s}ankle_roll" type="hinge" axis="1 0 0"/>
+                  <inertial pos="0.03 0 -0.03" mass="0.8" diaginertia="0.002 0.004 0.004"/>
+                  <site name="{s}sole" pos="0 0 -0.05"/>
+                </body>
+              </body>
+            </body>
+          </body>
+        </body>
+      </body>"""
+JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+BIPED = ("""<mujoco model="biped">
+  <worldbody>
+    <body name="torso" pos="0 0 0.9">
+      <freejoint name="torso"/>
+      <inertial pos="0 0 0.15" mass="20" diaginertia="0.6 0.5 0.3"/>""" + LEG.format(s="l", y=0.1)
+         + LEG.format(s="r", y=-0.1) + """
+    </body>
+  </worldbody>
+  <actuator>""" + "".join(f'\n    <motor name="{s}{j}" joint="{s}{j}"/>' for s in "lr"
+                           for j in JOINTS) + """
+  </actuator>
+</mujoco>
+""")
+
+
+@pytest.fixture()
+def stance(tmp_path: Path) -> tuple[Path, Path]:
+    xml = tmp_path / "biped.xml"
+    xml.write_text(BIPED)
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")
+    from loopdyn.mechanism import kinematics as kin
+
+    home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.linspace(0.0, 1.0, 51)
+    s = np.sin(np.pi * t)
+    pose = home + np.outer(s, [0.02, 0.015, -0.03, 0.03, -0.02, 0.04])
+    traj = tmp_path / "sway.csv"
+    np.savetxt(traj, np.column_stack([t, pose]), delimiter=",", comments="",
+               header="t,x,y,z,roll,pitch,yaw", fmt="%.17g")
+    return xml, traj
+
+
+def test_contact_wrenches_are_the_whole_robots_newton_euler(stance) -> None:
+    xml, traj = stance
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")
+    mech = asm.mech
+    assert mech.contacts == ("lsole", "rsole")
+    use, s = read_coordinates(traj, mech)
+    res = loopdyn.mechanism.inverse(asm, s.t, s.u, s.ud, s.udd)
+    assert res.redundant  # twelve motors for the torso's six coordinates
+    W = contact_wrenches(use, res, s.ud, s.udd)
+    model = mech.model
+    data = model.createData()
+    mass = pin.computeTotalMass(model)
+    g = model.gravity.linear
+    from loopdyn.mechanism.dynamics import inverse_sample
+    from loopdyn.mechanism.kinematics import Scratch
+
+    sc = Scratch.of(mech)
+    soles = [model.getFrameId(f"{n}@world") for n in mech.contacts]
+    for i in range(0, 51, 5):
+        ref = inverse_sample(use, sc, res.q[i], s.ud[i], s.udd[i], idle_rates=res.v[i])
+        pin.computeCentroidalMomentumTimeVariation(model, data, res.q[i], res.v[i], ref.vdot)
+        G = data.com[0].copy()
+        pin.framesForwardKinematics(model, data, res.q[i])
+        force = W[i, :, :3].sum(axis=0) + mass * g
+        moment = sum(W[i, k, 3:] + np.cross(data.oMf[f].translation - G, W[i, k, :3])
+                     for k, f in enumerate(soles))
+        scale = mass * np.linalg.norm(g)
+        assert np.abs(force - data.dhg.linear).max() < 1e-9 * scale
+        assert np.abs(moment - data.dhg.angular).max() < 1e-9 * scale
+        assert W[i, :, 2].min() > 0.2 * scale / 2  # both feet carry the weight
+
+
+def test_the_contact_columns_are_written(stance, tmp_path: Path, capsys) -> None:
+    xml, traj = stance
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(xml), str(traj), "-o", str(out), "--task", "torso",
+                 "--contacts", "lsole,rsole", "--quiet"]) == 0
+    header = out.read_text().split("\n", 1)[0].split(",")
+    for foot in ("lsole", "rsole"):
+        assert [c for c in header if c.startswith(f"{foot}.")] == [
+            f"{foot}.{a}" for a in ("fx", "fy", "fz", "mx", "my", "mz")]
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    fz = rows[:, header.index("lsole.fz")] + rows[:, header.index("rsole.fz")]
+    assert np.all(fz > 0)  # together the feet carry about the weight
+    # without the contacts the torso floats: refused
+    line = assert_refused(capsys, ["inverse", str(xml), str(traj), "-o", str(out) + "x",
+                                   "--task", "torso"], Path(str(out) + "x"))
+    assert "floats" in line
+
+
+@pytest.mark.parametrize("text, words", [
+    ("lsole:slide", "not one of"), ("lsole:hinge", "needs its axis"),
+    ("lsole:point:x", "only a hinge"), ("lsole,lsole", "held twice"), (":weld", "expected"),
+])
+def test_bad_contacts_are_one_line(text: str, words: str) -> None:
+    with pytest.raises(loopdyn.InputError, match=words):
+        parse_contacts(text)
+
+
+def test_a_hinge_contact_lets_the_foot_roll(stance) -> None:
+    """Feet held on a hinge about the world x axis: each closure's axis is x in the
+    world at home (written in the foot frame's axes); with the torso's pose given, each
+    leg may still roll about its foot's hinge line, a motion its ankle and hip roll
+    motors drive that the task leaves free: refused, naming it."""
+    import dataclasses
+
+    from loopdyn.mechanism.assembly import assemble_spec
+    from loopdyn.mechanism.loading import mechanism_spec
+
+    xml, _ = stance
+    spec = dataclasses.replace(mechanism_spec(xml),
+                               contacts=parse_contacts("lsole:hinge:x,rsole:hinge:1:0:0"))
+    with pytest.raises(loopdyn.InputError, match="undetermined.*ankle_roll|undetermined.*"
+                       "hip_roll"):
+        assemble_spec(dataclasses.replace(spec, task=loopdyn.mechanism.Task("torso")))
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")  # welded: determined
+    model = asm.mech.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, asm.q_home)
+    from loopdyn.mechanism.contacts import add_contacts
+    from loopdyn.mechanism.model import build
+
+    full = build(dataclasses.replace(spec, contacts=()))
+    added = add_contacts(spec, full, asm.q_home)
+    for c in added.closures:
+        R = data.oMf[model.getFrameId(c.frame_a)].rotation
+        np.testing.assert_allclose(R @ np.array(c.axis), [1.0, 0.0, 0.0], atol=1e-12)
