@@ -165,3 +165,56 @@ def test_a_hinge_contact_lets_the_foot_roll(stance) -> None:
     for c in added.closures:
         R = data.oMf[model.getFrameId(c.frame_a)].rotation
         np.testing.assert_allclose(R @ np.array(c.axis), [1.0, 0.0, 0.0], atol=1e-12)
+
+
+def _kkt(mech, q, v, phi, wrench=None):
+    """The forward dynamics of the efforts phi at (q, v) by the KKT system of the
+    closures (M v̇ + b = S φ + Kᵀ λ, K v̇ + k̇ = 0), solved whole: (v̇, λ)."""
+    from loopdyn.mechanism import kinematics as kin
+
+    s = kin.Scratch.of(mech)
+    model, data = mech.model, s.data
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
+    b = pin.rnea(model, data, q, v, np.zeros(model.nv)) + mech.damping * v
+    K = kin.constraint_jacobian(mech, s, q)
+    kd = kin.drift(mech, s, q, v)
+    m = len(K)
+    A = np.block([[M, -K.T], [K, np.zeros((m, m))]])
+    x = np.linalg.solve(A, np.concatenate([mech.S @ phi - b, -kd]))
+    return x[:model.nv], x[model.nv:]
+
+
+def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
+    """--reactions on the flight simulator as a mechanism: each leg's weld carries the
+    wrench that the closures' KKT system, solved whole with the efforts written, puts
+    there; and that system's accelerations are the motion's (the efforts carry it).
+    On the Stewart engine the option is refused, naming --task platform."""
+    out = tmp_path / "r.csv"
+    traj = Path(__file__).resolve().parents[1] / "urdf" / "flight-simulator" / "trajectory.csv"
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(out), "--task",
+                 "platform", "--reactions", "--quiet"]) == 0
+    header = out.read_text().split("\n", 1)[0].split(",")
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    asm = loopdyn.load("flight-simulator", task="platform")
+    mech = asm.mech
+    use, s = read_coordinates(traj, mech)
+    res = loopdyn.mechanism.inverse(asm, s.t, s.u, s.ud, s.udd)
+    from loopdyn.mechanism.contacts import closure_names
+    from loopdyn.mechanism.dynamics import inverse_sample
+    from loopdyn.mechanism.kinematics import Scratch
+
+    names = closure_names(mech)
+    assert len(names) == 6 and all(f"{n}.mz" in header for n in names)
+    sc = Scratch.of(mech)
+    for i in (0, 150, 400):
+        vdot, lam = _kkt(use, res.q[i], res.v[i], res.phi[i])
+        ref = inverse_sample(use, sc, res.q[i], s.ud[i], s.udd[i], idle_rates=res.v[i])
+        assert np.abs(vdot - ref.vdot).max() < 1e-8 * max(1.0, np.abs(ref.vdot).max())
+        got = np.concatenate([rows[i, [header.index(f"{n}.{a}") for a in
+                                        ("fx", "fy", "fz", "mx", "my", "mz")]]
+                              for n in names])
+        assert np.abs(got - lam).max() < 1e-8 * np.abs(lam).max()
+    line = assert_refused(capsys, ["inverse", "flight-simulator", str(traj), "-o",
+                                   str(tmp_path / "x.csv"), "--reactions"], tmp_path / "x.csv")
+    assert "--task platform" in line

@@ -90,12 +90,14 @@ MATRIX = {
     # none of these models floats (honoured on one that does: tests/test_floating_base.py)
     "--fix-base": (lambda kind: ["--fix-base"],
                    {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
+    "--reactions": (lambda kind: ["--reactions"],
+                    {"stewart": REFUSED, "joints": "reactions", "task": "reactions"}),
 }
 WHY_REFUSED = {  # the words the one line gives, per option
     "--wrench": "task frame", "--wrench-frame": "applies to a mechanism",
     "--max-condition": "exceeds 1.5", "--rating": "exceeds its limit",
     "--weights": "redundant actuation", "--gear": "applies to a version-1 robot",
-    "--fix-base": "no floating base",
+    "--fix-base": "no floating base", "--reactions": "--task platform",
 }
 
 
@@ -122,6 +124,13 @@ def test_an_option_is_honoured_or_refused(option, kind, cases, tmp_path, capsys)
         assert header[-1] == "cond"
         cond = np.loadtxt(out, delimiter=",", skiprows=1)[:, -1]
         assert np.all(cond >= 1.0) and np.all(np.isfinite(cond))
+    elif expected == "reactions":  # the five-bar's closure: its force (a point closure)
+        header = out.read_text().split("\n", 1)[0].split(",")
+        extra = [c for c in header if c.endswith((".fx", ".fy", ".fz"))]
+        assert len(extra) == 3 and not any(c.endswith(".mx") for c in header), header
+        f = np.loadtxt(out, delimiter=",", skiprows=1)[:, [header.index(c) for c in extra]]
+        assert np.all(np.isfinite(f)) and np.abs(f).max() > 0
+        assert _same(base, out, k)  # the efforts themselves unchanged
     elif expected == "report":
         doc = json.loads(report.read_text())
         assert doc["actuators"] and len(doc["actuators"]) == k

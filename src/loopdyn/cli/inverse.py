@@ -67,6 +67,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     inv.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help=RATING_HELP)
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
+    inv.add_argument("--reactions", action="store_true", help="add the force (and moment, "
+                     "for a weld or hinge) each closure carries: <closure>.fx ... .mz, the "
+                     "closure named by its first frame (a mechanism; a Stewart robot as one "
+                     "with --task platform)")
     inv.add_argument("--report", metavar="FILE.json", help="also write the actuators' "
                      "sizing figures (peak and RMS effort, peak rate, power, energy, motor "
                      "side, margins to the ratings, first exceedance; docs/REPORT.md) and "
@@ -122,6 +126,9 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "wrench_frame", None) is not None:
         raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
                          "robot's wrench acts at its platform's mass centre")
+    if getattr(args, "reactions", False):
+        raise InputError(None, "--reactions", "applies to a mechanism: give --task platform "
+                         "to run a Stewart robot as one (its legs' end frames' closures)")
     if getattr(args, "weights", None) is not None:
         raise InputError(None, "--weights", "applies to redundant actuation: a Stewart "
                          "platform's legs drive its degrees of freedom one each (the "
@@ -265,16 +272,28 @@ def _contact_columns(args, use, res, s, weights, wrench) -> dict:
     a warning where the least-norm efforts have a contact pull (f_z < 0) or slide
     (|f_xy| > f_z): a stance is redundant, and the least-norm choice need not be one
     the ground can give."""
-    if not use.contacts:
+    reactions = getattr(args, "reactions", False)
+    if not use.contacts and not reactions:
         return {}
     import warnings
 
     import numpy as np
 
-    from ..mechanism.contacts import contact_wrenches
+    from ..mechanism.contacts import closure_names, contact_wrenches
 
-    W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench)
+    names = closure_names(use)
+    contact = [k for k, c in enumerate(use.closures) if c.frame_a in use.contacts
+               and c.frame_b == f"{c.frame_a}@world"]
+    W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench, every=reactions)
     out = {}
+    if reactions:
+        for k, c in enumerate(use.closures):
+            if k in contact:
+                continue
+            for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")[:6 if c.kind
+                                                                          != "point" else 3]):
+                out[f"{names[k]}.{axis}"] = W[:, k, m]
+        W = W[:, contact]
     for k, name in enumerate(use.contacts):
         for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
             out[f"{name}.{axis}"] = W[:, k, m]

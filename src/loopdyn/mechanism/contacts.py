@@ -118,17 +118,29 @@ def closure_wrenches(mech: Mechanism, s, q: Array, tau: Array, phi: Array) -> Ar
     return out
 
 
+def closure_names(mech: Mechanism) -> list[str]:
+    """A name per closure for its columns: its first frame's (a contact's: the body's),
+    with ``#2``, ``#3``… where two closures share it."""
+    out, seen = [], {}
+    for c in mech.closures:
+        seen[c.frame_a] = seen.get(c.frame_a, 0) + 1
+        out.append(c.frame_a if seen[c.frame_a] == 1 else f"{c.frame_a}#{seen[c.frame_a]}")
+    return out
+
+
 def contact_wrenches(mech: Mechanism, result, ud: Array, udd: Array, weights=None,
-                     wrench=None) -> Array:
+                     wrench=None, every: bool = False) -> Array:
     """(n, contacts, 6): the contacts' wrenches (:func:`closure_wrenches`) along an
     inverse-dynamics result (its q and v), each sample's τ from the reference
-    (:func:`loopdyn.mechanism.dynamics.inverse_sample`)."""
+    (:func:`loopdyn.mechanism.dynamics.inverse_sample`); ``every``: every closure's
+    (n, closures, 6)."""
     from .dynamics import inverse_sample
     from .kinematics import Scratch
 
     s = Scratch.of(mech)
-    which = [k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
-             and c.frame_b == f"{c.frame_a}@world"]
+    which = list(range(len(mech.closures))) if every else [
+        k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
+        and c.frame_b == f"{c.frame_a}@world"]
     out = np.zeros((len(result.t), len(which), 6))
     for i in range(len(result.t)):
         res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
