@@ -218,3 +218,79 @@ def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
     line = assert_refused(capsys, ["inverse", "flight-simulator", str(traj), "-o",
                                    str(tmp_path / "x.csv"), "--reactions"], tmp_path / "x.csv")
     assert "--task platform" in line
+
+
+def _columns(path: Path, names: list[str]) -> np.ndarray:
+    header = path.read_text().split("\n", 1)[0].split(",")
+    rows = np.loadtxt(path, delimiter=",", skiprows=1)
+    return rows[:, [header.index(n) for n in names]]
+
+
+def test_friction_keeps_every_contact_inside_its_cone(stance, tmp_path: Path,
+                                                      capsys) -> None:
+    """--friction 0.045 on the sway, whose least-norm efforts ask the left foot for a
+    tangential force of 0.036 of its normal one along an axis: every contact then
+    stays inside the inscribed pyramid (per axis at most μ/√2 of f_z, no pull), the
+    efforts are the least-norm ones where those already were and never smaller, and
+    the wrenches still balance the whole robot's momentum rate; a friction no efforts
+    can meet is refused naming the time; --friction without contacts is refused."""
+    xml, _ = stance
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")
+    from loopdyn.mechanism import kinematics as kin
+
+    home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.linspace(0.0, 2.0, 201)  # a sway of a full period
+    pose = home + np.outer(np.sin(np.pi * t), [0.02, 0.015, -0.03, 0.03, -0.02, 0.04])
+    traj = tmp_path / "sway2.csv"
+    np.savetxt(traj, np.column_stack([t, pose]), delimiter=",", comments="",
+               header="t,x,y,z,roll,pitch,yaw", fmt="%.17g")
+    mu = 0.045
+    plain, held = tmp_path / "plain.csv", tmp_path / "held.csv"
+    common = [str(xml), str(traj), "--task", "torso", "--contacts", "lsole,rsole",
+              "--quiet"]
+    assert main(["inverse", *common, "-o", str(plain)]) == 0
+    assert main(["inverse", *common, "-o", str(held), "--friction", str(mu)]) == 0
+    motors = [f"{s}{j}" for s in "lr" for j in JOINTS]
+    phi0, phi = _columns(plain, motors), _columns(held, motors)
+    axes = ("fx", "fy", "fz", "mx", "my", "mz")
+    for foot in ("lsole", "rsole"):
+        f0 = _columns(plain, [f"{foot}.{a}" for a in axes])
+        f = _columns(held, [f"{foot}.{a}" for a in axes])
+        assert f[:, 2].min() > 0
+        assert (np.abs(f[:, :2]).max(axis=1) / f[:, 2]).max() <= mu / np.sqrt(2) * (1 + 1e-6)
+        if foot == "lsole":
+            assert (np.abs(f0[:, :2]).max(axis=1) / f0[:, 2]).max() > mu / np.sqrt(2)
+    n0, n1 = np.linalg.norm(phi0, axis=1), np.linalg.norm(phi, axis=1)
+    assert np.all(n1 >= n0 * (1 - 1e-9)) and np.any(n1 > n0 * (1 + 1e-6))
+    # the balance of the whole robot with the friction efforts' wrenches
+    mech = asm.mech
+    use, s = read_coordinates(traj, mech)
+    res = loopdyn.mechanism.inverse(asm, s.t, s.u, s.ud, s.udd)
+    from loopdyn.mechanism.dynamics import inverse_sample
+    from loopdyn.mechanism.kinematics import Scratch
+
+    model, data = mech.model, mech.model.createData()
+    W = np.stack([_columns(held, [f"{foot}.{a}" for a in axes])
+                  for foot in ("lsole", "rsole")], axis=1)
+    mass, g = pin.computeTotalMass(model), model.gravity.linear
+    sc = Scratch.of(mech)
+    for i in (0, 50, 100, 150):
+        ref = inverse_sample(use, sc, res.q[i], s.ud[i], s.udd[i], idle_rates=res.v[i])
+        pin.computeCentroidalMomentumTimeVariation(model, data, res.q[i], res.v[i], ref.vdot)
+        G = data.com[0].copy()
+        pin.framesForwardKinematics(model, data, res.q[i])
+        force = W[i, :, :3].sum(axis=0) + mass * g
+        moment = sum(W[i, k, 3:] + np.cross(
+            data.oMf[model.getFrameId(f"{n}@world")].translation - G, W[i, k, :3])
+            for k, n in enumerate(("lsole", "rsole")))
+        assert np.abs(force - data.dhg.linear).max() < 1e-6 * mass * 9.81
+        assert np.abs(moment - data.dhg.angular).max() < 1e-6 * mass * 9.81
+    line = assert_refused(capsys, ["inverse", *common, "-o", str(tmp_path / "x.csv"),
+                                   "--friction", "0.001"], tmp_path / "x.csv")
+    assert "friction 0.001" in line and "t=" in line
+    fs = Path(__file__).resolve().parents[1] / "urdf" / "flight-simulator" / "trajectory.csv"
+    for model in (["flight-simulator"], ["flight-simulator", "--task", "platform"]):
+        line = assert_refused(capsys, ["inverse", *model, str(fs), "-o",
+                                       str(tmp_path / "y.csv"), "--friction", "0.5"],
+                              tmp_path / "y.csv")
+        assert "--contacts" in line

@@ -32,6 +32,7 @@ from .util import (
     condition_bound,
     late,
     number,
+    positive,
     report_limits,
     say,
     say_if_compiling,
@@ -67,6 +68,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     inv.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help=RATING_HELP)
     inv.add_argument("--report-condition", action="store_true", help="add a column `cond`: "
                      "the scaled condition number of T at each sample")
+    inv.add_argument("--friction", metavar="MU", type=positive, help="with --contacts: the "
+                     "least-norm efforts that every contact can give with this friction "
+                     "coefficient (inside its cone about the world's z, no pull), a convex "
+                     "QP per sample; a sample none can carry is refused")
     inv.add_argument("--reactions", action="store_true", help="add the force (and moment, "
                      "for a weld or hinge) each closure carries: <closure>.fx ... .mz, the "
                      "closure named by its first frame (a mechanism; a Stewart robot as one "
@@ -126,6 +131,8 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "wrench_frame", None) is not None:
         raise InputError(None, "--wrench-frame", "applies to a mechanism: a version-1 "
                          "robot's wrench acts at its platform's mass centre")
+    if getattr(args, "friction", None) is not None:
+        raise InputError(None, "--friction", "applies to a model held by --contacts")
     if getattr(args, "reactions", False):
         raise InputError(None, "--reactions", "applies to a mechanism: give --task platform "
                          "to run a Stewart robot as one (its legs' end frames' closures)")
@@ -222,6 +229,17 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
         engine = inverse_trajectory_fast
     res = engine(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
                  max_condition=args.max_condition, wrench=wrench, source=s.source)
+    held = None  # the contacts' wrenches with friction
+    if getattr(args, "friction", None) is not None:
+        if not use.contacts:
+            raise InputError(None, "--friction", "applies to a model held by --contacts")
+        import dataclasses
+
+        from ..mechanism.contacts import friction_efforts
+
+        phi, held = friction_efforts(use, res, s.ud, s.udd, args.friction, weights, wrench,
+                                     source=s.source)
+        res = dataclasses.replace(res, phi=phi)
     q = np.array([joint_values(mech, qq) for qq in res.q])
     qd = res.v[:, mech.act_v]
     units = [unit_of(mech, j) for j in mech.act_j]
@@ -241,7 +259,7 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     with write_together():  # the efforts, the report and the figure, or none of them
         write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,
                             joint=res.phi * mech.gear if geared else None,
-                            extra=_contact_columns(args, use, res, s, weights, wrench)
+                            extra=_contact_columns(args, use, res, s, weights, wrench, held)
                             | ({"cond": res.condition} if args.report_condition else {})
                             or None)
         if report is not None:
@@ -266,7 +284,7 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     return 0
 
 
-def _contact_columns(args, use, res, s, weights, wrench) -> dict:
+def _contact_columns(args, use, res, s, weights, wrench, held=None) -> dict:
     """The contacts' wrenches as columns ``<name>.fx`` … ``.mz`` (the wrench the world
     exerts on the body, world axes, the moment about the contact frame's origin), and
     a warning where the least-norm efforts have a contact pull (f_z < 0) or slide
@@ -285,6 +303,8 @@ def _contact_columns(args, use, res, s, weights, wrench) -> dict:
     contact = [k for k, c in enumerate(use.closures) if c.frame_a in use.contacts
                and c.frame_b == f"{c.frame_a}@world"]
     W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench, every=reactions)
+    if held is not None:  # the friction QP's own (the stance's closure forces)
+        W[:, contact if reactions else slice(None)] = held
     out = {}
     if reactions:
         for k, c in enumerate(use.closures):
@@ -299,7 +319,7 @@ def _contact_columns(args, use, res, s, weights, wrench) -> dict:
             out[f"{name}.{axis}"] = W[:, k, m]
         fz, ft = W[:, k, 2], np.hypot(W[:, k, 0], W[:, k, 1])
         bad = np.flatnonzero((fz < 0) | (ft > np.abs(fz)))
-        if bad.size:
+        if bad.size and held is None:
             i = int(bad[0])
             warnings.warn(f"contact {name}: at t={res.t[i]:g} s the least-norm efforts "
                           f"{'pull on it' if fz[i] < 0 else 'need it to slide'} (f_z "

@@ -101,10 +101,18 @@ def closure_wrenches(mech: Mechanism, s, q: Array, tau: Array, phi: Array) -> Ar
     frame a's origin, world axes (a point: no moment; a hinge: none about its axis), at
     one sample: λ of Kᵀ λ = τ − S φ, least squares (least-norm where the closures are
     redundant)."""
-    from .kinematics import _hinge_normals, constraint_jacobian
+    from .kinematics import constraint_jacobian
 
     K = constraint_jacobian(mech, s, q)
     lam = np.linalg.lstsq(K.T, np.asarray(tau, dtype=float) - mech.S @ phi, rcond=None)[0]
+    return _wrenches(mech, s, lam)
+
+
+def _wrenches(mech: Mechanism, s, lam: Array) -> Array:
+    """(closures, 6): the closures' multipliers λ (K's rows) as wrenches on frame a's
+    body at its origin, world axes (frames placed in ``s`` at the sample)."""
+    from .kinematics import _hinge_normals
+
     out = np.zeros((len(mech.closures), 6))
     row = 0
     for k, c in enumerate(mech.closures):
@@ -147,3 +155,76 @@ def contact_wrenches(mech: Mechanism, result, ud: Array, udd: Array, weights=Non
                              idle_rates=result.v[i], wrench=wrench)
         out[i] = closure_wrenches(mech, s, res.q, res.tau, result.phi[i])[which]
     return out
+
+
+def friction_efforts(mech: Mechanism, result, ud: Array, udd: Array, mu: float,
+                     weights: Array | None = None, wrench=None, source=None
+                     ) -> tuple[Array, Array]:
+    """The least-norm efforts that every contact can give with friction ``mu`` (its
+    force inside the friction cone about the world's z, no pull), sample by sample, and
+    the contacts' wrenches with them: (φ (n, n_a), (n, contacts, 6)).
+
+    Each sample is a convex QP (scipy's SLSQP): min φᵀ W φ over (φ, λ) subject to the
+    balance S φ + Kᵀ λ = τ (τ the motion's generalized forces, from the reference) and
+    per contact f_z ≥ 0, |f_x|, |f_y| ≤ (μ/√2) f_z: the pyramid inscribed in the cone
+    (so |f_xy| ≤ μ f_z holds; a little stricter than the cone). Started from the
+    least-norm efforts and their closure forces.
+
+    Raises:
+        TrajectoryError: A sample no such efforts can carry (the time named).
+    """
+    from scipy.optimize import minimize
+
+    from ..errors import TrajectoryError
+    from .dynamics import inverse_sample
+    from .kinematics import Scratch, constraint_jacobian
+
+    s = Scratch.of(mech)
+    n_a = len(mech.actuated)
+    w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
+    rows, contacts, row = [], [], 0
+    for k, c in enumerate(mech.closures):
+        if c.frame_a in mech.contacts and c.frame_b == f"{c.frame_a}@world":
+            rows.append(row)
+            contacts.append(k)
+        row += c.rows
+    c_mu = float(mu) / np.sqrt(2.0)
+    n = len(result.t)
+    phi = np.empty((n, n_a))
+    out = np.zeros((n, len(rows), 6))
+    for i in range(n):
+        res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
+                             idle_rates=result.v[i], wrench=wrench)
+        K = constraint_jacobian(mech, s, res.q)
+        m = len(K)
+        A = np.hstack([mech.S, K.T])
+        lam0 = np.linalg.lstsq(K.T, res.tau - mech.S @ result.phi[i], rcond=None)[0]
+        G = []
+        for r in rows:  # G x >= 0
+            for k, sign in ((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)):
+                g = np.zeros(n_a + m)
+                g[n_a + r + 2] = c_mu
+                g[n_a + r + k] = -sign
+                G.append(g)
+            g = np.zeros(n_a + m)
+            g[n_a + r + 2] = 1.0
+            G.append(g)
+        G = np.array(G)
+        scale = max(1.0, float(np.abs(res.tau).max()))
+        sol = minimize(lambda x: float(np.sum(w * x[:n_a] ** 2)) / scale**2,
+                       np.concatenate([result.phi[i], lam0]),
+                       jac=lambda x: np.concatenate([2 * w * x[:n_a], np.zeros(m)]) / scale**2,
+                       constraints=[{"type": "eq", "fun": lambda x: (A @ x - res.tau) / scale,
+                                     "jac": lambda x: A / scale},
+                                    {"type": "ineq", "fun": lambda x: G @ x / scale,
+                                     "jac": lambda x: G / scale}],
+                       method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})
+        x = sol.x
+        if not (sol.success and np.abs(A @ x - res.tau).max() <= 1e-8 * scale
+                and (G @ x).min(initial=0.0) >= -1e-8 * scale):
+            raise TrajectoryError(float(result.t[i]), f"no efforts carry the motion here "
+                                  f"with the contacts' friction {mu:g} (a foot would slip or "
+                                  "lift)", index=i, source=source)
+        phi[i] = x[:n_a]
+        out[i] = _wrenches(mech, s, x[n_a:])[contacts]
+    return phi, out
