@@ -294,3 +294,24 @@ def test_friction_keeps_every_contact_inside_its_cone(stance, tmp_path: Path,
                                        str(tmp_path / "y.csv"), "--friction", "0.5"],
                               tmp_path / "y.csv")
         assert "--contacts" in line
+
+
+def test_a_motion_the_contacts_do_not_allow_is_named(stance, tmp_path: Path,
+                                                     capsys) -> None:
+    """The torso raised 0.4 m on welded feet: past the legs' reach. The one line names
+    the sample, says out of reach, and names the closure the
+    nearest configuration leaves open."""
+    xml, _ = stance
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")
+    from loopdyn.mechanism import kinematics as kin
+
+    home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.linspace(0.0, 1.0, 51)
+    traj = tmp_path / "rise.csv"
+    np.savetxt(traj, np.column_stack([t, home + np.outer(t, [0, 0, 0.4, 0, 0, 0])]),
+               delimiter=",", comments="", header="t,x,y,z,roll,pitch,yaw", fmt="%.17g")
+    out = tmp_path / "e.csv"
+    line = assert_refused(capsys, ["inverse", str(xml), str(traj), "-o", str(out),
+                                   "--task", "torso", "--contacts", "lsole,rsole"], out)
+    assert "sample " in line and "out of reach" in line
+    assert "closure" in line and "sole@world" in line and "open by" in line

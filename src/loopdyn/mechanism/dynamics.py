@@ -42,6 +42,7 @@ from .kinematics import (
     Scratch,
     Shaping,
     closure_accelerations,
+    not_closed,
     shaping,
     solve_positions,
 )
@@ -177,8 +178,8 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
                                                          v_prev * (t[i] - t_prev))
     q, err, _ = solve_positions(mech, s, guess, u[i])
     if not err < 1e-9:
-        raise WorkspaceError(float(t[i]), f"the loops do not close here (residual "
-                             f"{err:.3g} after the closure solve)", index=i, source=source)
+        raise WorkspaceError(float(t[i]), "the loops do not close here: "
+                             + not_closed(mech, s, q_prev, u[i]), index=i, source=source)
     step = pin.difference(model, q_prev, q)
     if t_prev is not None and np.abs(step).max() > MAX_JUMP:
         raise BranchLostError(float(t[i]), _jump_message(mech, step, v_prev), index=i,

@@ -309,6 +309,49 @@ def solve_positions(mech: Mechanism, s: Scratch, q0: Array, u: Array | None, *,
     return q, err_norm, max_iter
 
 
+def not_closed(mech: Mechanism, s: Scratch, q_guess: Array, u: Array | None) -> str:
+    """Why the closure solve did not close the loops at coordinates u, for the line
+    that refuses the sample: a solve from ``q_guess`` (the previous sample's
+    configuration) that closes when given more steps (it failed from the prediction),
+    or out of reach, with what the nearest configuration leaves open (the closure
+    furthest off, the coordinate that cannot follow) and the joints it puts at a
+    position limit."""
+    q, err, _ = solve_positions(mech, s, q_guess, u, max_iter=200)
+    if err < CLOSE_TOL:
+        return ("the closure solve did not converge from the previous sample's prediction "
+                "(it does from further: sample more finely)")
+    r = residual(mech, s, q)
+    worst, k0, name = -1.0, 0, ""
+    for k, c in enumerate(mech.closures):
+        part = float(np.abs(r[k0:k0 + c.rows]).max()) if c.rows else 0.0
+        if part > worst:
+            worst, name = part, f"{c.kind} closure {k + 1} ({c.frame_a}, {c.frame_b})"
+        k0 += c.rows
+    parts = [f"{name} open by {worst:.2g}"] if mech.closures else []
+    if u is not None:
+        labels = ([f"'{mech.model.names[int(j)]}'" for j in mech.act_j] if mech.task is None
+                  else [f"the task's {'xyzrpy'[i]}" for i in mech.task_rows])
+        e = coordinate_error(mech, s, q, u)
+        if e.size and np.abs(e).max() > 1e-9:
+            k = int(np.argmax(np.abs(e)))
+            parts.append(f"{labels[k]} off by {abs(e[k]):.2g}")
+    model = mech.model
+    at = []
+    for j in range(1, model.njoints):
+        i, n = model.idx_qs[j], model.nqs[j]
+        if n != 1:
+            continue
+        lo, hi = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+        if not (abs(lo) < 1e10 and abs(hi) < 1e10):  # no limit (Pinocchio's ±max)
+            continue
+        slack = 1e-6 * max(1.0, hi - lo)
+        if q[i] <= lo + slack or q[i] >= hi - slack:
+            at.append(model.names[j])
+    limits = f"; at a position limit: {', '.join(at[:4])}" if at else ""
+    return (f"out of reach (residual {err:.3g}: the nearest configuration leaves "
+            + " and ".join(parts) + limits + ")")
+
+
 def assemble(mech: Mechanism, s: Scratch | None = None, q0: Array | None = None,
              u: Array | None = None) -> tuple[Array, Array]:
     """Close every loop from ``q0`` (default: the spec's start pose), holding the
