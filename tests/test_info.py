@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_refused
 from test_conditioning import fivebar_xml
 
 import loopdyn
@@ -62,3 +63,45 @@ def test_info_json_of_a_stewart_robot_is_its_mechanisms(capsys) -> None:
     np.testing.assert_allclose(homes, [robot.theta_home[j, leg.k]
                                        for j, leg in enumerate(robot.legs)], atol=1e-12)
     assert doc["mobility"]["by_rank"] == 6 and not doc["idle_modes"]
+
+
+def test_assemble_gives_an_mjcf_a_home_keyframe_that_closes_its_loops(tmp_path: Path,
+                                                                     capsys) -> None:
+    """The five-bar MJCF with a keyframe home whose elbows leave the loop open: assemble
+    writes the same file (its comment kept) with the keyframe closing it, the motors at
+    their home values; MuJoCo compiles it and puts the two tips together there."""
+    import mujoco
+
+    text = fivebar_xml().replace("<mujoco model=\"fivebar\">",
+                                 "<mujoco model=\"fivebar\">\n  <!-- the user's note -->")
+    m0 = mujoco.MjModel.from_xml_string(text)
+    qpos = np.zeros(m0.nq)
+    motors = [mujoco.mj_name2id(m0, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("motor0", "motor1")]
+    qpos[[m0.jnt_qposadr[j] for j in motors]] = [0.05, -0.04]
+    src = tmp_path / "open.xml"
+    src.write_text(text.replace("</mujoco>", '  <keyframe><key name="home" qpos="'
+                                + " ".join(f"{x:g}" for x in qpos) + '"/></keyframe>\n</mujoco>'))
+    d = mujoco.MjData(m0)
+    m_open = mujoco.MjModel.from_xml_path(str(src))
+    mujoco.mj_resetDataKeyframe(m_open, d, 0)
+    mujoco.mj_forward(m_open, d)
+    tips = [mujoco.mj_name2id(m_open, mujoco.mjtObj.mjOBJ_SITE, n) for n in ("tip0", "tip1")]
+    assert np.linalg.norm(d.site_xpos[tips[0]] - d.site_xpos[tips[1]]) > 1e-3  # open
+    out = tmp_path / "closed.xml"
+    assert main(["assemble", str(src), "-o", str(out)]) == 0
+    assert "keyframe 'home': every loop closed" in capsys.readouterr().err
+    assert "the user's note" in out.read_text()
+    m = mujoco.MjModel.from_xml_path(str(out))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    mujoco.mj_forward(m, d)
+    assert np.linalg.norm(d.site_xpos[tips[0]] - d.site_xpos[tips[1]]) < 1e-12
+    np.testing.assert_allclose(d.qpos[[m.jnt_qposadr[j] for j in motors]], [0.05, -0.04])
+    assert np.abs(loopdyn.load(out).correction).max() < 1e-12
+    json_out = tmp_path / "closed.json"
+    line = assert_refused(capsys, ["assemble", str(src), "-o", str(json_out)], json_out)
+    assert "into an MJCF (.xml)" in line
+    again = tmp_path / "again.xml"
+    line = assert_refused(capsys, ["assemble", str(src), "-o", str(again), "--fix-base"],
+                          again)
+    assert "as the file has it" in line

@@ -94,3 +94,19 @@ def q_from_qpos(m, qpos: Array) -> Array:
             quat = quat / np.linalg.norm(quat)
             q[k:k + 3], q[k + 3] = quat[1:], quat[0]
     return q
+
+
+def qpos_from_q(m, q: Array) -> Array:
+    """MuJoCo's ``qpos`` of a configuration q of the tree :func:`load_mjcf` builds (the
+    inverse of :func:`q_from_qpos`: quaternions back to (w, x, y, z))."""
+    import mujoco
+
+    qpos = np.array(q, dtype=float)
+    for j in range(m.njnt):
+        a = int(m.jnt_qposadr[j])
+        t = int(m.jnt_type[j])
+        k = a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a
+        if t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
+            x = np.asarray(q[k:k + 4], dtype=float)
+            qpos[k], qpos[k + 1:k + 4] = x[3], x[:3]
+    return qpos
