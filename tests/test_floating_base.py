@@ -203,11 +203,18 @@ def test_locked_joints_are_held_at_their_home_values(tmp_path: Path, capsys) -> 
     assert "is actuated" in line
 
 
-def test_a_locked_spring_is_no_longer_noted_as_unmodelled(capsys) -> None:
-    assert main(["info", str(CASSIE), "--fix-base"]) == 0
-    assert "stiffness (spring) of joint 'left-shin' is not modelled" in capsys.readouterr().out
-    assert main(["info", str(CASSIE), "--fix-base", "--lock", ",".join(SPRINGS)]) == 0
-    assert "stiffness" not in capsys.readouterr().out
+def test_cassies_springs_are_modelled_and_locked_ones_gone() -> None:
+    """The four spring joints (MJCF stiffness 1500 and 1250 about qpos_spring, 0 here)
+    are modelled springs; locked, they are no joints at all."""
+    mech = loopdyn.load(CASSIE, base="fixed").mech
+    model = mech.model
+    iv, _, k, q0 = mech.springs
+    named = {model.names[j]: model.idx_vs[j] for j in range(1, model.njoints)}
+    got = {n: float(k[list(iv).index(named[n])]) for n in SPRINGS}
+    assert got == {"left-shin": 1500.0, "right-shin": 1500.0, "left-heel-spring": 1250.0,
+                   "right-heel-spring": 1250.0}
+    assert np.all(q0 == 0.0) and not any("stiffness" in n for n in mech.notes)
+    assert not len(loopdyn.load(CASSIE, base="fixed", lock=SPRINGS).mech.springs[0])
 
 
 def test_a_lost_branch_names_the_joint_and_its_rate(tmp_path: Path, capsys) -> None:

@@ -424,7 +424,8 @@ def test_what_loopdyn_does_not_model_is_noted_and_unnamed_objects_are_named(
     spec = load_mjcf(_write(tmp_path, text))
     notes = " | ".join(spec.notes)
     assert spec.damping[0] == 0.2  # the linear coefficient; the quadratic one is noted
-    for part in ("stiffness (spring) of joint 'j'", "gravity compensation of body 'a'",
+    assert spec.stiffness[0] == 5.0 and "stiffness" not in notes  # a hinge's spring: kept
+    for part in ("gravity compensation of body 'a'",
                  "nonlinear damping of joint 'j'",
                  "range of ball joint 'body2_joint0'", "weld 'weld1' has torquescale 0"):
         assert part in notes

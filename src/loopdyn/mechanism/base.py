@@ -146,7 +146,9 @@ def locked_spec(spec: MechanismSpec, joints: list[int], q_ref: Array) -> Mechani
     q_guess = None if spec.q_guess is None else q
     return dataclasses.replace(spec, model=reduced, q_guess=q_guess,
                                armature=per_v(spec.armature), damping=per_v(spec.damping),
-                               friction=per_v(spec.friction))
+                               friction=per_v(spec.friction),
+                               stiffness=per_v(spec.stiffness),
+                               spring_zero=per_v(spec.spring_zero))
 
 
 _PER_V = ("effortLimit", "velocityLimit", "friction", "damping", "armature", "rotorInertia",

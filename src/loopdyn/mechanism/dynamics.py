@@ -123,7 +123,8 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
         v = v + Ni @ (Ni.T @ idle_rates)
     vdot = closure_accelerations(mech, s, q, v, uddot, shp, closure_inv)
     model = mech.model
-    tau = pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+    tau = (pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
+           + mech.spring_force(q))
     if wrench is not None:
         tau = tau - external_forces(mech, s, q, wrench)
     if Ni.shape[1]:  # the idle modes' own dynamics: no force on them

@@ -190,6 +190,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     nb = min(block, max(n, 1))
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
     dmax = _idle_width(fm, mech, scratch[1], q_start)
+    if dmax and len(mech.springs[0]):  # the kernels' idle modes know no springs: the reference
+        return inverse_trajectory(mech, t, u, ud, udd, q_start=q_start, weights=weights,
+                                  max_condition=max_condition, wrench=wrench, source=source)
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
@@ -288,6 +291,9 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
             lo, hi = a - base, b - base
             pin.rneaInParallel(min(workers, fm.pool.size()), fm.pool, Q[a:b].T, V[a:b].T,
                                blk.VD[lo:hi].T, blk.tau[lo:hi].T)
+            iv, iq, k_s, q0_s = mech.springs
+            if len(iv):  # the joints' springs (Mechanism.spring_force)
+                blk.tau[lo:hi, iv] += k_s * (Q[a:b][:, iq] - q0_s)
             if wrench is not None:
                 for j in range(a, b):
                     blk.tau[j - base] -= external_forces(mech, scratch[1], Q[j], wrench)

@@ -135,7 +135,8 @@ def forward_sample(mech: Mechanism, s: Scratch, q: Array, v: Array, phi: Array,
     a_p = -V_r @ ((W_r.T @ drift(mech, s, q, v)) / sv_r) if K.shape[0] else np.zeros(model.nv)
     M = mass_matrix(mech, s, q)
     nle = pin.nonLinearEffects(model, data, q, v)  # RNEA(q, v, 0): Coriolis and gravity
-    free = mech.S @ np.asarray(phi, dtype=float) - nle - mech.damping * v + loads
+    free = (mech.S @ np.asarray(phi, dtype=float) - nle - mech.damping * v
+            - mech.spring_force(q) + loads)
     basis, held = N, 0
     lam, E = np.linalg.eigh(N.T @ M @ N)
     light = MASSLESS * max(float(np.diag(M).max()), 1e-300)

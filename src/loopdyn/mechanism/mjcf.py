@@ -303,6 +303,7 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     # --- what no loopdyn model holds ------------------------------------------------------
     dampingpoly = _field(m, "dof_dampingpoly", (m.nv, 1))
     stiffnesspoly = _field(m, "jnt_stiffnesspoly", (m.njnt, 1))
+    stiffness, spring_zero = np.zeros(m.nv), np.zeros(m.nv)
     for jid, pj in joint_ids.items():
         jname = model.names[pj]
         dofs = range(int(m.jnt_dofadr[jid]), int(m.jnt_dofadr[jid]) + int(model.nvs[pj]))
@@ -310,7 +311,12 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
             notes.append(f"frictionloss of joint '{jname}' is not modelled")
         if any(np.any(dampingpoly[d] != 0) for d in dofs):
             notes.append(f"the nonlinear damping of joint '{jname}' is not modelled")
-        if m.jnt_stiffness[jid] != 0 or np.any(stiffnesspoly[jid] != 0):
+        one_axis = int(m.jnt_type[jid]) in (JT.mjJNT_HINGE, JT.mjJNT_SLIDE)
+        if m.jnt_stiffness[jid] != 0 and one_axis and not np.any(stiffnesspoly[jid] != 0):
+            d0 = int(m.jnt_dofadr[jid])  # a linear spring about MuJoCo's qpos_spring
+            stiffness[d0] = float(m.jnt_stiffness[jid])
+            spring_zero[d0] = float(m.qpos_spring[int(m.jnt_qposadr[jid])])
+        elif m.jnt_stiffness[jid] != 0 or np.any(stiffnesspoly[jid] != 0):
             notes.append(f"the stiffness (spring) of joint '{jname}' is not modelled")
         if int(m.jnt_type[jid]) == JT.mjJNT_FREE:
             d0 = int(m.jnt_dofadr[jid])
@@ -347,4 +353,6 @@ def load_mjcf(path: str | Path) -> MechanismSpec:
     return MechanismSpec(model_name, model, closures, actuated, gear=gear, q_guess=q_guess,
                          home=home, armature=armature, damping=damping, source=source,
                          effort_negative=negative if np.any(np.isfinite(negative)) else None,
-                         notes=notes, friction=np.array(m.dof_frictionloss, dtype=float))
+                         notes=notes, friction=np.array(m.dof_frictionloss, dtype=float),
+                         stiffness=stiffness if np.any(stiffness) else None,
+                         spring_zero=spring_zero)

@@ -89,6 +89,11 @@ def _xml(mech, bodies, kept, bname, sites, equalities, size, timestep, integrato
                 attrs["pos"] = _nums(s.X.translation)
             if damping:
                 attrs["damping"] = _num(damping)
+            iv, _, k_s, q0_s = mech.springs
+            spring = [k for k, i in enumerate(iv) if i == s.iv] if s.nq == 1 else []
+            if spring:  # (MuJoCo's qpos of a hinge or slide is loopdyn's joint value)
+                attrs["stiffness"] = _num(float(k_s[spring[0]]))
+                attrs["springref"] = _num(float(q0_s[spring[0]]))
             if armature:
                 attrs["armature"] = _num(armature)
             ET.SubElement(el, "joint", attrs)

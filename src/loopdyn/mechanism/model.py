@@ -80,6 +80,10 @@ class MechanismSpec:
     home_pose: Array | None = None  # or the task frame's x y z roll pitch yaw at home
     armature: Array | None = None  # (nv,) reflected inertia added to the mass matrix
     damping: Array | None = None  # (nv,) viscous damping: a generalized force -c v
+    # (nv,) joint springs on one-axis joints: a generalized force -k (q - q_spring), and
+    # their zeros q_spring (MJCF stiffness and qpos_spring; None: none)
+    stiffness: Array | None = None
+    spring_zero: Array | None = None
     source: str = ""
     notes: list[str] = field(default_factory=list)  # what the loader could not keep
     # (nv,) Coulomb friction (MJCF frictionloss, URDF <dynamics friction>); None: the
@@ -132,6 +136,17 @@ class Mechanism:
     effort_negative: Array | None = None
     # the closures that hold a body to the world (--contacts): their frame_a names
     contacts: tuple[str, ...] = ()
+    # joint springs (MechanismSpec.stiffness): their velocity and q slots, k, zeros
+    springs: tuple = ((), (), (), ())
+
+    def spring_force(self, q: Array) -> Array:
+        """(nv,) the generalized force the joints' springs need held: k (q - q_spring)
+        at their velocity slots (the springs exert minus this)."""
+        out = np.zeros(self.model.nv)
+        iv, iq, k, q0 = self.springs
+        if len(iv):
+            out[iv] = k * (np.asarray(q)[iq] - q0)
+        return out
 
     @property
     def nv(self) -> int:
@@ -260,7 +275,38 @@ def build(spec: MechanismSpec) -> Mechanism:
     return Mechanism(spec.name, model, tuple(spec.closures), tuple(spec.actuated), spec.task,
                      S, np.array(act_v), np.array(act_j), gear, tuple(frame_ids), task_id,
                      armature, damping, q_guess, spec.home, source, tuple(spec.notes),
-                     friction, negative, tuple(spec.contact_names))
+                     friction, negative, tuple(spec.contact_names), _springs(spec, source))
+
+
+def _springs(spec: MechanismSpec, source: str) -> tuple:
+    """(velocity slots, q slots, k, zeros) of the spec's springs on one-axis joints.
+
+    Raises:
+        ModelError: A stiffness that is negative or not finite, or on a joint of more
+            than one axis.
+    """
+    model = spec.model
+    if spec.stiffness is None:
+        return ((), (), (), ())
+    k = np.asarray(spec.stiffness, dtype=float).reshape(-1)
+    zero = np.zeros(model.nv) if spec.spring_zero is None else np.asarray(
+        spec.spring_zero, dtype=float).reshape(-1)
+    if k.shape != (model.nv,) or zero.shape != (model.nv,) or not (
+            np.all(np.isfinite(k)) and np.all(k >= 0) and np.all(np.isfinite(zero))):
+        raise ModelError(f"{source}: stiffness: one finite, non-negative value per "
+                         "velocity of the tree")
+    iv, iq = [], []
+    for j in range(1, model.njoints):
+        i = model.idx_vs[j]
+        if not np.any(k[i:i + model.nvs[j]] != 0):
+            continue
+        if model.nvs[j] != 1 or model.nqs[j] != 1:
+            raise ModelError(f"{source}: a spring on joint '{model.names[j]}', not a "
+                             "one-axis joint: not modelled")
+        iv.append(i)
+        iq.append(model.idx_qs[j])
+    iv_a = np.array(iv, dtype=int)
+    return (iv_a, np.array(iq, dtype=int), k[iv_a], zero[iv_a])
 
 
 MAX_SIZE = 1e6  # [kg, m, kg m^2] no body of a robot is heavier, larger or further away

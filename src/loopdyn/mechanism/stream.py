@@ -81,6 +81,9 @@ class MechanismStream:
         self._limits = position_limits(mech.model)
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
+        if self._fm is not None and len(mech.springs[0]) and _idle_width(
+                self._fm, mech, self._scratch, q0):  # the kernels' idle modes have no springs
+            self._fm = None
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
         self._t_last = -math.inf
         self._idle: Array = np.zeros(0)  # the reference's idle force, or None: the kernels'
@@ -117,6 +120,7 @@ class MechanismStream:
         data = model.createData()
         tkn = kernels(1)  # (the build made at install when there is one: no numba import)
         self._chain, self._efforts, self._rnea = tkn.chain, tkn.efforts, pin.rnea
+        self._springs = mech.springs
         self._modes = tkn.modes
         self._chain_args = (fm.MF.buffer, fm.MI.buffer, RF.buffer, RI.buffer, blk.BF.buffer,
                             blk.BI.buffer, places(fm.MF, fm.MI, RF, RI, blk.BF, blk.BI),
@@ -181,6 +185,9 @@ class MechanismStream:
             return self._by_reference(t)
         self._rnea(*self._rnea_args)
         np.copyto(self._tau, self._tau_in)
+        if len(self._springs[0]):  # the joints' springs (Mechanism.spring_force)
+            iv, iq, k_s, q0_s = self._springs
+            self._tau[iv] += k_s * (self._Q[0][iq] - q0_s)
         self._efforts(*self._chain_args)
         if self._blk.flag[0]:  # the efforts' rank is the reference's to decide: the
             np.copyto(self._state, self._before)  # sample again from the last good one
