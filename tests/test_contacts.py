@@ -189,7 +189,8 @@ def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
     """--reactions on the flight simulator as a mechanism: each leg's weld carries the
     wrench that the closures' KKT system, solved whole with the efforts written, puts
     there; and that system's accelerations are the motion's (the efforts carry it).
-    On the Stewart engine the option is refused, naming --task platform."""
+    On the Stewart engine the same loads come after its own columns, which do not
+    change."""
     out = tmp_path / "r.csv"
     traj = Path(__file__).resolve().parents[1] / "urdf" / "flight-simulator" / "trajectory.csv"
     assert main(["inverse", "flight-simulator", str(traj), "-o", str(out), "--task",
@@ -215,9 +216,21 @@ def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
                                         ("fx", "fy", "fz", "mx", "my", "mz")]]
                               for n in names])
         assert np.abs(got - lam).max() < 1e-8 * np.abs(lam).max()
-    line = assert_refused(capsys, ["inverse", "flight-simulator", str(traj), "-o",
-                                   str(tmp_path / "x.csv"), "--reactions"], tmp_path / "x.csv")
-    assert "--task platform" in line
+    # the Stewart engine's run: its own columns unchanged, the same loads appended
+    plain, stewart = tmp_path / "plain.csv", tmp_path / "stewart.csv"
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(plain), "--quiet"]) == 0
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(stewart),
+                 "--reactions", "--quiet"]) == 0
+    head_p = plain.read_text().split("\n", 1)[0].split(",")
+    head_s = stewart.read_text().split("\n", 1)[0].split(",")
+    assert head_s[:len(head_p)] == head_p and head_p[1] == "f1"
+    a = np.loadtxt(plain, delimiter=",", skiprows=1)
+    b = np.loadtxt(stewart, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(a, b[:, :len(head_p)])
+    for n in names:
+        for axis in ("fx", "fy", "fz", "mx", "my", "mz"):
+            x, y = b[:, head_s.index(f"{n}.{axis}")], rows[:, header.index(f"{n}.{axis}")]
+            assert np.abs(x - y).max() < 1e-9 * np.abs(rows[:, -36:]).max()
 
 
 def _columns(path: Path, names: list[str]) -> np.ndarray:

@@ -91,13 +91,13 @@ MATRIX = {
     "--fix-base": (lambda kind: ["--fix-base"],
                    {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
     "--reactions": (lambda kind: ["--reactions"],
-                    {"stewart": REFUSED, "joints": "reactions", "task": "reactions"}),
+                    {"stewart": "reactions", "joints": "reactions", "task": "reactions"}),
 }
 WHY_REFUSED = {  # the words the one line gives, per option
     "--wrench": "task frame", "--wrench-frame": "applies to a mechanism",
     "--max-condition": "exceeds 1.5", "--rating": "exceeds its limit",
     "--weights": "redundant actuation", "--gear": "applies to a version-1 robot",
-    "--fix-base": "no floating base", "--reactions": "--task platform",
+    "--fix-base": "no floating base",
 }
 
 
@@ -124,10 +124,11 @@ def test_an_option_is_honoured_or_refused(option, kind, cases, tmp_path, capsys)
         assert header[-1] == "cond"
         cond = np.loadtxt(out, delimiter=",", skiprows=1)[:, -1]
         assert np.all(cond >= 1.0) and np.all(np.isfinite(cond))
-    elif expected == "reactions":  # the five-bar's closure: its force (a point closure)
-        header = out.read_text().split("\n", 1)[0].split(",")
+    elif expected == "reactions":  # the five-bar's point closure: its force; a Stewart
+        header = out.read_text().split("\n", 1)[0].split(",")  # robot's six leg-end welds
         extra = [c for c in header if c.endswith((".fx", ".fy", ".fz"))]
-        assert len(extra) == 3 and not any(c.endswith(".mx") for c in header), header
+        moments = [c for c in header if c.endswith((".mx", ".my", ".mz"))]
+        assert (len(extra), len(moments)) == ((18, 18) if kind == "stewart" else (3, 0))
         f = np.loadtxt(out, delimiter=",", skiprows=1)[:, [header.index(c) for c in extra]]
         assert np.all(np.isfinite(f)) and np.abs(f).max() > 0
         assert _same(base, out, k)  # the efforts themselves unchanged

@@ -74,8 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "QP per sample; a sample none can carry is refused")
     inv.add_argument("--reactions", action="store_true", help="add the force (and moment, "
                      "for a weld or hinge) each closure carries: <closure>.fx ... .mz, the "
-                     "closure named by its first frame (a mechanism; a Stewart robot as one "
-                     "with --task platform)")
+                     "closure named by its first frame (a Stewart robot: each leg end's weld on "
+                     "the platform)")
     inv.add_argument("--report", metavar="FILE.json", help="also write the actuators' "
                      "sizing figures (peak and RMS effort, peak rate, power, energy, motor "
                      "side, margins to the ratings, first exceedance; docs/REPORT.md) and "
@@ -133,9 +133,6 @@ def run(args: argparse.Namespace) -> int:
                          "robot's wrench acts at its platform's mass centre")
     if getattr(args, "friction", None) is not None:
         raise InputError(None, "--friction", "applies to a model held by --contacts")
-    if getattr(args, "reactions", False):
-        raise InputError(None, "--reactions", "applies to a mechanism: give --task platform "
-                         "to run a Stewart robot as one (its legs' end frames' closures)")
     if getattr(args, "weights", None) is not None:
         raise InputError(None, "--weights", "applies to redundant actuation: a Stewart "
                          "platform's legs drive its degrees of freedom one each (the "
@@ -154,6 +151,8 @@ def run(args: argparse.Namespace) -> int:
     if friction is not None:
         total = result.efforts + friction
         extra = (extra or {}) | {f"{n}.friction": friction[:, i] for i, n in enumerate(names)}
+    if getattr(args, "reactions", False):  # each leg end's weld on the platform
+        extra = (extra or {}) | _leg_reactions(robot, traj, wrench)
     check_limits(args, robot, result.t, total, result.qd, traj.source)
     sizing = stewart_sizing(robot, result.t, result.efforts, result.qd, friction, gear=gear,
                             trajectory=str(traj.source))  # for the closing line too
@@ -325,4 +324,33 @@ def _contact_columns(args, use, res, s, weights, wrench, held=None) -> dict:
                           f"{'pull on it' if fz[i] < 0 else 'need it to slide'} (f_z "
                           f"{fz[i]:.3g} N, |f_xy| {ft[i]:.3g} N; {bad.size} sample(s)): a "
                           "stance is redundant, and these efforts are one choice of many")
+    return out
+
+
+def _leg_reactions(robot, traj, wrench) -> dict:
+    """A Stewart robot's ``--reactions``: the load each leg's end carries, the closure of
+    its mechanism (the leg's end frame welded to the platform), from the mechanism core
+    along the same platform motion: ``<leg>/tip.fx`` … ``.mz``, the wrench the platform
+    exerts on the leg's last body at the leg's end frame, world axes (what the
+    platform joint's bearing is sized by)."""
+    import numpy as np
+
+    from ..mechanism import wrench_on
+    from ..mechanism.contacts import closure_names, contact_wrenches
+    from ..mechanism.fast import inverse_trajectory_fast
+    from ..platform_inverse import with_derivatives
+
+    mech = robot.mech
+    full = with_derivatives(traj)
+    u = np.column_stack([full.xyz, full.rpy])
+    ud = np.column_stack([full.v, full.omega])
+    udd = np.column_stack([full.a, full.domega])
+    loads = wrench_on(mech, wrench, None)  # at the platform's mass centre, as the engine's
+    res = inverse_trajectory_fast(mech, full.t, u, ud, udd, q_start=robot.q_home,
+                                  max_condition=None, wrench=loads, rule=False)
+    W = contact_wrenches(mech, res, ud, udd, wrench=loads, every=True)
+    out = {}
+    for k, name in enumerate(closure_names(mech)):
+        for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
+            out[f"{name}.{axis}"] = W[:, k, m]
     return out
