@@ -296,11 +296,10 @@ def _contact_columns(args, use, res, s, weights, wrench, held=None) -> dict:
 
     import numpy as np
 
-    from ..mechanism.contacts import closure_names, contact_wrenches
+    from ..mechanism.contacts import closure_names, contact_closures, contact_wrenches
 
     names = closure_names(use)
-    contact = [k for k, c in enumerate(use.closures) if c.frame_a in use.contacts
-               and c.frame_b == f"{c.frame_a}@world"]
+    contact = contact_closures(use)
     W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench, every=reactions)
     if held is not None:  # the friction QP's own (the stance's closure forces)
         W[:, contact if reactions else slice(None)] = held

@@ -126,6 +126,12 @@ def _wrenches(mech: Mechanism, s, lam: Array) -> Array:
     return out
 
 
+def contact_closures(mech: Mechanism) -> list[int]:
+    """The indices of the closures that hold a body to the world (the contacts)."""
+    return [k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
+            and c.frame_b == f"{c.frame_a}@world"]
+
+
 def closure_names(mech: Mechanism) -> list[str]:
     """A name per closure for its columns: its first frame's (a contact's: the body's),
     with ``#2``, ``#3``… where two closures share it."""
@@ -146,9 +152,7 @@ def contact_wrenches(mech: Mechanism, result, ud: Array, udd: Array, weights=Non
     from .kinematics import Scratch
 
     s = Scratch.of(mech)
-    which = list(range(len(mech.closures))) if every else [
-        k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
-        and c.frame_b == f"{c.frame_a}@world"]
+    which = list(range(len(mech.closures))) if every else contact_closures(mech)
     out = np.zeros((len(result.t), len(which), 6))
     for i in range(len(result.t)):
         res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
@@ -182,12 +186,9 @@ def friction_efforts(mech: Mechanism, result, ud: Array, udd: Array, mu: float,
     s = Scratch.of(mech)
     n_a = len(mech.actuated)
     w = np.ones(n_a) if weights is None else np.asarray(weights, dtype=float)
-    rows, contacts, row = [], [], 0
-    for k, c in enumerate(mech.closures):
-        if c.frame_a in mech.contacts and c.frame_b == f"{c.frame_a}@world":
-            rows.append(row)
-            contacts.append(k)
-        row += c.rows
+    contacts = contact_closures(mech)
+    starts = np.cumsum([0] + [c.rows for c in mech.closures])
+    rows = [int(starts[k]) for k in contacts]
     c_mu = float(mu) / np.sqrt(2.0)
     n = len(result.t)
     phi = np.empty((n, n_a))

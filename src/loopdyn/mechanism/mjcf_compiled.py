@@ -79,34 +79,35 @@ def _effort_range(m, a: int, jid: int, mujoco) -> tuple[float, float] | None:
     return lo, hi
 
 
-def q_from_qpos(m, qpos: Array) -> Array:
-    """Pinocchio's q of the tree :func:`load_mjcf` builds from MuJoCo's ``qpos`` (the
-    same slots; quaternions reordered from (w, x, y, z) to (x, y, z, w))."""
+def _quaternions(m):
+    """The first qpos slot of each free or ball joint's quaternion in MuJoCo's model m."""
     import mujoco
 
-    q = np.array(qpos, dtype=float)
+    out = []
     for j in range(m.njnt):
         a = int(m.jnt_qposadr[j])
         t = int(m.jnt_type[j])
-        k = a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a
         if t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
-            quat = np.asarray(qpos[k:k + 4], dtype=float)
-            quat = quat / np.linalg.norm(quat)
-            q[k:k + 3], q[k + 3] = quat[1:], quat[0]
+            out.append(a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a)
+    return out
+
+
+def q_from_qpos(m, qpos: Array) -> Array:
+    """Pinocchio's q of the tree :func:`load_mjcf` builds from MuJoCo's ``qpos`` (the
+    same slots; quaternions reordered from (w, x, y, z) to (x, y, z, w))."""
+    q = np.array(qpos, dtype=float)
+    for k in _quaternions(m):
+        quat = np.asarray(qpos[k:k + 4], dtype=float)
+        quat = quat / np.linalg.norm(quat)
+        q[k:k + 3], q[k + 3] = quat[1:], quat[0]
     return q
 
 
 def qpos_from_q(m, q: Array) -> Array:
     """MuJoCo's ``qpos`` of a configuration q of the tree :func:`load_mjcf` builds (the
     inverse of :func:`q_from_qpos`: quaternions back to (w, x, y, z))."""
-    import mujoco
-
     qpos = np.array(q, dtype=float)
-    for j in range(m.njnt):
-        a = int(m.jnt_qposadr[j])
-        t = int(m.jnt_type[j])
-        k = a + 3 if t == mujoco.mjtJoint.mjJNT_FREE else a
-        if t in (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL):
-            x = np.asarray(q[k:k + 4], dtype=float)
-            qpos[k], qpos[k + 1:k + 4] = x[3], x[:3]
+    for k in _quaternions(m):
+        x = np.asarray(q[k:k + 4], dtype=float)
+        qpos[k], qpos[k + 1:k + 4] = x[3], x[:3]
     return qpos
