@@ -263,3 +263,45 @@ def test_actuated_names_the_motors_of_a_model_that_names_none(tmp_path: Path,
                                    str(tmp_path / "x.csv"), "--fix-base", "--actuated",
                                    "shoulder"], tmp_path / "x.csv")
     assert "names its actuated joints" in line
+
+
+def test_held_idle_modes_carry_cassie_at_100_hz(tmp_path: Path, capsys) -> None:
+    """--idle held: the idle modes (here the achilles rods' spins) held at rest. Cassie
+    hanging, springs locked, swung at 100 Hz, then runs (passive, it loses its branch:
+    above); its efforts are those of the passive run at 2 kHz, where the spins are
+    followed, to 1e-6 of the largest (the rods' axial inertia, 3.75e-6 kg m², carries
+    next to nothing)."""
+    from loopdyn.mechanism.fast import inverse_trajectory_fast
+    from loopdyn.mechanism.kinematics import joint_values
+
+    asm = loopdyn.load(CASSIE, base="fixed", lock=SPRINGS)
+    mech = asm.mech
+    u0 = joint_values(mech, asm.q_home)
+
+    def swing(rate: float, idle: str):
+        t = np.arange(0.0, 0.3 + 1e-12, 1.0 / rate)
+        s, c = np.sin(np.pi * t)[:, None], np.cos(np.pi * t)[:, None]
+        ones = np.ones((1, len(u0)))
+        return t, inverse_trajectory_fast(mech, t, u0[None] + 0.1 * s, 0.1 * np.pi * c * ones,
+                                          -0.1 * np.pi**2 * s * ones, q_start=asm.q_home,
+                                          idle=idle)
+
+    t_h, held = swing(100.0, "held")
+    t_p, passive = swing(2000.0, "passive")
+    at = np.searchsorted(t_p, t_h - 1e-12)
+    np.testing.assert_allclose(t_p[at], t_h, atol=1e-12)
+    scale = np.abs(passive.phi).max()
+    assert scale > 0.05 and np.abs(held.phi - passive.phi[at]).max() < 1e-6 * scale
+    # the command line: held runs at 100 Hz; a Stewart robot has no idle modes to hold
+    traj = tmp_path / "swing.csv"
+    t = np.arange(0.0, 0.5, 0.01)
+    np.savetxt(traj, np.column_stack([t, u0[None] + 0.1 * np.sin(np.pi * t)[:, None]]),
+               delimiter=",", comments="", fmt="%.12g", header="t," + ",".join(mech.actuated))
+    out = tmp_path / "e.csv"
+    assert main(["inverse", str(CASSIE), str(traj), "-o", str(out), "--fix-base", "--lock",
+                 ",".join(SPRINGS), "--idle", "held", "--quiet"]) == 0
+    fs = Path(__file__).resolve().parents[1] / "urdf" / "flight-simulator" / "trajectory.csv"
+    line = assert_refused(capsys, ["inverse", "flight-simulator", str(fs), "-o",
+                                   str(tmp_path / "x.csv"), "--idle", "held"],
+                          tmp_path / "x.csv")
+    assert "has none" in line

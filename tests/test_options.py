@@ -90,6 +90,8 @@ MATRIX = {
     # none of these models floats (honoured on one that does: tests/test_floating_base.py)
     "--fix-base": (lambda kind: ["--fix-base"],
                    {"stewart": REFUSED, "joints": REFUSED, "task": REFUSED}),
+    "--idle": (lambda kind: ["--idle", "held"],
+               {"stewart": REFUSED, "joints": _same, "task": _same}),
     "--reactions": (lambda kind: ["--reactions"],
                     {"stewart": "reactions", "joints": "reactions", "task": "reactions"}),
 }
@@ -97,7 +99,7 @@ WHY_REFUSED = {  # the words the one line gives, per option
     "--wrench": "task frame", "--wrench-frame": "applies to a mechanism",
     "--max-condition": "exceeds 1.5", "--rating": "exceeds its limit",
     "--weights": "redundant actuation", "--gear": "applies to a version-1 robot",
-    "--fix-base": "no floating base",
+    "--fix-base": "no floating base", "--idle": "has none",
 }
 
 

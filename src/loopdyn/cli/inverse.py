@@ -72,6 +72,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                      "least-norm efforts that every contact can give with this friction "
                      "coefficient (inside its cone about the world's z, no pull), a convex "
                      "QP per sample; a sample none can carry is refused")
+    inv.add_argument("--idle", choices=("passive", "held"), default="passive",
+                     help="a mechanism's idle modes (motions neither the coordinates nor "
+                     "the actuators fix, such as a rod's spin): passive, moving by their own "
+                     "dynamics (default), or held at rest (the force holding them apart)")
     inv.add_argument("--reactions", action="store_true", help="add the force (and moment, "
                      "for a weld or hinge) each closure carries: <closure>.fx ... .mz, the "
                      "closure named by its first frame (a Stewart robot: each leg end's weld on "
@@ -133,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
                          "robot's wrench acts at its platform's mass centre")
     if getattr(args, "friction", None) is not None:
         raise InputError(None, "--friction", "applies to a model held by --contacts")
+    if getattr(args, "idle", "passive") != "passive":
+        raise InputError(None, "--idle", "applies to a mechanism's idle modes: a Stewart "
+                         "robot has none")
     if getattr(args, "weights", None) is not None:
         raise InputError(None, "--weights", "applies to redundant actuation: a Stewart "
                          "platform's legs drive its degrees of freedom one each (the "
@@ -227,7 +234,8 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
         say_if_compiling_mechanism(args, use, len(s.t))
         engine = inverse_trajectory_fast
     res = engine(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
-                 max_condition=args.max_condition, wrench=wrench, source=s.source)
+                 max_condition=args.max_condition, wrench=wrench, source=s.source,
+                 idle=getattr(args, "idle", "passive"))
     held = None  # the contacts' wrenches with friction
     if getattr(args, "friction", None) is not None:
         if not use.contacts:

@@ -30,6 +30,7 @@ import pinocchio as pin
 from ..defaults import BRANCH_JUMP, DEFAULT_MAX_CONDITION, LIMIT_SLACK
 from ..errors import (
     BranchLostError,
+    InputError,
     JointLimitError,
     LoopdynError,
     SingularConfigurationError,
@@ -52,6 +53,7 @@ from .model import Mechanism, position_limits
 if TYPE_CHECKING:
     from .conditioning import Conditioning
 
+IDLE = ("passive", "held")  # how the idle modes move (inverse_sample)
 MAX_JUMP = BRANCH_JUMP  # [rad or m] the largest change of a tree coordinate between samples
 MASSLESS = 1e-6  # an idle mode lighter than this, relative to the tree's heaviest, is held
 
@@ -102,13 +104,16 @@ def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
 def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Array, *,
                    weights: Array | None = None, idle_rates: Array | None = None,
                    wrench: tuple[int, Array] | None = None,
-                   shp: Shaping | None = None, closure_inv: Array | None = None
-                   ) -> SampleEfforts:
+                   shp: Shaping | None = None, closure_inv: Array | None = None,
+                   idle: str = "passive") -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
     accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
     modes; zero by default) is the idle modes' motion at this instant; ``shp`` and
     ``closure_inv``: the shaping and :func:`~loopdyn.mechanism.kinematics.
     closure_inverse` at q, if the caller has them (several states at one configuration).
+    ``idle``: ``"passive"``, the idle modes move by their own dynamics (no force on
+    them); ``"held"``, they are held at rest (no rate, no acceleration: the force that
+    holds them is the idle force).
 
     Raises:
         LoopdynError: The coordinates or the actuators do not determine the motion here.
@@ -127,7 +132,7 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
            + mech.spring_force(q))
     if wrench is not None:
         tau = tau - external_forces(mech, s, q, wrench)
-    if Ni.shape[1]:  # the idle modes' own dynamics: no force on them
+    if Ni.shape[1] and idle == "passive":  # the idle modes' own dynamics: no force on them
         M = pin.crba(model, s.data, q)
         M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
         # the idle modes' inertia; directions lighter than MASSLESS × the heaviest
@@ -164,7 +169,8 @@ def external_forces(mech: Mechanism, s: Scratch, q: Array, wrench: tuple[int, Ar
 def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Array,
                       uddot: Array, i: int, q_prev: Array, v_prev: Array, vdot_prev: Array,
                       t_prev: float | None, weights: Array | None, source: object,
-                      wrench: tuple[int, Array] | None = None) -> SampleEfforts:
+                      wrench: tuple[int, Array] | None = None, idle: str = "passive"
+                      ) -> SampleEfforts:
     """Sample i of a trajectory from the previous sample's state (its q, v, v̇ and time;
     ``t_prev`` None for the first sample, ``q_prev`` then the start): the closure solve
     from the first-order prediction, the branch check, the inverse dynamics with the
@@ -185,10 +191,10 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
     if t_prev is not None and np.abs(step).max() > MAX_JUMP:
         raise BranchLostError(float(t[i]), _jump_message(mech, step, v_prev), index=i,
                               source=source)
-    idle = None if t_prev is None else v_prev + vdot_prev * (t[i] - t_prev)
+    rates = None if t_prev is None or idle == "held" else v_prev + vdot_prev * (t[i] - t_prev)
     try:
         res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
-                             idle_rates=idle, wrench=wrench)
+                             idle_rates=rates, wrench=wrench, idle=idle)
     except LoopdynError as err:
         raise SingularConfigurationError(float(t[i]), str(err), index=i,
                                          source=source) from None
@@ -234,7 +240,8 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
                        q_start: Array, weights: Array | None = None,
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
                        wrench: tuple[int, Array] | None = None,
-                       source: object | None = None) -> MechanismInverse:
+                       source: object | None = None, idle: str = "passive"
+                       ) -> MechanismInverse:
     """Efforts along samples of the independent coordinates (n, n_u) and their rates and
     accelerations (for a task frame: its origin's velocity and acceleration and, when the
     mask holds the orientation, its angular velocity ω and ω̇ in world axes, not the
@@ -247,7 +254,9 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     as the Stewart engine refuses a leg joint past its limits. A sample whose scaled
     condition number of T exceeds ``max_condition`` (None: no bound), or a singular
     configuration crossed between two samples, is refused
-    (:mod:`loopdyn.mechanism.conditioning`).
+    (:mod:`loopdyn.mechanism.conditioning`). ``idle``: the idle modes ``"passive"``
+    (moving by their own dynamics, their rates carried from sample to sample) or
+    ``"held"`` (at rest: :func:`inverse_sample`).
 
     Raises:
         InputError: Samples that are not numbers of the coordinates' shape, not finite,
@@ -262,6 +271,8 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     from .trajectory import checked_samples
 
     t, u, udot, uddot, weights = checked_samples(mech, t, u, udot, uddot, weights, source)
+    if idle not in IDLE:
+        raise InputError(source, "idle", f"'{idle}' is not one of {', '.join(IDLE)}")
     n = len(t)
     s = Scratch.of(mech)
     cond = conditioning_of(mech, s, t, u, q_start, max_condition, lambda i: Q[i])
@@ -276,7 +287,7 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     limits = position_limits(model)
     for i in range(n):
         res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
-                                t_prev, weights, source, wrench)
+                                t_prev, weights, source, wrench, idle)
         q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
         past = limits.first_past(q, LIMIT_SLACK)

@@ -140,8 +140,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             wrench: tuple[int, Array] | None = None,
                             source: object | None = None, block: int | None = None,
                             threads: int | None = None, rule: bool = True,
-                            efforts: bool = True, closed_forms: bool = True
-                            ) -> MechanismInverse:
+                            efforts: bool = True, closed_forms: bool = True,
+                            idle: str = "passive") -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
     docstring): the same arguments, result and errors. ``block``: samples per block
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
@@ -155,7 +155,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     took), for a caller that needs the tree's positions alone (the same caller).
     ``closed_forms``: the solve starts from the Stewart legs' closed forms where the
     mechanism has such legs and no idle modes (:mod:`loopdyn.mechanism.closed_legs`;
-    False: from the prediction alone, as the tests compare).
+    False: from the prediction alone, as the tests compare). ``idle="held"`` (the idle
+    modes at rest) runs the reference where there are idle modes.
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -165,7 +166,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     if fm is None:
         return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
                                   max_condition=max_condition, wrench=wrench,
-                                  source=source)
+                                  source=source, idle=idle)
     from .trajectory import checked_samples
 
     t, u, ud, udd, weights = checked_samples(mech, t, u, udot, uddot, weights, source)
@@ -190,9 +191,11 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     nb = min(block, max(n, 1))
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
     dmax = _idle_width(fm, mech, scratch[1], q_start)
-    if dmax and len(mech.springs[0]):  # the kernels' idle modes know no springs: the reference
+    if dmax and (len(mech.springs[0]) or idle != "passive"):
+        # the kernels' idle modes move by their own dynamics, without springs: the reference
         return inverse_trajectory(mech, t, u, ud, udd, q_start=q_start, weights=weights,
-                                  max_condition=max_condition, wrench=wrench, source=source)
+                                  max_condition=max_condition, wrench=wrench, source=source,
+                                  idle=idle)
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
