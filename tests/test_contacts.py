@@ -328,3 +328,46 @@ def test_a_motion_the_contacts_do_not_allow_is_named(stance, tmp_path: Path,
                                    "--task", "torso", "--contacts", "lsole,rsole"], out)
     assert "sample " in line and "out of reach" in line
     assert "closure" in line and "sole@world" in line and "open by" in line
+
+
+def test_contact_wrenches_are_pinocchios_constraint_dynamics(stance) -> None:
+    """Pinocchio's own closed-loop forward dynamics (constraintDynamics, each contact a
+    6D constraint between the sole and its world frame), fed the efforts loopdyn found:
+    its multipliers, turned from the sole's axes to the world's, are the contact
+    wrenches loopdyn writes, and its accelerations are the motion's."""
+    xml, traj = stance
+    asm = loopdyn.load(xml, task="torso", contacts="lsole,rsole")
+    mech = asm.mech
+    model = mech.model
+    use, s = read_coordinates(traj, mech)
+    res = loopdyn.mechanism.inverse(asm, s.t, s.u, s.ud, s.udd)
+    W = contact_wrenches(use, res, s.ud, s.udd)
+    from loopdyn.mechanism.dynamics import inverse_sample
+    from loopdyn.mechanism.kinematics import Scratch
+
+    cms = pin.StdVec_RigidConstraintModel()
+    for name in mech.contacts:
+        f = model.frames[model.getFrameId(name)]
+        g = model.frames[model.getFrameId(f"{name}@world")]
+        cms.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, f.parentJoint,
+                                            f.placement, 0, g.placement,
+                                            pin.ReferenceFrame.LOCAL))
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    data = model.createData()
+    pin.initConstraintDynamics(model, data, cms, cds)
+    prox = pin.ProximalSettings(1e-14, 1e-12, 50)
+    sc = Scratch.of(mech)
+    for i in (5, 25, 45):
+        q, v = res.q[i], res.v[i]
+        a = pin.constraintDynamics(model, data, q, v, mech.S @ res.phi[i] - mech.damping * v,
+                                   cms, cds, prox)
+        lam = np.array(data.lambda_c)
+        ref = inverse_sample(use, sc, q, s.ud[i], s.udd[i], idle_rates=v)
+        assert np.abs(a - ref.vdot).max() < 1e-7 * max(1.0, np.abs(ref.vdot).max())
+        pin.framesForwardKinematics(model, data, q)
+        for k, name in enumerate(mech.contacts):
+            R = data.oMf[model.getFrameId(name)].rotation
+            got = np.concatenate([R @ lam[6 * k:6 * k + 3], R @ lam[6 * k + 3:6 * k + 6]])
+            assert np.abs(got - W[i, k]).max() < 1e-8 * np.abs(W[i, k]).max()
