@@ -304,25 +304,30 @@ def _contact_columns(args, use, res, s, weights, wrench, held=None) -> dict:
 
     import numpy as np
 
-    from ..mechanism.contacts import closure_names, contact_closures, contact_wrenches
+    from ..mechanism.contacts import (
+        closure_names,
+        contact_closures,
+        contact_wrenches,
+        wrench_columns,
+    )
 
     names = closure_names(use)
     contact = contact_closures(use)
-    W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench, every=reactions)
-    if held is not None:  # the friction QP's own (the stance's closure forces)
-        W[:, contact if reactions else slice(None)] = held
+    if held is not None and not reactions:  # the friction QP's own, and nothing else
+        W = held
+    else:
+        W = contact_wrenches(use, res, s.ud, s.udd, weights, wrench, every=reactions)
     out = {}
     if reactions:
-        for k, c in enumerate(use.closures):
-            if k in contact:
-                continue
-            for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")[:6 if c.kind
-                                                                          != "point" else 3]):
-                out[f"{names[k]}.{axis}"] = W[:, k, m]
+        if held is not None:  # the friction QP's own (the stance's closure forces)
+            W[:, contact] = held
+        others = [k for k in range(len(use.closures)) if k not in contact]
+        out = wrench_columns([names[k] for k in others], W[:, others],
+                             points={names[k] for k in others
+                                     if use.closures[k].kind == "point"})
         W = W[:, contact]
+    out |= wrench_columns(use.contacts, W)
     for k, name in enumerate(use.contacts):
-        for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
-            out[f"{name}.{axis}"] = W[:, k, m]
         fz, ft = W[:, k, 2], np.hypot(W[:, k, 0], W[:, k, 1])
         bad = np.flatnonzero((fz < 0) | (ft > np.abs(fz)))
         if bad.size and held is None:
@@ -343,7 +348,7 @@ def _leg_reactions(robot, traj, wrench) -> dict:
     import numpy as np
 
     from ..mechanism import wrench_on
-    from ..mechanism.contacts import closure_names, contact_wrenches
+    from ..mechanism.contacts import closure_names, contact_wrenches, wrench_columns
     from ..mechanism.fast import inverse_trajectory_fast
     from ..platform_inverse import with_derivatives
 
@@ -356,8 +361,4 @@ def _leg_reactions(robot, traj, wrench) -> dict:
     res = inverse_trajectory_fast(mech, full.t, u, ud, udd, q_start=robot.q_home,
                                   max_condition=None, wrench=loads, rule=False)
     W = contact_wrenches(mech, res, ud, udd, wrench=loads, every=True)
-    out = {}
-    for k, name in enumerate(closure_names(mech)):
-        for m, axis in enumerate(("fx", "fy", "fz", "mx", "my", "mz")):
-            out[f"{name}.{axis}"] = W[:, k, m]
-    return out
+    return wrench_columns(closure_names(mech), W)

@@ -126,6 +126,16 @@ def _wrenches(mech: Mechanism, s, lam: Array) -> Array:
     return out
 
 
+AXES = ("fx", "fy", "fz", "mx", "my", "mz")  # a wrench's columns, <name>.fx … .mz
+
+
+def wrench_columns(names, W: Array, points=()) -> dict:
+    """Columns ``<name>.fx`` … ``.mz`` of wrenches W (n, len(names), 6); the names in
+    ``points`` (point closures: no moment) get ``.fx`` … ``.fz`` only."""
+    return {f"{name}.{axis}": W[:, k, m] for k, name in enumerate(names)
+            for m, axis in enumerate(AXES[:3] if name in points else AXES)}
+
+
 def contact_closures(mech: Mechanism) -> list[int]:
     """The indices of the closures that hold a body to the world (the contacts)."""
     return [k for k, c in enumerate(mech.closures) if c.frame_a in mech.contacts
