@@ -218,22 +218,30 @@ def test_cassies_springs_are_modelled_and_locked_ones_gone() -> None:
 
 
 def test_a_lost_branch_names_the_joint_and_its_rate(tmp_path: Path, capsys) -> None:
-    """Cassie hanging, springs locked, its motors swung at 100 Hz: the achilles rods'
-    spin (an idle mode of 0.375 ms) runs away between the samples; the one line names
-    the rod, the sample and the rod's rate there."""
-    asm = loopdyn.load(CASSIE, base="fixed", lock=SPRINGS)
+    """Cassie hanging, springs locked, its motors swung at 100 Hz, the idle modes
+    stepped explicitly on the samples (``idle_rtol=None``, the kernels' scheme): the
+    achilles rods' spin (an idle mode of 0.375 ms) runs away between the samples; the
+    error names the rod, the sample and the rod's rate there. Integrated between the
+    samples (the default), the command line runs it."""
+    from loopdyn.errors import BranchLostError
+    from loopdyn.mechanism.dynamics import inverse_trajectory
     from loopdyn.mechanism.kinematics import joint_values
 
+    asm = loopdyn.load(CASSIE, base="fixed", lock=SPRINGS)
     u0 = joint_values(asm.mech, asm.q_home)
     t = np.arange(0.0, 0.5, 0.01)
-    u = u0[None] + 0.1 * np.sin(np.pi * t)[:, None]
-    traj = tmp_path / "swing.csv"
-    np.savetxt(traj, np.column_stack([t, u]), delimiter=",", comments="", fmt="%.12g",
-               header="t," + ",".join(asm.mech.actuated))
-    line = assert_refused(capsys, ["inverse", str(CASSIE), str(traj), "-o",
-                                   str(tmp_path / "e.csv"), "--fix-base", "--lock",
-                                   ",".join(SPRINGS)], tmp_path / "e.csv")
+    s, c = np.sin(np.pi * t)[:, None], np.cos(np.pi * t)[:, None]
+    ones = np.ones((1, len(u0)))
+    with pytest.raises(BranchLostError) as err:
+        inverse_trajectory(asm.mech, t, u0[None] + 0.1 * s, 0.1 * np.pi * c * ones,
+                           -0.1 * np.pi**2 * s * ones, q_start=asm.q_home, idle_rtol=None)
+    line = str(err.value)
     assert "achilles-rod' jumps by" in line and "rad/s" in line and "sample " in line, line
+    traj = tmp_path / "swing.csv"
+    np.savetxt(traj, np.column_stack([t, u0[None] + 0.1 * s]), delimiter=",", comments="",
+               fmt="%.12g", header="t," + ",".join(asm.mech.actuated))
+    assert main(["inverse", str(CASSIE), str(traj), "-o", str(tmp_path / "e.csv"),
+                 "--fix-base", "--lock", ",".join(SPRINGS), "--quiet"]) == 0
 
 
 def test_actuated_names_the_motors_of_a_model_that_names_none(tmp_path: Path,
@@ -267,10 +275,10 @@ def test_actuated_names_the_motors_of_a_model_that_names_none(tmp_path: Path,
 
 def test_held_idle_modes_carry_cassie_at_100_hz(tmp_path: Path, capsys) -> None:
     """--idle held: the idle modes (here the achilles rods' spins) held at rest. Cassie
-    hanging, springs locked, swung at 100 Hz, then runs (passive, it loses its branch:
-    above); its efforts are those of the passive run at 2 kHz, where the spins are
-    followed, to 1e-6 of the largest (the rods' axial inertia, 3.75e-6 kg m², carries
-    next to nothing)."""
+    hanging, springs locked, swung at 100 Hz; its efforts are those of the passive run
+    at 100 Hz (the spins integrated between the samples) and at 2 kHz (stepped
+    explicitly on the samples by the kernels, stable there) to 1e-6 of the largest (the
+    rods' axial inertia, 3.75e-6 kg m², carries next to nothing)."""
     from loopdyn.mechanism.fast import inverse_trajectory_fast
     from loopdyn.mechanism.kinematics import joint_values
 
@@ -278,20 +286,22 @@ def test_held_idle_modes_carry_cassie_at_100_hz(tmp_path: Path, capsys) -> None:
     mech = asm.mech
     u0 = joint_values(mech, asm.q_home)
 
-    def swing(rate: float, idle: str):
+    def swing(rate: float, idle: str, idle_rtol: float | None = 1e-7):
         t = np.arange(0.0, 0.3 + 1e-12, 1.0 / rate)
         s, c = np.sin(np.pi * t)[:, None], np.cos(np.pi * t)[:, None]
         ones = np.ones((1, len(u0)))
         return t, inverse_trajectory_fast(mech, t, u0[None] + 0.1 * s, 0.1 * np.pi * c * ones,
                                           -0.1 * np.pi**2 * s * ones, q_start=asm.q_home,
-                                          idle=idle)
+                                          idle=idle, idle_rtol=idle_rtol)
 
     t_h, held = swing(100.0, "held")
-    t_p, passive = swing(2000.0, "passive")
+    _, integrated = swing(100.0, "passive")
+    t_p, passive = swing(2000.0, "passive", None)
     at = np.searchsorted(t_p, t_h - 1e-12)
     np.testing.assert_allclose(t_p[at], t_h, atol=1e-12)
     scale = np.abs(passive.phi).max()
     assert scale > 0.05 and np.abs(held.phi - passive.phi[at]).max() < 1e-6 * scale
+    assert np.abs(integrated.phi - passive.phi[at]).max() < 1e-6 * scale
     # the command line: held runs at 100 Hz; a Stewart robot has no idle modes to hold
     traj = tmp_path / "swing.csv"
     t = np.arange(0.0, 0.5, 0.01)

@@ -226,14 +226,14 @@ def test_rss_power_balance_and_the_rods_do_not_spin(rss) -> None:
     """The actuators' work Σ ∫ φ_i gear_i θ̇_i dt = Δ(kinetic + armature + potential
     energy) + ∫ Σ c v² dt, by the trapezoid rule on 801 samples: agreement to 3e-6 of
     ∫ |power| dt (measured 1.1e-6), and it is the rule's error: a quarter of 401
-    samples' (second order; the idle rates carried by explicit Euler would show as a
-    first-order error).
+    samples' (second order; idle rates carried by explicit Euler on the samples would
+    show as a first-order error).
 
     The rods are capsules (axisymmetric) with undamped balls: nothing turns them about
     their axes, so from rest their absolute spin (angular velocity along the rod, world)
-    stays zero, up to explicit Euler's first-order error in carrying the idle rates
-    (measured 3.2e-4 rad/s at 801 samples, 6.5e-4 at 401, against rods swinging at
-    0.36 rad/s). The balls' own rates about the rods, loopdyn's idle rates, do not stay
+    stays zero, up to the tolerance of the idle modes' integration between the samples
+    (measured 5e-8 rad/s at 801 samples, 3e-8 at 401, against rods swinging at 0.36
+    rad/s; explicit Euler on the samples left 3.2e-4 and 6.5e-4, first order). The balls' own rates about the rods, loopdyn's idle rates, do not stay
     zero: they cancel the cranks' rotation about the rods' axes (a few % of the crank
     rates here)."""
     mech, s, q_home, _, _ = rss
@@ -244,8 +244,7 @@ def test_rss_power_balance_and_the_rods_do_not_spin(rss) -> None:
     assert 3.5 < coarse[0] / err < 4.5, (coarse, fine)  # second order: the trapezoid rule
     assert d_energy > 0.5 and lost > 0.5  # energy went in, and the dampers mattered
     assert swing > 0.3
-    assert spin < 2e-3 * swing, fine
-    assert 1.8 < coarse[3] / spin < 2.2, (coarse, fine)  # first order: explicit Euler
+    assert spin < 1e-6 * swing and coarse[3] < 1e-6 * swing, (coarse, fine)
     assert relative > 0.01, fine  # the idle rates themselves are not at rest
 
 

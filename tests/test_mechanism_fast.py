@@ -141,8 +141,10 @@ CASES = ["fourbar", "fourbar_hinge", "fourbar_redundant", "delta", "rss", "rss_l
 
 @functools.cache
 def reference(name: str):
+    """The reference in the kernels' scheme: undamped idle modes carried by explicit
+    Euler on the samples (``idle_rtol=None``)."""
     mech, t, u, ud, udd, q0, options = case(name)
-    return inverse_trajectory(mech, t, u, ud, udd, q_start=q0, **options)
+    return inverse_trajectory(mech, t, u, ud, udd, q_start=q0, idle_rtol=None, **options)
 
 
 def rel(a, b) -> float:
@@ -153,7 +155,10 @@ def rel(a, b) -> float:
 def test_the_fast_path_gives_the_reference_efforts(name: str) -> None:
     """φ to 1e-10 of the largest effort; the states to 1e-9 (rad, m; v relative: the
     idle modes' rates, carried from sample to sample, are the most sensitive); the
-    force left on the idle modes, in another orthonormal basis of them, by its norm."""
+    force left on the idle modes, in another orthonormal basis of them, by its norm.
+    The reference in the kernels' scheme (explicit Euler on the samples for the free
+    spins); against the reference's integration between the samples, the efforts
+    agree to 1e-6 of the largest (the free spins barely load the motors)."""
     mech, t, u, ud, udd, q0, options = case(name)
     assert can_run_fast(mech)
     ref = reference(name)
@@ -169,6 +174,8 @@ def test_the_fast_path_gives_the_reference_efforts(name: str) -> None:
         scale = max(1.0, np.abs(ref.phi).max())
         assert np.abs(np.linalg.norm(res.idle_force, axis=1)
                       - np.linalg.norm(ref.idle_force, axis=1)).max() < 1e-9 * scale
+        integrated = inverse_trajectory(mech, t, u, ud, udd, q_start=q0, **options)
+        assert rel(res.phi, integrated.phi) < 1e-6, rel(res.phi, integrated.phi)
 
 
 def test_the_idle_modes_are_what_the_cases_are_meant_to_test() -> None:

@@ -11,12 +11,15 @@ drives.
 Idle modes (motions in ker K that neither the actuators nor the task fix, such as the
 spin of a rod between two ball joints) are passive: no generalized force acts on them,
 so they move by their own dynamics, (N_iᵀ M N_i) ζ̇ = -N_iᵀ τ₀ (N_i their basis, τ₀ the
-forces of the motion without idle acceleration); along a trajectory they start at rest
-and their rates are carried from sample to sample (explicit Euler on the samples, the
-positions by the closure solve's prediction). A massless idle mode (lighter than
-``MASSLESS`` times the heaviest diagonal entry of the mass matrix) takes no
-acceleration: it is held at its rate, at rest from the start. ``idle_force`` is what is left on the idle modes
-(zero, up to massless directions an actuator or the motion would push).
+forces of the motion without idle acceleration; :func:`loopdyn.mechanism.motion.
+motion`); along a trajectory they start at rest at the start's values and between the
+samples the tree's motion is integrated, error-controlled and stiff-capable
+(:mod:`loopdyn.mechanism.idle`; ``idle_rtol=None``: explicit Euler on the samples, the
+positions by the closure solve's first-order prediction, as the compiled kernels carry
+undamped ones). A massless idle mode (lighter than ``MASSLESS`` times the heaviest
+diagonal entry of the mass matrix) takes no acceleration: it is held at its rate, at
+rest from the start. ``idle_force`` is what is left on the idle modes (zero, up to
+massless directions an actuator or the motion would push).
 """
 
 from __future__ import annotations
@@ -42,20 +45,20 @@ from .kinematics import (
     RANK_TOL,
     Scratch,
     Shaping,
-    closure_accelerations,
     not_closed,
     shaping,
     solve_positions,
 )
+from .idle import RTOL, advance, has_inertia
 from .mobility import largest_coordinates
 from .model import Mechanism, position_limits
+from .motion import MASSLESS, external_forces, motion  # noqa: F401 (MASSLESS: its API)
 
 if TYPE_CHECKING:
     from .conditioning import Conditioning
 
 IDLE = ("passive", "held")  # how the idle modes move (inverse_sample)
 MAX_JUMP = BRANCH_JUMP  # [rad or m] the largest change of a tree coordinate between samples
-MASSLESS = 1e-6  # an idle mode lighter than this, relative to the tree's heaviest, is held
 
 
 @dataclass(frozen=True)
@@ -126,63 +129,45 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     v = shp.T @ np.asarray(udot, dtype=float)
     if idle_rates is not None and Ni.shape[1]:
         v = v + Ni @ (Ni.T @ idle_rates)
-    vdot = closure_accelerations(mech, s, q, v, uddot, shp, closure_inv)
-    model = mech.model
-    tau = (pin.rnea(model, s.data, q, v, vdot) + mech.armature * vdot + mech.damping * v
-           + mech.spring_force(q))
-    if wrench is not None:
-        tau = tau - external_forces(mech, s, q, wrench)
-    if Ni.shape[1] and idle == "passive":  # the idle modes' own dynamics: no force on them
-        M = pin.crba(model, s.data, q)
-        M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
-        # the idle modes' inertia; directions lighter than MASSLESS × the heaviest
-        # diagonal entry of M count as massless and take no acceleration
-        lam, E = np.linalg.eigh(Ni.T @ M @ Ni)
-        keep = lam > MASSLESS * max(float(np.diag(M).max()), 1e-300)
-        zeta_dot = -E[:, keep] @ ((E[:, keep].T @ (Ni.T @ tau)) / lam[keep])
-        vdot = vdot + Ni @ zeta_dot
-        tau = tau + M @ (Ni @ zeta_dot)
+    vdot, tau = motion(mech, s, q, v, uddot, shp, closure_inv, wrench, idle)
     phi, redundant = actuator_efforts(mech, shp, tau, weights)
     idle_force = Ni.T @ (tau - mech.S @ phi)
     return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant, shp.T)
 
 
-def external_forces(mech: Mechanism, s: Scratch, q: Array, wrench: tuple[int, Array]
-                    ) -> Array:
-    """The generalized forces (nv,) of a constant external wrench ``(frame, w)``: w =
-    [fx fy fz mx my mz] (world axes, N and N m) on the body that carries Pinocchio frame
-    ``frame``, at that body's mass centre (for a Stewart platform's task frame, the
-    platform's mass centre): Jᵀ w, J the body's Jacobian at its joint's origin in world
-    axes and the moment moved there."""
-    model, data = mech.model, s.data
-    frame, w = wrench
-    j = model.frames[int(frame)].parentJoint
-    pin.computeJointJacobians(model, data, q)
-    J = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    M = data.oMi[j]
-    w = np.asarray(w, dtype=float)
-    centre = M.act(model.inertias[j].lever)
-    moment = w[3:] + np.cross(centre - M.translation, w[:3])
-    return J.T @ np.concatenate([w[:3], moment])
-
-
 def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Array,
                       uddot: Array, i: int, q_prev: Array, v_prev: Array, vdot_prev: Array,
                       t_prev: float | None, weights: Array | None, source: object,
-                      wrench: tuple[int, Array] | None = None, idle: str = "passive"
-                      ) -> SampleEfforts:
+                      wrench: tuple[int, Array] | None = None, idle: str = "passive",
+                      idle_rtol: float | None = None) -> SampleEfforts:
     """Sample i of a trajectory from the previous sample's state (its q, v, v̇ and time;
     ``t_prev`` None for the first sample, ``q_prev`` then the start): the closure solve
-    from the first-order prediction, the branch check, the inverse dynamics with the
-    idle modes' rates carried on (explicit Euler).
+    from a prediction, the branch check, the inverse dynamics with the idle modes'
+    rates carried on. ``idle_rtol`` a tolerance: the prediction and the idle rates are
+    the tree's motion integrated from the previous sample (:func:`loopdyn.mechanism.
+    idle.advance`); None: the first-order prediction and explicit Euler on the samples
+    (the compiled kernels' scheme, for motions without idle modes of any inertia).
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
             naming the sample.
     """
     model = mech.model
-    guess = q_prev if t_prev is None else pin.integrate(model, q_prev,
-                                                         v_prev * (t[i] - t_prev))
+    rates = None
+    if t_prev is None:
+        guess = q_prev
+    elif idle == "passive" and idle_rtol is not None:
+        try:
+            guess, rates = advance(mech, s, q_prev, v_prev, vdot_prev, float(t[i] - t_prev),
+                                   udot[i], uddot[i], rtol=idle_rtol, wrench=wrench)
+        except (LoopdynError, np.linalg.LinAlgError, RuntimeError) as err:
+            raise SingularConfigurationError(
+                float(t[i]), f"the idle modes cannot be followed from the previous sample "
+                f"({err})", index=i, source=source) from None
+    else:
+        guess = pin.integrate(model, q_prev, v_prev * (t[i] - t_prev))
+        if idle == "passive":
+            rates = v_prev + vdot_prev * (t[i] - t_prev)
     q, err, _ = solve_positions(mech, s, guess, u[i])
     if not err < 1e-9:
         raise WorkspaceError(float(t[i]), "the loops do not close here: "
@@ -191,7 +176,6 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
     if t_prev is not None and np.abs(step).max() > MAX_JUMP:
         raise BranchLostError(float(t[i]), _jump_message(mech, step, v_prev), index=i,
                               source=source)
-    rates = None if t_prev is None or idle == "held" else v_prev + vdot_prev * (t[i] - t_prev)
     try:
         res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
                              idle_rates=rates, wrench=wrench, idle=idle)
@@ -240,8 +224,8 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
                        q_start: Array, weights: Array | None = None,
                        max_condition: float | None = DEFAULT_MAX_CONDITION,
                        wrench: tuple[int, Array] | None = None,
-                       source: object | None = None, idle: str = "passive"
-                       ) -> MechanismInverse:
+                       source: object | None = None, idle: str = "passive",
+                       idle_rtol: float | None = RTOL) -> MechanismInverse:
     """Efforts along samples of the independent coordinates (n, n_u) and their rates and
     accelerations (for a task frame: its origin's velocity and acceleration and, when the
     mask holds the orientation, its angular velocity ω and ω̇ in world axes, not the
@@ -255,8 +239,10 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     condition number of T exceeds ``max_condition`` (None: no bound), or a singular
     configuration crossed between two samples, is refused
     (:mod:`loopdyn.mechanism.conditioning`). ``idle``: the idle modes ``"passive"``
-    (moving by their own dynamics, their rates carried from sample to sample) or
-    ``"held"`` (at rest: :func:`inverse_sample`).
+    (moving by their own dynamics) or ``"held"`` (at rest: :func:`inverse_sample`).
+    Passive idle modes with inertia are integrated between the samples to the relative
+    tolerance ``idle_rtol`` (:mod:`loopdyn.mechanism.idle`); None: their rates carried
+    by explicit Euler on the samples, the compiled kernels' scheme.
 
     Raises:
         InputError: Samples that are not numbers of the coordinates' shape, not finite,
@@ -285,9 +271,11 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
     q_prev, v_prev, t_prev = np.asarray(q_start, dtype=float), np.zeros(model.nv), None
     vdot_prev = np.zeros(model.nv)
     limits = position_limits(model)
+    rtol = idle_rtol if idle == "passive" and idle_rtol is not None and n > 1 and \
+        integrates_idle(mech, s, q_prev) else None
     for i in range(n):
         res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
-                                t_prev, weights, source, wrench, idle)
+                                t_prev, weights, source, wrench, idle, rtol)
         q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
         past = limits.first_past(q, LIMIT_SLACK)
@@ -303,6 +291,15 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
         np.zeros((n, 0))
     return MechanismInverse(np.asarray(t, dtype=float), phi, Q, V, idle_arr, redundant,
                             cond.values)
+
+
+def integrates_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
+    """Whether a passive run from ``q_start`` integrates idle modes between the samples
+    (some have inertia there; a singular start: no, the run refuses it anyway)."""
+    try:
+        return has_inertia(mech, s, np.asarray(q_start, dtype=float))
+    except (LoopdynError, np.linalg.LinAlgError):
+        return False
 
 
 def conditioning_of(mech: Mechanism, s: Scratch, t: Array, u: Array, q_start: Array,

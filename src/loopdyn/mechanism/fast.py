@@ -90,6 +90,7 @@ from .dynamics import (
 )
 from .closed_legs import closed_legs
 from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
+from .idle import RTOL, has_inertia, is_stiff
 from .kinematics import Scratch, shaping
 from .model import Mechanism, position_limits
 from .packing import BLOCK_FLOATS, BLOCK_INTS, RUN_FLOATS, RUN_INTS
@@ -141,7 +142,8 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
                             source: object | None = None, block: int | None = None,
                             threads: int | None = None, rule: bool = True,
                             efforts: bool = True, closed_forms: bool = True,
-                            idle: str = "passive") -> MechanismInverse:
+                            idle: str = "passive", idle_rtol: float | None = RTOL
+                            ) -> MechanismInverse:
     """:func:`loopdyn.mechanism.dynamics.inverse_trajectory`, compiled (see the module
     docstring): the same arguments, result and errors. ``block``: samples per block
     (default: a quarter of the run, between 256 and ``BLOCK``); ``threads``: threads
@@ -156,7 +158,11 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     ``closed_forms``: the solve starts from the Stewart legs' closed forms where the
     mechanism has such legs and no idle modes (:mod:`loopdyn.mechanism.closed_legs`;
     False: from the prediction alone, as the tests compare). ``idle="held"`` (the idle
-    modes at rest) runs the reference where there are idle modes.
+    modes at rest) runs the reference where there are idle modes, and so do passive
+    idle modes with inertia that feel damping or springs (stiff: the reference
+    integrates them between the samples to ``idle_rtol``, :mod:`loopdyn.mechanism.
+    idle`). Undamped, unsprung ones (a rod's free spin) the kernels carry by explicit
+    Euler on the samples, as the reference does with ``idle_rtol=None``.
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -166,7 +172,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     if fm is None:
         return inverse_trajectory(mech, t, u, udot, uddot, q_start=q_start, weights=weights,
                                   max_condition=max_condition, wrench=wrench,
-                                  source=source, idle=idle)
+                                  source=source, idle=idle, idle_rtol=idle_rtol)
     from .trajectory import checked_samples
 
     t, u, ud, udd, weights = checked_samples(mech, t, u, udot, uddot, weights, source)
@@ -191,11 +197,13 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     nb = min(block, max(n, 1))
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
     dmax = _idle_width(fm, mech, scratch[1], q_start)
-    if dmax and (len(mech.springs[0]) or idle != "passive"):
-        # the kernels' idle modes move by their own dynamics, without springs: the reference
+    if dmax and (len(mech.springs[0]) or idle != "passive" or (
+            idle_rtol is not None and stiff_idle(mech, scratch[1], q_start))):
+        # the kernels' idle modes move by their own dynamics, without springs, explicitly
+        # on the samples: else the reference
         return inverse_trajectory(mech, t, u, ud, udd, q_start=q_start, weights=weights,
                                   max_condition=max_condition, wrench=wrench, source=source,
-                                  idle=idle)
+                                  idle=idle, idle_rtol=idle_rtol)
     m_rows = fm.n_k + n_u
     m_lu = m_rows if m_rows == nv else 0
     bufs = [_Block(nb, nv, n_u, dmax, m_lu) for _ in range(2 if pipelined else 1)]
@@ -367,11 +375,13 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
 
 def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: Array,
               k: int, weights: Array | None, source: object | None,
-              state: tuple[Array, ...], wrench: tuple[int, Array] | None = None) -> SampleEfforts:
+              state: tuple[Array, ...], wrench: tuple[int, Array] | None = None,
+              idle_rtol: float | None = None) -> SampleEfforts:
     """Sample k, which the chain handed back, by the reference from the chain's state
     (``state``: its q, v, v̇, [t, 1 if any] and factorization info, as
     :func:`tree_kernels.chain` carries them), and the chain's state moved on to it (no
     factorization to reuse). An error of the reference leaves the state as it was.
+    ``idle_rtol``: as :func:`loopdyn.mechanism.dynamics.trajectory_sample`.
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -379,11 +389,23 @@ def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: A
     """
     sq, sv, svd, st, finfo = state
     res = trajectory_sample(mech, s, t, u, ud, udd, k, sq.copy(), sv.copy(), svd.copy(),
-                            float(st[0]) if st[1] else None, weights, source, wrench)
+                            float(st[0]) if st[1] else None, weights, source, wrench,
+                            idle_rtol=idle_rtol)
     sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
     st[0], st[1] = t[k], 1.0
     finfo[0] = 0  # no factorization at the reference's sample
     return res
+
+
+def stiff_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
+    """Whether the idle modes at ``q_start`` have inertia and feel damping or springs
+    (:mod:`loopdyn.mechanism.idle`: the reference integrates them); a singular start:
+    no (the run refuses it)."""
+    try:
+        q = np.asarray(q_start, dtype=float)
+        return has_inertia(mech, s, q) and is_stiff(mech, s, q)
+    except (LoopdynError, np.linalg.LinAlgError, ValueError):
+        return False
 
 
 def _idle_width(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array) -> int:

@@ -35,7 +35,7 @@ from ..errors import (
     LoopdynError,
 )
 from ..spatial import Array
-from .dynamics import MASSLESS, external_forces
+from .motion import MASSLESS, external_forces
 from .kinematics import (
     CLOSE_TOL,
     RANK_TOL,
@@ -120,7 +120,7 @@ def forward_sample(mech: Mechanism, s: Scratch, q: Array, v: Array, phi: Array,
                    wrench: tuple[int, Array] | None = None) -> ForwardSample:
     """The tree accelerations that efforts ``phi`` (n_a,) produce at an assembled state
     (q, v with K v = 0): see the module docstring. ``wrench``: a constant external
-    wrench (frame, w) (:func:`loopdyn.mechanism.dynamics.external_forces`).
+    wrench (frame, w) (:func:`loopdyn.mechanism.motion.external_forces`).
 
     Raises:
         LoopdynError: The mass matrix is singular on the admissible motions (a massless

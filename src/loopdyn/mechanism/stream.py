@@ -13,7 +13,10 @@ only its result.
 A sample the kernels hand back (a borderline rank, a slow closure solve, …) is computed
 by the reference (:func:`loopdyn.mechanism.dynamics.trajectory_sample`), as in the
 batched engine; a model the compiled engine does not support runs the reference for
-every sample. A step that fails raises the reference's error, naming the sample (its
+every sample, and so do idle modes with inertia that feel damping or springs: each step
+integrates them from the last good sample to the step's time, sub-stepped and
+error-controlled (:mod:`loopdyn.mechanism.idle`), as the batched engine does between
+samples. A step that fails raises the reference's error, naming the sample (its
 0-based count in the stream) and time, and leaves the stream at the last good sample:
 the next step goes on from there.
 """
@@ -30,8 +33,9 @@ from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK, MAX_MAGNITUDE
 from ..dynamics.packing import Pack, places
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
 from ..spatial import Array
-from .dynamics import start_conditioning
-from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels
+from .dynamics import integrates_idle, start_conditioning
+from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels, stiff_idle
+from .idle import RTOL
 from .kinematics import Scratch
 from .model import position_limits
 from .packing import RUN_FLOATS, RUN_INTS
@@ -81,9 +85,14 @@ class MechanismStream:
         self._limits = position_limits(mech.model)
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
-        if self._fm is not None and len(mech.springs[0]) and _idle_width(
-                self._fm, mech, self._scratch, q0):  # the kernels' idle modes have no springs
-            self._fm = None
+        # idle modes with inertia that feel damping or springs: each step integrates
+        # them from the last good sample (the reference, :mod:`loopdyn.mechanism.idle`)
+        self._idle_rtol = RTOL if stiff_idle(mech, self._scratch, q0) else None
+        if self._fm is not None and (self._idle_rtol is not None or len(mech.springs[0])
+                                     and _idle_width(self._fm, mech, self._scratch, q0)):
+            self._fm = None  # (the kernels' idle modes have no springs)
+        if self._fm is None and integrates_idle(mech, self._scratch, q0):
+            self._idle_rtol = RTOL  # the reference alone: as its batched runs
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
         self._t_last = -math.inf
         self._idle: Array = np.zeros(0)  # the reference's idle force, or None: the kernels'
@@ -228,7 +237,8 @@ class MechanismStream:
         try:
             res = hand_back(self.mech, self._scratch, self._t, self._u, self._ud, self._udd,
                             0, self.weights, None,
-                            (self._sq, self._sv, self._svd, self._st, self._finfo))
+                            (self._sq, self._sv, self._svd, self._st, self._finfo),
+                            idle_rtol=self._idle_rtol)
         except TrajectoryError as err:
             raise err.at(self.count, None) from None
         self._conditioned(t, res.T[None])
