@@ -222,11 +222,16 @@ def friction_efforts(mech: Mechanism, result, ud: Array, udd: Array, mu: float,
             G.append(g)
         G = np.array(G)
         scale = max(1.0, float(np.abs(res.tau).max()))
+        # the balance's independent rows (redundant closures make A rank-deficient,
+        # which SLSQP's subproblem cannot take)
+        Ua, sa, _ = np.linalg.svd(A, full_matrices=False)
+        Ar = Ua[:, sa > 1e-10 * sa[0]].T
+        A_r, b_r = Ar @ A, Ar @ res.tau
         sol = minimize(lambda x: float(np.sum(w * x[:n_a] ** 2)) / scale**2,
                        np.concatenate([result.phi[i], lam0]),
                        jac=lambda x: np.concatenate([2 * w * x[:n_a], np.zeros(m)]) / scale**2,
-                       constraints=[{"type": "eq", "fun": lambda x: (A @ x - res.tau) / scale,
-                                     "jac": lambda x: A / scale},
+                       constraints=[{"type": "eq", "fun": lambda x: (A_r @ x - b_r) / scale,
+                                     "jac": lambda x: A_r / scale},
                                     {"type": "ineq", "fun": lambda x: G @ x / scale,
                                      "jac": lambda x: G / scale}],
                        method="SLSQP", options={"ftol": 1e-14, "maxiter": 500})

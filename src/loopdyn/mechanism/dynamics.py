@@ -45,6 +45,7 @@ from .kinematics import (
     RANK_TOL,
     Scratch,
     Shaping,
+    blocked_direction,
     not_closed,
     shaping,
     solve_positions,
@@ -123,8 +124,10 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     """
     shp = shaping(mech, s, q) if shp is None else shp
     if shp.rank_UN < shp.UN.shape[0]:
+        blocked = blocked_direction(mech, s, q, None, None)
         raise LoopdynError("singular configuration: the independent coordinates fix only "
-                           f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here")
+                           f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here"
+                           + (f" ({blocked})" if blocked else ""))
     Ni = shp.idle
     v = shp.T @ np.asarray(udot, dtype=float)
     if idle_rates is not None and Ni.shape[1]:

@@ -328,6 +328,7 @@ def not_closed(mech: Mechanism, s: Scratch, q_guess: Array, u: Array | None) -> 
             worst, name = part, f"{c.kind} closure {k + 1} ({c.frame_a}, {c.frame_b})"
         k0 += c.rows
     parts = [f"{name} open by {worst:.2g}"] if mech.closures else []
+    blocked = None if u is None else blocked_direction(mech, s, q, q_guess, u)
     if u is not None:
         labels = ([f"'{mech.model.names[int(j)]}'" for j in mech.act_j] if mech.task is None
                   else [f"the task's {'xyzrpy'[i]}" for i in mech.task_rows])
@@ -348,8 +349,52 @@ def not_closed(mech: Mechanism, s: Scratch, q_guess: Array, u: Array | None) -> 
         if q[i] <= lo + slack or q[i] >= hi - slack:
             at.append(model.names[j])
     limits = f"; at a position limit: {', '.join(at[:4])}" if at else ""
+    blocked = f"; {blocked}" if blocked else ""
     return (f"out of reach (residual {err:.3g}: the nearest configuration leaves "
-            + " and ".join(parts) + limits + ")")
+            + " and ".join(parts) + limits + blocked + ")")
+
+
+def blocked_direction(mech: Mechanism, s: Scratch, q: Array, q_from: Array | None,
+                      u: Array | None) -> str | None:
+    """The directions of the coordinates the mechanism cannot move along at q: the left
+    singular directions of U N (the coordinates' rates that the admissible motions
+    make) whose singular values are below 1e-3 of the largest, or that it lacks. With
+    ``q_from`` and ``u`` (q the nearest configuration to u): as far as the step asked
+    from ``q_from`` goes along them, the asked step projected on them (None when it has
+    next to nothing along them); without: each of them. Named by their components
+    (joints, or the task's x y z and rotations about the world axes)."""
+    try:
+        N, _ = null_basis(constraint_jacobian(mech, s, q), mech.nv)
+        UN = coordinate_map(mech, s, q) @ N
+    except np.linalg.LinAlgError:
+        return None
+    if not UN.size:
+        return None
+    W, sv, _ = np.linalg.svd(UN, full_matrices=True)
+    small = np.ones(UN.shape[0], dtype=bool)
+    small[:len(sv)] = sv < 1e-3 * max(float(sv.max(initial=0.0)), 1e-300)
+    if not small.any():
+        return None
+    B = W[:, small]
+    if u is None or q_from is None:
+        directions = list(B.T[:3])
+    else:
+        step = -coordinate_error(mech, s, q_from, u)
+        along = B @ (B.T @ step)
+        size = float(np.linalg.norm(along))
+        if not size > 0.1 * float(np.linalg.norm(step)):
+            return None
+        directions = [along / size]
+    labels = ([f"'{mech.model.names[int(j)]}'" for j in mech.act_j] if mech.task is None
+              else [("x", "y", "z", "rot x", "rot y", "rot z")[i] for i in mech.task_rows])
+
+    def named(d: Array) -> str:
+        d = d if d[int(np.argmax(np.abs(d)))] > 0 else -d  # (a line: its sign is free)
+        return " ".join(f"{d[k]:+.2f} {labels[k]}" for k in np.argsort(-np.abs(d))
+                        if abs(d[k]) >= 0.1)
+
+    what = "the joints" if mech.task is None else "the task"
+    return f"{what} cannot move along " + ", nor along ".join(named(d) for d in directions)
 
 
 def assemble(mech: Mechanism, s: Scratch | None = None, q0: Array | None = None,

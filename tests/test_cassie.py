@@ -1,0 +1,162 @@
+"""The Menagerie Cassie as docs/LEGGED.md works it (issue 22, item 6), checked
+against independent computations: standing on its feet rolling on their edges
+(``--contacts left-foot:hinge:x,right-foot:hinge:x``, springs locked), the pelvis
+lowered and raised with a sideways sway at 100 Hz, with and without ``--friction``;
+the welded squat refused naming what cannot move."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import assert_refused
+
+import loopdyn
+from loopdyn.cli import main
+from loopdyn.mechanism import kinematics as kin
+from loopdyn.mechanism.contacts import closure_names
+from loopdyn.mechanism.dynamics import inverse_sample
+from loopdyn.mechanism.trajectory import read_coordinates
+
+CASSIE = Path(__file__).resolve().parent / "data" / "menagerie-cassie" / "cassie.xml"
+SPRINGS = "left-shin,right-shin,left-heel-spring,right-heel-spring"
+HINGES = "left-foot:hinge:x,right-foot:hinge:x"
+AXES = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+def stance_motion(path: Path, asm, duration: float = 1.0, rate: float = 100.0) -> Path:
+    """The pelvis lowered 5 cm and raised again over ``duration``, swaying ±1 cm
+    sideways, from its home pose."""
+    home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.arange(0.0, duration + 1e-12, 1.0 / rate)
+    d = np.zeros((len(t), 6))
+    d[:, 2] = -0.05 * np.sin(np.pi * t / duration) ** 2
+    d[:, 1] = 0.01 * np.sin(2 * np.pi * t / duration)
+    np.savetxt(path, np.column_stack([t, home + d]), delimiter=",", comments="",
+               header="t,x,y,z,roll,pitch,yaw", fmt="%.17g")
+    return path
+
+
+@pytest.fixture(scope="module")
+def standing(tmp_path_factory):
+    """The stance's runs: (asm, trajectory, least-norm CSV, friction 0.8 CSV)."""
+    tmp = tmp_path_factory.mktemp("cassie")
+    asm = loopdyn.load(CASSIE, task="cassie-pelvis", contacts=HINGES, lock=SPRINGS.split(","))
+    traj = stance_motion(tmp / "stand.csv", asm)
+    common = [str(CASSIE), str(traj), "--task", "cassie-pelvis", "--contacts", HINGES,
+              "--lock", SPRINGS, "--quiet"]
+    plain, rubbed = tmp / "plain.csv", tmp / "friction.csv"
+    assert main(["inverse", *common, "-o", str(plain)]) == 0
+    assert main(["inverse", *common, "-o", str(rubbed), "--friction", "0.8"]) == 0
+    return asm, traj, plain, rubbed
+
+
+def _read(path: Path) -> tuple[list[str], np.ndarray]:
+    return (path.read_text().split("\n", 1)[0].split(","),
+            np.loadtxt(path, delimiter=",", skiprows=1))
+
+
+def _kkt_accelerations(mech, q, v, phi) -> np.ndarray:
+    """v̇ of the efforts φ at (q, v) from the closures' KKT system (M v̇ + b = S φ + Kᵀλ,
+    K v̇ = -k̇), solved whole by least squares (Cassie's closures are redundant: λ is not
+    unique, v̇ is)."""
+    s = kin.Scratch.of(mech)
+    model, data = mech.model, s.data
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
+    b = pin.rnea(model, data, q, v, np.zeros(model.nv)) + mech.damping * v
+    K = kin.constraint_jacobian(mech, s, q)
+    m = len(K)
+    A = np.block([[M, -K.T], [K, np.zeros((m, m))]])
+    x = np.linalg.lstsq(A, np.concatenate([mech.S @ phi - b, -kin.drift(mech, s, q, v)]),
+                        rcond=1e-12)[0]
+    return x[:model.nv]
+
+
+def test_standing_efforts_carry_the_motion(standing) -> None:
+    """Both runs' efforts, fed to the closures' KKT forward dynamics, give the motion's
+    accelerations (M Δv̇ within 1e-7 of the largest generalized force); the least-norm run's are the least-norm
+    solution of the balance computed independently (the tree's RNEA τ projected off
+    the closures' forces, min |φ| by the pseudo-inverse) to 1e-8; friction costs
+    effort: its efforts' norm is at least the least-norm one's at every sample."""
+    asm, traj, plain, rubbed = standing
+    mech = asm.mech
+    use, samples = read_coordinates(traj, mech)
+    head, rows = _read(plain)
+    _, rows_f = _read(rubbed)
+    n_a = len(mech.actuated)
+    sc = kin.Scratch.of(mech)
+    nq, nv = mech.model.nq, mech.model.nv
+    iq = [head.index(f"{n}.q") for n in mech.actuated]
+    assert np.abs(rows[:, iq]).max() > 0.1
+    ref = loopdyn.mechanism.inverse(asm, samples.t, samples.u, samples.ud, samples.udd)
+    for i in (0, 30, 50, 77, 100):
+        q, v = ref.q[i], ref.v[i]
+        motion = inverse_sample(use, sc, q, samples.ud[i], samples.udd[i], idle_rates=v)
+        M = pin.crba(use.model, sc.data, q)
+        M = np.triu(M) + np.triu(M, 1).T + np.diag(use.armature)
+        scale = np.abs(motion.tau).max()
+        for phi in (rows[i, 1:1 + n_a], rows_f[i, 1:1 + n_a]):
+            # (as forces: a rod's spin, 3.75e-6 kg m², accelerates on next to nothing)
+            gap = M @ (_kkt_accelerations(use, q, v, phi) - motion.vdot)
+            assert np.abs(gap).max() < 1e-7 * scale, np.abs(gap).max() / scale
+        K = kin.constraint_jacobian(use, sc, q)
+        P = np.eye(nv) - K.T @ np.linalg.pinv(K.T, rcond=1e-10)
+        tau = (pin.rnea(use.model, sc.data, q, motion.v, motion.vdot)
+               + use.armature * motion.vdot + use.damping * motion.v)
+        least = np.linalg.pinv(P @ use.S, rcond=1e-10) @ (P @ tau)
+        assert np.abs(rows[i, 1:1 + n_a] - least).max() < 1e-8 * np.abs(least).max()
+        assert np.linalg.norm(rows_f[i, 1:1 + n_a]) >= np.linalg.norm(least) * (1 - 1e-9)
+    assert len(ref.q) == len(rows) and ref.q.shape[1] == nq
+
+
+def test_with_friction_every_foot_stays_in_its_cone(standing) -> None:
+    """--friction 0.8: every foot pushes (f_z > 0) and |f_xy| ≤ 0.8 f_z at every sample
+    (the pyramid inscribed in the cone); the two feet together carry the robot's
+    weight and its motion as the least-norm run's do (the sum of the contact forces
+    is the same: the whole robot's momentum fixes it), to 1e-6 of the weight."""
+    asm, _, plain, rubbed = standing
+    names = closure_names(asm.mech)[-2:]
+    assert names == ["left-foot", "right-foot"]
+    head, rows = _read(plain)
+    _, rows_f = _read(rubbed)
+
+    def forces(r):
+        return np.stack([r[:, [head.index(f"{n}.{a}") for a in AXES[:3]]] for n in names])
+
+    f, f_plain = forces(rows_f), forces(rows)
+    assert f[..., 2].min() > 0
+    assert (np.hypot(f[..., 0], f[..., 1]) <= 0.8 * f[..., 2] * (1 + 1e-9)).all()
+    weight = pin.computeTotalMass(asm.mech.model) * 9.81
+    assert np.abs(f.sum(axis=0) - f_plain.sum(axis=0)).max() < 1e-6 * weight
+    assert abs(f_plain[..., 2].sum(axis=0).mean() - weight) < 0.05 * weight
+
+
+def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
+                                                              capsys) -> None:
+    """Both feet welded (springs locked): each five-joint leg keeps its hip in a plane
+    fixed in the foot, so the pelvis has four degrees of freedom and can neither move
+    down nor sideways: the pelvis task is refused at its first sample, the line naming
+    both directions; masked to what the stance allows (x and the three rotations), a
+    sway forward runs."""
+    asm = loopdyn.load(CASSIE, task="cassie-pelvis:xrpy", contacts="left-foot,right-foot",
+                       lock=SPRINGS.split(","))
+    traj = stance_motion(tmp_path / "squat.csv", asm, rate=50.0)
+    out = tmp_path / "e.csv"
+    line = assert_refused(capsys, ["inverse", str(CASSIE), str(traj), "-o", str(out),
+                                   "--task", "cassie-pelvis", "--contacts",
+                                   "left-foot,right-foot", "--lock", SPRINGS], out)
+    assert "sample 1 " in line and "fix only 4 of the 6" in line, line
+    assert "cannot move along +1.00 z, nor along +1.00 y" in line \
+        or "cannot move along +1.00 y, nor along +1.00 z" in line, line
+    home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.linspace(0.0, 1.0, 51)
+    x = home[[0, 3, 4, 5]] + np.outer(0.02 * np.sin(np.pi * t), [1, 0, 0, 0])
+    fwd = tmp_path / "forward.csv"
+    np.savetxt(fwd, np.column_stack([t, x]), delimiter=",", comments="",
+               header="t,x,roll,pitch,yaw", fmt="%.17g")
+    assert main(["inverse", str(CASSIE), str(fwd), "-o", str(out), "--task",
+                 "cassie-pelvis:xrpy", "--contacts", "left-foot,right-foot", "--lock",
+                 SPRINGS, "--quiet"]) == 0
