@@ -160,3 +160,80 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
     assert main(["inverse", str(CASSIE), str(fwd), "-o", str(out), "--task",
                  "cassie-pelvis:xrpy", "--contacts", "left-foot,right-foot", "--lock",
                  SPRINGS, "--quiet"]) == 0
+
+
+def test_hanging_with_its_springs_at_100_hz(tmp_path: Path) -> None:
+    """Hanging (--fix-base), the four springs modelled (passive spring joints, stiff
+    idle modes integrated between the samples), the motors swung at 100 Hz: it runs;
+    the efforts at 100 Hz are those at 400 Hz at the shared times to 1e-6 of the
+    largest; the energy balance closes to the trapezoid rule's error (the springs'
+    oscillation is fast for 100 Hz: 6e-3 of the terms there), second order (16 times
+    smaller at 400 Hz), and without the springs' energy it would not (at 400 Hz the
+    spring term is over ten times the residual)."""
+    from loopdyn.mechanism.energy import energy_balance
+    from loopdyn.mechanism.fast import inverse_trajectory_fast
+    from loopdyn.mechanism.kinematics import joint_values
+
+    asm = loopdyn.load(CASSIE, base="fixed")
+    mech = asm.mech
+    assert len(mech.springs[0]) == 4
+    u0 = joint_values(mech, asm.q_home)
+    runs = []
+    for rate in (100.0, 400.0):
+        t = np.arange(0.0, 0.2 + 1e-12, 1.0 / rate)
+        s, c = np.sin(np.pi * t)[:, None], np.cos(np.pi * t)[:, None]
+        ones = np.ones((1, len(u0)))
+        res = inverse_trajectory_fast(mech, t, u0[None] + 0.1 * s, 0.1 * np.pi * c * ones,
+                                      -0.1 * np.pi**2 * s * ones, q_start=asm.q_home)
+        runs.append((t, res, energy_balance(mech, t, res.q, res.v, res.phi)))
+    (_, coarse, b100), (_, fine, b400) = runs
+    scale = np.abs(fine.phi).max()
+    assert np.abs(coarse.phi - fine.phi[::4]).max() < 1e-6 * scale
+    assert b100["relative"] < 1e-2 and b400["relative"] < 1e-3, (b100, b400)
+    assert abs(b400["springs"]) > 10 * abs(b400["residual"]), b400
+    assert abs(b100["residual"]) > 10 * abs(b400["residual"]), (b100, b400)
+
+
+def test_the_hanging_export_driven_in_mujoco_follows_the_motion(tmp_path: Path) -> None:
+    """The hanging Cassie, springs modelled, exported as MJCF (`loopdyn export`'s
+    writer: the base welded, the springs' stiffness about their zeros, the rods'
+    connects): MuJoCo, its motors' controls the efforts loopdyn computed at 500 Hz
+    (a cubic spline between the samples), follows the motors' motion over 0.3 s to
+    2e-6 rad (measured 7.7e-7; 4.8e-5 from 200 Hz samples: the spline's error), the
+    spring joints', which MuJoCo integrates itself, to 1e-6 (3.1e-7), and 1 % more
+    effort shows (4.9e-3 rad)."""
+    import mujoco
+    from test_mjcf_export import _replay
+
+    from loopdyn.mechanism.fast import inverse_trajectory_fast
+    from loopdyn.mechanism.mjcf_out import mjcf_model, write_mjcf
+
+    asm = loopdyn.load(CASSIE, base="fixed")
+    mech = asm.mech
+    export = mjcf_model(mech, asm.q_home)
+    out = tmp_path / "out"
+    out.mkdir()
+    path = write_mjcf(mech, asm.q_home, out)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    t = np.linspace(0.0, 0.3, 151)
+    u0 = kin.joint_values(mech, asm.q_home)
+    w = 2 * np.pi
+    amp = 0.05 * np.linspace(1.0, -1.0, len(u0))
+    u = u0 + np.outer(1 - np.cos(w * t), amp)
+    res = inverse_trajectory_fast(mech, t, u, np.outer(w * np.sin(w * t), amp),
+                                  np.outer(w * w * np.cos(w * t), amp), q_start=asm.q_home)
+    model = mech.model
+    springs = [model.names[j] for j in range(1, model.njoints)
+               if model.idx_vs[j] in set(mech.springs[0].tolist())]
+    adr = [m.jnt_qposadr[m.joint(n).id] for n in (*mech.actuated, *springs)]
+    truth = np.array([[q[model.idx_qs[model.getJointId(n)]] for n in (*mech.actuated,
+                                                                      *springs)]
+                      for q in res.q])
+    exact, closure = _replay(m, export, t, res.phi, res.q[0], res.v[0], adr)
+    off, _ = _replay(m, export, t, res.phi, res.q[0], res.v[0], adr, scale=1.01)
+    n_a = len(mech.actuated)
+    err = np.abs(exact - truth).max(axis=0)
+    assert np.abs(truth[:, n_a:]).max() > 1e-3  # the springs deflect
+    assert err[:n_a].max() < 2e-6 and err[n_a:].max() < 1e-6, err
+    assert np.abs(off - truth)[:, :n_a].max() > 1e-3
+    assert closure < 1e-6

@@ -143,3 +143,30 @@ def test_the_compiled_engine_and_the_stream_integrate_them_too(pendulum) -> None
     q1, v1, a1 = shoulder(t)
     phi = np.array([stream.step(t[i], [q1[i]], [v1[i]], [a1[i]]) for i in range(len(t))])
     assert np.abs(phi - ref.phi).max() < 1e-10 * np.abs(ref.phi).max()
+
+
+def test_the_report_balances_the_energy_springs_included(pendulum, tmp_path: Path) -> None:
+    """``--report``'s energy_balance: the shoulder's work = Δ(kinetic + gravity +
+    spring energy) + the dampers' losses, up to the trapezoid rule's error: second
+    order (a quarter from 100 Hz to 200 Hz), 1.3e-4 of the terms at 100 Hz; the
+    spring's term is there (the elbow's spring stores energy)."""
+    import json
+
+    from loopdyn.cli import main
+
+    path, asm = pendulum
+    balances = []
+    for rate in (100.0, 200.0):
+        t = np.arange(0.0, 0.5 + 1e-12, 1.0 / rate)
+        traj = tmp_path / f"swing{rate:g}.csv"
+        np.savetxt(traj, np.column_stack([t, *shoulder(t)]), delimiter=",", comments="",
+                   header="t,shoulder,shoulder.qd,shoulder.qdd", fmt="%.17g")
+        report = tmp_path / f"r{rate:g}.json"
+        assert main(["inverse", str(path), str(traj), "-o", str(tmp_path / "e.csv"),
+                     "--report", str(report), "--quiet"]) == 0
+        balances.append(json.loads(report.read_text())["energy_balance"])
+    coarse, fine = balances
+    assert set(coarse) == {"actuators", "external", "kinetic", "gravity", "springs",
+                           "damping", "residual", "relative"}
+    assert coarse["relative"] < 2e-4 and coarse["springs"] > 1e-5 and coarse["damping"] > 0.1
+    assert 3.5 < coarse["residual"] / fine["residual"] < 4.5, balances

@@ -221,6 +221,8 @@ class SizingReport:
     model: str = ""
     trajectory: str = ""
     notes: tuple[str, ...] = field(default_factory=tuple)
+    # a mechanism's energy balance along the motion (loopdyn.mechanism.energy), or None
+    balance: dict | None = None
 
     def worst(self) -> Margin | None:
         """The largest peak / rating over every rated effort and rate (None: no
@@ -252,7 +254,7 @@ class SizingReport:
                 "fraction": worst.fraction, "first_exceeded": worst.first_exceeded},
             "actuators": [a.as_dict() for a in self.actuators],
             "notes": list(self.notes),
-        }
+        } | ({} if self.balance is None else {"energy_balance": dict(self.balance)})
 
     def to_json(self) -> str:
         """The report as JSON text (two-space indent, a final newline; finite numbers,

@@ -262,6 +262,13 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     sizing = mechanism_sizing(mech, res.t, res.phi, qd, friction,
                               prismatic=[u == "N" for u in units],
                               trajectory=str(s.source))  # for the closing line too
+    if report is not None:  # the motion's energy balance (loopdyn.mechanism.energy)
+        import dataclasses
+
+        from ..mechanism.energy import energy_balance
+
+        sizing = dataclasses.replace(sizing, balance=energy_balance(use, res.t, res.q, res.v,
+                                                                    res.phi, wrench))
     geared = bool(np.any(np.asarray(mech.gear) != 1.0))
     with write_together():  # the efforts, the report and the figure, or none of them
         write_joint_efforts(out, res.t, mech.actuated, res.phi, q, qd, friction=friction,

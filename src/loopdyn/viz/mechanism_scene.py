@@ -125,7 +125,9 @@ def mechanism_scene(asm, visuals: ModelVisuals | None = None, result=None, *,
         visuals = skeleton_visuals(model)
         if base is not None:
             visuals = dataclasses.replace(visuals, notes=base.notes + visuals.notes,
-                                          source=base.source)
+                                          source=base.source,
+                                          limit_source=base.kind.upper()
+                                          if base.kind in ("urdf", "mjcf") else "model")
     if result is None:
         times = np.zeros(1)
         Q = np.asarray(asm.q_home, dtype=float)[None]
