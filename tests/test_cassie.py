@@ -237,3 +237,24 @@ def test_the_hanging_export_driven_in_mujoco_follows_the_motion(tmp_path: Path) 
     assert err[:n_a].max() < 2e-6 and err[n_a:].max() < 1e-6, err
     assert np.abs(off - truth)[:, :n_a].max() > 1e-3
     assert closure < 1e-6
+
+
+def test_simulate_takes_the_standing_efforts_back(standing, tmp_path: Path) -> None:
+    """`loopdyn simulate` with the same contacts, from the least-norm efforts (ten
+    motors for six freedoms: the start state from the redundant joints' values): the
+    motors follow the motion to 3e-5 rad over the first 0.2 s (measured 1.6e-5). A robot
+    balanced on two hinges is unstable (it topples about them with a time constant of
+    a few tenths of a second), so the open-loop replay's error grows from there: 1e-3
+    rad after 1 s."""
+    asm, _, plain, _ = standing
+    out = tmp_path / "motion.csv"
+    assert main(["simulate", str(CASSIE), str(plain), "-o", str(out), "--contacts", HINGES,
+                 "--lock", SPRINGS, "--quiet"]) == 0
+    head, rows = _read(plain)
+    head_s, sim = _read(out)
+    act = list(asm.mech.actuated)
+    want = rows[:, [head.index(f"{a}.q") for a in act]]
+    got = sim[:, [head_s.index(a) for a in act]]
+    np.testing.assert_allclose(sim[:, 0], rows[:, 0], atol=1e-12)
+    assert np.abs(got - want)[:21].max() < 3e-5
+    assert np.abs(got - want).max() < 5e-3

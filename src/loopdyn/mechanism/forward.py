@@ -42,6 +42,7 @@ from .kinematics import (
     Scratch,
     assemble,
     constraint_jacobian,
+    coordinate_map,
     drift,
     null_basis,
     shaping,
@@ -188,10 +189,17 @@ def start_state(mech: Mechanism, q_near: Array, values: Array, rates: Array | No
     if rates is None:
         return q, np.zeros(mech.nv)
     shp = shaping(joints, s, q)
-    if shp.rank_UN < min(len(shp.UN), shp.N.shape[1]):
-        raise LoopdynError(f"{mech.source}: the {'task' if task else 'actuated joints'} do "
-                           "not determine the motion at the start pose (a singular "
-                           "configuration)")
-    return q, shp.T @ np.asarray(rates, dtype=float)
+    what = "task" if task else "actuated joints"
+    rates = np.asarray(rates, dtype=float)
+    if len(shp.UN) <= shp.N.shape[1] and shp.rank_UN < len(shp.UN):
+        raise LoopdynError(f"{mech.source}: the {what} do not determine the motion at the "
+                           "start pose (a singular configuration)")
+    v = shp.T @ rates
+    # more coordinates than freedoms (redundant actuation): their rates must be one motion's
+    off = float(np.abs(coordinate_map(joints, s, q) @ v - rates).max(initial=0.0))
+    if not off <= 1e-6 * max(1.0, float(np.abs(rates).max(initial=0.0))):
+        raise LoopdynError(f"{mech.source}: the {what}' rates at the start are not those of "
+                           f"one motion of the mechanism (off by {off:.3g})")
+    return q, v
 
 

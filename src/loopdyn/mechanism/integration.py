@@ -141,7 +141,9 @@ class _Run:
         shp = shaping(self.joints, self.s, q)
         d = shp.N.shape[1]
         if self.mobility < 0:
-            self.mobility, self.rank_ref = d, min(len(self.mech.actuated), d)
+            # the coordinates' rank at the start: all of them, or every freedom they see
+            # (idle modes, redundant actuation: fewer than min(n_a, d))
+            self.mobility, self.rank_ref = d, min(len(self.mech.actuated), d, shp.rank_UN)
         if d != self.mobility:
             return CROSSED, d, 0.0, True
         r = self.rank_ref
