@@ -73,9 +73,10 @@ def long_trajectory(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def _processes_naming(text: str) -> list[int]:
+def _processes_naming(text: str, parent: int | None = None) -> list[int]:
     """Live processes whose command line contains ``text`` (the forked writer keeps
-    its parent's command line)."""
+    its parent's command line); ``parent``: only that process's children (other tests
+    running alongside have servers of their own)."""
     found = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -84,7 +85,8 @@ def _processes_naming(text: str) -> list[int]:
             except OSError:
                 continue
             status = (entry / "status").read_text() if (entry / "status").exists() else ""
-            if text in cmdline and "State:\tZ" not in status:
+            if text in cmdline and "State:\tZ" not in status and (
+                    parent is None or f"\nPPid:\t{parent}\n" in status):
                 found.append(int(entry.name))
     return found
 
@@ -193,7 +195,7 @@ def test_ctrl_c_stops_a_served_preview_and_its_server(tmp_path: Path) -> None:
     try:
         line = proc.stdout.readline()  # the URL: the server is up
         assert "meshcat viewer of servo-rus: http://127.0.0.1:" in line, line
-        servers = _processes_naming("ZMQWebSocketBridge")
+        servers = _processes_naming("ZMQWebSocketBridge", proc.pid)
         assert servers
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=120)
