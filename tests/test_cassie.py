@@ -139,8 +139,10 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
     """Both feet welded (springs locked): each five-joint leg keeps its hip in a plane
     fixed in the foot, so the pelvis has four degrees of freedom and can neither move
     down nor sideways: the pelvis task is refused at its first sample, the line naming
-    both directions; masked to what the stance allows (x and the three rotations), a
-    sway forward runs."""
+    both directions. Masked to what the stance allows (x and the three rotations), a
+    sway forward runs; its least-norm efforts squeeze the feet together sideways
+    (|f_y| some 33 kN, |f_xy| / f_z about 200: warned), and --friction 0.8 finds
+    efforts that keep both feet in their cones."""
     asm = loopdyn.load(CASSIE, task="cassie-pelvis:xrpy", contacts="left-foot,right-foot",
                        lock=SPRINGS.split(","))
     traj = stance_motion(tmp_path / "squat.csv", asm, rate=50.0)
@@ -157,9 +159,23 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
     fwd = tmp_path / "forward.csv"
     np.savetxt(fwd, np.column_stack([t, x]), delimiter=",", comments="",
                header="t,x,roll,pitch,yaw", fmt="%.17g")
-    assert main(["inverse", str(CASSIE), str(fwd), "-o", str(out), "--task",
-                 "cassie-pelvis:xrpy", "--contacts", "left-foot,right-foot", "--lock",
-                 SPRINGS, "--quiet"]) == 0
+    common = [str(CASSIE), str(fwd), "--task", "cassie-pelvis:xrpy", "--contacts",
+              "left-foot,right-foot", "--lock", SPRINGS]
+    capsys.readouterr()
+    assert main(["inverse", *common, "-o", str(out)]) == 0
+    assert "need it to slide" in capsys.readouterr().err
+    rubbed = tmp_path / "f.csv"
+    assert main(["inverse", *common, "-o", str(rubbed), "--friction", "0.8",
+                 "--quiet"]) == 0
+
+    def worst(path: Path) -> float:
+        head, rows = _read(path)
+        return max(float((np.hypot(rows[:, head.index(f"{f}.fx")],
+                                   rows[:, head.index(f"{f}.fy")])
+                          / rows[:, head.index(f"{f}.fz")]).max())
+                   for f in ("left-foot", "right-foot"))
+
+    assert worst(out) > 100 and worst(rubbed) <= 0.8 * (1 + 1e-9)
 
 
 def test_hanging_with_its_springs_at_100_hz(tmp_path: Path) -> None:
