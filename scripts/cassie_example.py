@@ -66,34 +66,35 @@ def motions(out: Path) -> tuple[Path, Path, Path]:
     return swing, pose, sway
 
 
-def figure(plain: Path, rubbed: Path, path: Path) -> None:
-    """The welded feet's forces and moments as the pelvis sways forward: least-norm
-    and with friction 0.8."""
+def figure(cases: list[tuple[str, Path, Path]], path: Path) -> None:
+    """Per case (title, least-norm efforts, with friction 0.8): the feet's forces and
+    moments, least-norm on the left, with friction on the right."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(9, 6.5), layout="constrained")
-    axes = fig.subplots(2, 2, sharex=True)
-    for col, (file, title) in enumerate(((plain, "least-norm efforts"),
-                                         (rubbed, "--friction 0.8"))):
-        head = file.read_text().split("\n", 1)[0].split(",")
-        rows = np.loadtxt(file, delimiter=",", skiprows=1)
-        t = rows[:, 0]
-        for row, group in enumerate((("fx", "fy", "fz"), ("mx", "my", "mz"))):
-            ax = axes[row, col]
-            for foot, style in (("left-foot", "-"), ("right-foot", "--")):
-                for axis in group:
-                    ax.plot(t, rows[:, head.index(f"{foot}.{axis}")], style,
-                            label=f"{foot}.{axis}")
-            ax.grid(alpha=0.3)
-            ax.set_ylabel("force [N]" if row == 0 else "moment [N m]")
-            if row == 0:
-                ax.set_title(title)
-            else:
-                ax.set_xlabel("t [s]")
-            ax.legend(fontsize=7, ncol=2)
-    fig.suptitle("Cassie on welded feet, pelvis swaying 2 cm forward: the world's wrench on "
-                 "each foot\n(world axes, moment about the foot's origin)", fontsize=10)
+    fig = Figure(figsize=(10, 4.2 * len(cases)), layout="constrained")
+    axes = fig.subplots(2 * len(cases), 2, sharex=True)
+    for k, (case, plain, rubbed) in enumerate(cases):
+        for col, (file, how) in enumerate(((plain, "least-norm efforts"),
+                                           (rubbed, "--friction 0.8"))):
+            head = file.read_text().split("\n", 1)[0].split(",")
+            rows = np.loadtxt(file, delimiter=",", skiprows=1)
+            t = rows[:, 0]
+            for r, group in enumerate((("fx", "fy", "fz"), ("mx", "my", "mz"))):
+                ax = axes[2 * k + r, col]
+                for foot, style in (("left-foot", "-"), ("right-foot", "--")):
+                    for axis in group:
+                        ax.plot(t, rows[:, head.index(f"{foot}.{axis}")], style,
+                                label=f"{foot}.{axis}")
+                ax.grid(alpha=0.3)
+                ax.set_ylabel("force [N]" if r == 0 else "moment [N m]")
+                if r == 0:
+                    ax.set_title(f"{case}: {how}", fontsize=10)
+                ax.legend(fontsize=7, ncol=2)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle("Cassie: the world's wrench on each foot (world axes, moment about the "
+                 "foot's origin)", fontsize=11)
     FigureCanvasAgg(fig).print_png(str(path))
 
 
@@ -150,7 +151,10 @@ def main(argv: list[str] | None = None) -> int:
                       for f in ("left-foot", "right-foot"))
         print(f"{name}: largest |f_xy| / f_z {ratio:.3g}, largest |f_y| {lateral:.4g} N")
     if args.figure is not None:
-        figure(out / "sway.csv", out / "sway-friction.csv", args.figure)
+        figure([("feet on their edges, lowered and swaying", out / "stand.csv",
+                 out / "stand-friction.csv"),
+                ("welded feet, swaying forward", out / "sway.csv",
+                 out / "sway-friction.csv")], args.figure)
         print(f"wrote {args.figure}")
     return 0
 

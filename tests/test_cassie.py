@@ -178,6 +178,42 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
     assert worst(out) > 100 and worst(rubbed) <= 0.8 * (1 + 1e-9)
 
 
+def _constraint_dynamics_agree(mech, t, res, u0) -> None:
+    """Pinocchio's closed-loop forward dynamics (constraintDynamics: each of Cassie's
+    connects a 3D constraint between its two bodies, the armature in the model), fed
+    the efforts less the damping and spring forces, gives the motion's accelerations
+    (as forces, M Δv̇, to 1e-7 of the largest generalized force: a rod's spin, 3.75e-6
+    kg m², accelerates on next to nothing) at three samples."""
+    model = mech.model.copy()
+    model.armature = np.asarray(mech.armature, dtype=float)
+    cms = pin.StdVec_RigidConstraintModel()
+    for c in mech.closures:
+        assert c.kind == "point"
+        fa, fb = (model.frames[model.getFrameId(n)] for n in (c.frame_a, c.frame_b))
+        cms.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, fa.parentJoint,
+                                            fa.placement, fb.parentJoint, fb.placement,
+                                            pin.ReferenceFrame.LOCAL))
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    data = model.createData()
+    pin.initConstraintDynamics(model, data, cms, cds)
+    prox = pin.ProximalSettings(1e-14, 1e-10, 100)
+    sc = kin.Scratch.of(mech)
+    w = np.pi  # the swing: u0 + 0.1 sin(π t) on every motor
+    for i in (3, 10, 17):
+        q, v = res.q[i], res.v[i]
+        ud = 0.1 * w * np.cos(w * t[i]) * np.ones(len(u0))
+        udd = -0.1 * w * w * np.sin(w * t[i]) * np.ones(len(u0))
+        motion = inverse_sample(mech, sc, q, ud, udd, idle_rates=v)
+        tau = mech.S @ res.phi[i] - mech.damping * v - mech.spring_force(q)
+        a = pin.constraintDynamics(model, data, q, v, tau, cms, cds, prox)
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        gap = M @ (a - motion.vdot)
+        assert np.abs(gap).max() < 1e-7 * np.abs(motion.tau).max(), np.abs(gap).max()
+
+
 def test_hanging_with_its_springs_at_100_hz(tmp_path: Path) -> None:
     """Hanging (--fix-base), the four springs modelled (passive spring joints, stiff
     idle modes integrated between the samples), the motors swung at 100 Hz: it runs;
@@ -185,7 +221,8 @@ def test_hanging_with_its_springs_at_100_hz(tmp_path: Path) -> None:
     largest; the energy balance closes to the trapezoid rule's error (the springs'
     oscillation is fast for 100 Hz: 6e-3 of the terms there), second order (16 times
     smaller at 400 Hz), and without the springs' energy it would not (at 400 Hz the
-    spring term is over ten times the residual)."""
+    spring term is over ten times the residual). Pinocchio's constraintDynamics agrees
+    (:func:`_constraint_dynamics_agree`)."""
     from loopdyn.mechanism.energy import energy_balance
     from loopdyn.mechanism.fast import inverse_trajectory_fast
     from loopdyn.mechanism.kinematics import joint_values
@@ -202,8 +239,9 @@ def test_hanging_with_its_springs_at_100_hz(tmp_path: Path) -> None:
         res = inverse_trajectory_fast(mech, t, u0[None] + 0.1 * s, 0.1 * np.pi * c * ones,
                                       -0.1 * np.pi**2 * s * ones, q_start=asm.q_home)
         runs.append((t, res, energy_balance(mech, t, res.q, res.v, res.phi)))
-    (_, coarse, b100), (_, fine, b400) = runs
+    (t100, coarse, b100), (_, fine, b400) = runs
     scale = np.abs(fine.phi).max()
+    _constraint_dynamics_agree(mech, t100, coarse, u0)
     assert np.abs(coarse.phi - fine.phi[::4]).max() < 1e-6 * scale
     assert b100["relative"] < 1e-2 and b400["relative"] < 1e-3, (b100, b400)
     assert abs(b400["springs"]) > 10 * abs(b400["residual"]), b400
@@ -274,3 +312,25 @@ def test_simulate_takes_the_standing_efforts_back(standing, tmp_path: Path) -> N
     np.testing.assert_allclose(sim[:, 0], rows[:, 0], atol=1e-12)
     assert np.abs(got - want)[:21].max() < 3e-5
     assert np.abs(got - want).max() < 5e-3
+
+
+def test_a_start_off_the_springs_equilibrium_is_noted(tmp_path: Path, capsys) -> None:
+    """Hanging with its springs, Cassie's home is not the springs' equilibrium under
+    gravity: `inverse` notes that the idle modes swing from the start, naming a joint
+    and its acceleration; springs locked (the rods' spins alone, balanced at rest) or
+    held, no note."""
+    asm = loopdyn.load(CASSIE, base="fixed")
+    u0 = kin.joint_values(asm.mech, asm.q_home)
+    t = np.arange(0.0, 0.05 + 1e-12, 0.01)
+    traj = tmp_path / "still.csv"
+    np.savetxt(traj, np.column_stack([t, np.tile(u0, (len(t), 1))]), delimiter=",",
+               comments="", fmt="%.12g", header="t," + ",".join(asm.mech.actuated))
+    out = tmp_path / "e.csv"
+    capsys.readouterr()
+    assert main(["inverse", str(CASSIE), str(traj), "-o", str(out), "--fix-base"]) == 0
+    err = capsys.readouterr().err
+    assert "not their equilibrium" in err and "rad/s²" in err, err
+    for extra in (["--lock", SPRINGS], ["--idle", "held"]):
+        assert main(["inverse", str(CASSIE), str(traj), "-o", str(out), "--fix-base",
+                     *extra]) == 0
+        assert "equilibrium" not in capsys.readouterr().err

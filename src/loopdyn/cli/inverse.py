@@ -236,6 +236,7 @@ def mechanism_inverse(args: argparse.Namespace, asm) -> int:
     res = engine(use, s.t, s.u, s.ud, s.udd, q_start=asm.q_home, weights=weights,
                  max_condition=args.max_condition, wrench=wrench, source=s.source,
                  idle=getattr(args, "idle", "passive"))
+    _note_idle_start(args, use, asm.q_home, wrench)
     held = None  # the contacts' wrenches with friction
     if getattr(args, "friction", None) is not None:
         if not use.contacts:
@@ -369,3 +370,37 @@ def _leg_reactions(robot, traj, wrench) -> dict:
                                   max_condition=None, wrench=loads, rule=False)
     W = contact_wrenches(mech, res, ud, udd, wrench=loads, every=True)
     return wrench_columns(closure_names(mech), W)
+
+
+def _note_idle_start(args: argparse.Namespace, mech, q_home, wrench) -> None:
+    """A note when passive idle modes start at rest at home but home is not their
+    equilibrium (a sprung passive joint that gravity bends): their acceleration there,
+    at rest with the coordinates held, beyond 1e-3 rad/s² (or m/s²)."""
+    import numpy as np
+
+    from ..mechanism.conditioning import linear_velocities
+    from ..mechanism.dynamics import integrates_idle, inverse_sample
+    from ..mechanism.kinematics import Scratch, shaping
+
+    if getattr(args, "idle", "passive") != "passive":
+        return
+    sc = Scratch.of(mech)
+    if not integrates_idle(mech, sc, q_home):
+        return
+    try:
+        n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
+        first = inverse_sample(mech, sc, q_home, np.zeros(n_u), np.zeros(n_u), wrench=wrench)
+        Ni = shaping(mech, sc, q_home).idle
+    except Exception:  # the run itself says what is wrong there
+        return
+    a = Ni @ (Ni.T @ first.vdot)
+    k = int(np.argmax(np.abs(a)))
+    if abs(a[k]) > 1e-3:
+        model = mech.model
+        j = next(j for j in range(1, model.njoints)
+                 if model.idx_vs[j] <= k < model.idx_vs[j] + model.nvs[j])
+        say(args, f"note: the idle modes start at rest at home, which is not their "
+            f"equilibrium: held still there, joint '{model.names[j]}' accelerates at "
+            f"{abs(a[k]):.3g} {'m/s²' if linear_velocities(mech)[k] else 'rad/s²'} (they swing from the start; --idle held holds them, "
+            "--lock makes joints rigid)")
+
