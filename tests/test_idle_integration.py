@@ -170,3 +170,25 @@ def test_the_report_balances_the_energy_springs_included(pendulum, tmp_path: Pat
                            "damping", "residual", "relative"}
     assert coarse["relative"] < 2e-4 and coarse["springs"] > 1e-5 and coarse["damping"] > 0.1
     assert 3.5 < coarse["residual"] / fine["residual"] < 4.5, balances
+
+
+def test_a_free_passive_elbow_is_integrated_by_every_engine(tmp_path: Path) -> None:
+    """No damper, no spring: the elbow swings freely (1.3 rad), coupled to the
+    shoulder's motion. Explicit Euler on 100 Hz samples would be 14 % off; the compiled
+    engine, seeing the coupling, integrates it as the reference does: the shoulder's
+    torque is MuJoCo's to 1e-6 of the largest, and so is the stream's."""
+    path = tmp_path / "free.xml"
+    path.write_text(PENDULUM.replace(' damping="0.3" stiffness="0.5"', '').replace(
+        'mass="0.05" diaginertia="2e-4 2e-4 1e-5"', 'mass="0.5" diaginertia="2e-3 2e-3 1e-4"'))
+    asm = loopdyn.load(path)
+    t, fast = run(asm, 100.0, loopdyn.mechanism.idle.RTOL, fast=True)
+    q2, _, torque = mujoco_motion(path, t)
+    scale = np.abs(torque).max()
+    assert np.abs(q2).max() > 1.0
+    assert np.abs(fast.phi[:, 0] - torque).max() < 1e-6 * scale
+    _, euler = run(asm, 100.0, None)
+    assert np.abs(euler.phi[:, 0] - torque).max() > 0.05 * scale
+    stream = MechanismStream(asm)
+    q1, v1, a1 = shoulder(t)
+    phi = np.array([stream.step(t[i], [q1[i]], [v1[i]], [a1[i]])[0] for i in range(len(t))])
+    assert np.abs(phi - torque).max() < 1e-6 * scale

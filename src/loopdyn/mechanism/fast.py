@@ -90,7 +90,7 @@ from .dynamics import (
 )
 from .closed_legs import closed_legs
 from .fast_model import FastModel, can_run_fast, fast_model, kernels  # noqa: F401 (its API)
-from .idle import RTOL, has_inertia, is_stiff
+from .idle import RTOL, has_inertia, is_coupled, is_stiff
 from .kinematics import Scratch, shaping
 from .model import Mechanism, position_limits
 from .packing import BLOCK_FLOATS, BLOCK_INTS, RUN_FLOATS, RUN_INTS
@@ -159,10 +159,11 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     mechanism has such legs and no idle modes (:mod:`loopdyn.mechanism.closed_legs`;
     False: from the prediction alone, as the tests compare). ``idle="held"`` (the idle
     modes at rest) runs the reference where there are idle modes, and so do passive
-    idle modes with inertia that feel damping or springs (stiff: the reference
-    integrates them between the samples to ``idle_rtol``, :mod:`loopdyn.mechanism.
-    idle`). Undamped, unsprung ones (a rod's free spin) the kernels carry by explicit
-    Euler on the samples, as the reference does with ``idle_rtol=None``.
+    idle modes with inertia that feel damping or springs, or that couple inertially to
+    the driven motions (the reference integrates them between the samples to
+    ``idle_rtol``, :mod:`loopdyn.mechanism.idle`: :func:`integrated_idle`). Free, decoupled
+    ones (a rod's spin) the kernels carry by explicit Euler on the samples, as the
+    reference does with ``idle_rtol=None``.
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -198,7 +199,7 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
     dmax = _idle_width(fm, mech, scratch[1], q_start)
     if dmax and (len(mech.springs[0]) or idle != "passive" or (
-            idle_rtol is not None and stiff_idle(mech, scratch[1], q_start))):
+            idle_rtol is not None and integrated_idle(mech, scratch[1], q_start))):
         # the kernels' idle modes move by their own dynamics, without springs, explicitly
         # on the samples: else the reference
         return inverse_trajectory(mech, t, u, ud, udd, q_start=q_start, weights=weights,
@@ -397,13 +398,15 @@ def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: A
     return res
 
 
-def stiff_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
-    """Whether the idle modes at ``q_start`` have inertia and feel damping or springs
-    (:mod:`loopdyn.mechanism.idle`: the reference integrates them); a singular start:
-    no (the run refuses it)."""
+def integrated_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
+    """Whether the idle modes at ``q_start`` have inertia and either feel damping or
+    springs or couple inertially to the driven motions (:mod:`loopdyn.mechanism.idle`:
+    the reference integrates them; the kernels' explicit Euler on the samples is for
+    free, decoupled ones, such as rods' spins); a singular start: no (the run refuses
+    it)."""
     try:
         q = np.asarray(q_start, dtype=float)
-        return has_inertia(mech, s, q) and is_stiff(mech, s, q)
+        return has_inertia(mech, s, q) and (is_stiff(mech, s, q) or is_coupled(mech, s, q))
     except (LoopdynError, np.linalg.LinAlgError, ValueError):
         return False
 

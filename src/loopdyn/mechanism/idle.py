@@ -53,6 +53,18 @@ def is_stiff(mech: Mechanism, s: Scratch, q: Array) -> bool:
     return bool(felt > 1e-9 * weight.max(initial=0.0)) and bool(felt > 0.0)
 
 
+def is_coupled(mech: Mechanism, s: Scratch, q: Array, tol: float = 1e-9) -> bool:
+    """Whether the idle modes at q couple inertially to the motions the coordinates
+    drive: ‖Tᵀ M N_i‖ beyond ``tol`` × ‖Tᵀ M T‖ (the spin of an axisymmetric rod between
+    two balls does not: its error leaves the efforts alone; a passive elbow does)."""
+    shp = shaping(mech, s, q)
+    Ni, T = shp.idle, shp.T
+    if not Ni.shape[1] or not T.shape[1]:
+        return False
+    M, _, _ = idle_inertia(mech, s, q, Ni, MASSLESS)
+    return bool(np.linalg.norm(T.T @ M @ Ni, 2) > tol * np.linalg.norm(T.T @ M @ T, 2))
+
+
 def _rates_at(h: float, ud0: Array, udd0: Array, ud1: Array, udd1: Array):
     """ü(τ) on [0, h]: the derivative of the cubic Hermite of the rates."""
     def udd(tau: float) -> Array:

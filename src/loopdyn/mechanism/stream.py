@@ -13,7 +13,8 @@ only its result.
 A sample the kernels hand back (a borderline rank, a slow closure solve, …) is computed
 by the reference (:func:`loopdyn.mechanism.dynamics.trajectory_sample`), as in the
 batched engine; a model the compiled engine does not support runs the reference for
-every sample, and so do idle modes with inertia that feel damping or springs: each step
+every sample, and so do idle modes with inertia that feel damping or springs or couple
+to the driven motions (:func:`~loopdyn.mechanism.fast.integrated_idle`): each step
 integrates them from the last good sample to the step's time, sub-stepped and
 error-controlled (:mod:`loopdyn.mechanism.idle`), as the batched engine does between
 samples. A step that fails raises the reference's error, naming the sample (its
@@ -34,7 +35,7 @@ from ..dynamics.packing import Pack, places
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
 from ..spatial import Array
 from .dynamics import integrates_idle, start_conditioning
-from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels, stiff_idle
+from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels, integrated_idle
 from .idle import RTOL
 from .kinematics import Scratch
 from .model import position_limits
@@ -85,9 +86,9 @@ class MechanismStream:
         self._limits = position_limits(mech.model)
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
-        # idle modes with inertia that feel damping or springs: each step integrates
+        # idle modes the kernels do not carry (integrated_idle): each step integrates
         # them from the last good sample (the reference, :mod:`loopdyn.mechanism.idle`)
-        self._idle_rtol = RTOL if stiff_idle(mech, self._scratch, q0) else None
+        self._idle_rtol = RTOL if integrated_idle(mech, self._scratch, q0) else None
         if self._fm is not None and (self._idle_rtol is not None or len(mech.springs[0])
                                      and _idle_width(self._fm, mech, self._scratch, q0)):
             self._fm = None  # (the kernels' idle modes have no springs)
