@@ -138,35 +138,65 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
                                                               capsys) -> None:
     """Both feet welded (springs locked): each five-joint leg keeps its hip in a plane
     fixed in the foot, so the pelvis has four degrees of freedom and can neither move
-    down nor sideways: the pelvis task is refused at its first sample, the line naming
-    both directions. Masked to what the stance allows (x and the three rotations), a
-    sway forward runs; its least-norm efforts squeeze the feet together sideways
-    (|f_y| some 33 kN, |f_xy| / f_z about 200: warned), and --friction 0.8 finds
-    efforts that keep both feet in their cones."""
-    asm = loopdyn.load(CASSIE, task="cassie-pelvis:xrpy", contacts="left-foot,right-foot",
+    down nor sideways. A squat from rest (a quintic smoothstep: no rate, no
+    acceleration at the start) is refused at its second sample: out of reach, the
+    residual, the closure the nearest configuration leaves open and the direction, z;
+    the lowering with a sideways sway is refused at its first sample already, its
+    rates asking for y. The six pelvis coordinates are redundant there (four
+    freedoms), and a sway forward runs: its efforts are those of the task masked to
+    what the stance allows (x and the three rotations) to 1e-9; its least-norm
+    efforts squeeze the feet together sideways (|f_y| some 33 kN, |f_xy| / f_z about
+    200: warned), and --friction 0.8 finds efforts that keep both feet in their
+    cones."""
+    asm = loopdyn.load(CASSIE, task="cassie-pelvis", contacts="left-foot,right-foot",
                        lock=SPRINGS.split(","))
-    traj = stance_motion(tmp_path / "squat.csv", asm, rate=50.0)
-    out = tmp_path / "e.csv"
-    line = assert_refused(capsys, ["inverse", str(CASSIE), str(traj), "-o", str(out),
-                                   "--task", "cassie-pelvis", "--contacts",
-                                   "left-foot,right-foot", "--lock", SPRINGS], out)
-    assert "sample 1 " in line and "fix only 4 of the 6" in line, line
-    assert "cannot move along +1.00 z, nor along +1.00 y" in line \
-        or "cannot move along +1.00 y, nor along +1.00 z" in line, line
     home = kin.task_pose(asm.mech, kin.Scratch.of(asm.mech), asm.q_home)
+    t = np.arange(0.0, 1.0 + 1e-12, 0.02)
+    x = t / t[-1]
+    z = -0.05 * (10 * x**3 - 15 * x**4 + 6 * x**5)
+    zd = -0.05 * (30 * x**2 - 60 * x**3 + 30 * x**4) / t[-1]
+    zdd = -0.05 * (60 * x - 180 * x**2 + 120 * x**3) / t[-1] ** 2
+    rows = np.zeros((len(t), 19))
+    rows[:, 0], rows[:, 1:7], rows[:, 3] = t, home, home[2] + z
+    rows[:, 12], rows[:, 18] = zd, zdd
+    squat = tmp_path / "squat.csv"
+    np.savetxt(squat, rows, delimiter=",", comments="", fmt="%.17g",
+               header="t,x,y,z,roll,pitch,yaw,wx,wy,wz,vx,vy,vz,dwx,dwy,dwz,ax,ay,az")
+    out = tmp_path / "e.csv"
+    common = ["--task", "cassie-pelvis", "--contacts", "left-foot,right-foot", "--lock",
+              SPRINGS]
+    line = assert_refused(capsys, ["inverse", str(CASSIE), str(squat), "-o", str(out),
+                                   *common], out)
+    assert "sample 2 " in line and "out of reach (residual" in line, line
+    assert "closure" in line and "open by" in line, line
+    assert "the task cannot move along +1.00 z)" in line, line
+    traj = stance_motion(tmp_path / "lower.csv", asm, rate=50.0)
+    line = assert_refused(capsys, ["inverse", str(CASSIE), str(traj), "-o", str(out),
+                                   *common], out)
+    assert "sample 1 " in line and "rates are not those of a motion" in line, line
+    assert line.endswith("the task cannot move along +1.00 y"), line
+    # a sway forward: the six coordinates, and the four the stance allows
     t = np.linspace(0.0, 1.0, 51)
-    x = home[[0, 3, 4, 5]] + np.outer(0.02 * np.sin(np.pi * t), [1, 0, 0, 0])
-    fwd = tmp_path / "forward.csv"
-    np.savetxt(fwd, np.column_stack([t, x]), delimiter=",", comments="",
+    x = home + np.outer(0.02 * np.sin(np.pi * t), [1, 0, 0, 0, 0, 0])
+    six, four = tmp_path / "forward6.csv", tmp_path / "forward.csv"
+    np.savetxt(six, np.column_stack([t, x]), delimiter=",", comments="",
+               header="t,x,y,z,roll,pitch,yaw", fmt="%.17g")
+    np.savetxt(four, np.column_stack([t, x[:, [0, 3, 4, 5]]]), delimiter=",", comments="",
                header="t,x,roll,pitch,yaw", fmt="%.17g")
-    common = [str(CASSIE), str(fwd), "--task", "cassie-pelvis:xrpy", "--contacts",
-              "left-foot,right-foot", "--lock", SPRINGS]
-    capsys.readouterr()
-    assert main(["inverse", *common, "-o", str(out)]) == 0
-    assert "need it to slide" in capsys.readouterr().err
-    rubbed = tmp_path / "f.csv"
-    assert main(["inverse", *common, "-o", str(rubbed), "--friction", "0.8",
+    masked = ["--task", "cassie-pelvis:xrpy", "--contacts", "left-foot,right-foot",
+              "--lock", SPRINGS]
+    out6 = tmp_path / "e6.csv"
+    assert main(["inverse", str(CASSIE), str(six), "-o", str(out6), *common,
                  "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["inverse", str(CASSIE), str(four), "-o", str(out), *masked]) == 0
+    assert "need it to slide" in capsys.readouterr().err
+    n_a = len(asm.mech.actuated)
+    a, b = _read(out6)[1][:, 1:1 + n_a], _read(out)[1][:, 1:1 + n_a]
+    assert np.abs(a - b).max() < 1e-9 * np.abs(b).max()
+    rubbed = tmp_path / "f.csv"
+    assert main(["inverse", str(CASSIE), str(four), "-o", str(rubbed), *masked,
+                 "--friction", "0.8", "--quiet"]) == 0
 
     def worst(path: Path) -> float:
         head, rows = _read(path)
@@ -176,6 +206,32 @@ def test_the_welded_squat_is_refused_naming_what_cannot_move(tmp_path: Path,
                    for f in ("left-foot", "right-foot"))
 
     assert worst(out) > 100 and worst(rubbed) <= 0.8 * (1 + 1e-9)
+
+
+def test_the_stance_driven_by_its_motors(standing, tmp_path: Path) -> None:
+    """The same stance given as its ten motors' motion (the pelvis run's joint values,
+    six freedoms: redundant coordinates; their rates and accelerations from the splines
+    through the samples) gives the pelvis run's efforts to 1e-4 of the largest (the
+    splines' error; measured 5e-5); a motion of the motors the stance does not allow
+    (one knee alone moved) is refused at its first sample, naming what cannot move."""
+    asm, _, plain, _ = standing
+    head, rows = _read(plain)
+    act = list(asm.mech.actuated)
+    q = rows[:, [head.index(f"{a}.q") for a in act]]
+    motors = tmp_path / "motors.csv"
+    np.savetxt(motors, np.column_stack([rows[:, 0], q]), delimiter=",", comments="",
+               header="t," + ",".join(act), fmt="%.17g")
+    out = tmp_path / "e.csv"
+    common = ["--contacts", HINGES, "--lock", SPRINGS, "--quiet"]
+    assert main(["inverse", str(CASSIE), str(motors), "-o", str(out), *common]) == 0
+    got = _read(out)[1][:, 1:1 + len(act)]
+    want = rows[:, 1:1 + len(act)]
+    assert np.abs(got - want).max() < 1e-4 * np.abs(want).max()
+    q[:, act.index("left-knee")] += 0.1 * np.sin(np.pi * rows[:, 0])
+    np.savetxt(motors, np.column_stack([rows[:, 0], q]), delimiter=",", comments="",
+               header="t," + ",".join(act), fmt="%.17g")
+    code = main(["inverse", str(CASSIE), str(motors), "-o", str(out), *common])
+    assert code == 2
 
 
 def _constraint_dynamics_agree(mech, t, res, u0) -> None:

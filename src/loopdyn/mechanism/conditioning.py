@@ -106,11 +106,16 @@ class Conditioning:
 
     def __init__(self, mech: Mechanism, n: int, max_condition: float | None,
                  locate: Callable[[int, float, Array | None], tuple[Array, Array] | None]
-                 | None = None, T_start: Array | None = None) -> None:
+                 | None = None, T_start: Array | None = None,
+                 rank: int | None = None) -> None:
         rows, cols = scales(mech)
         # with task coordinates, the actuated joints' rows of T too: T_a (n_a, n_u)
         self._setup(rows, cols, np.asarray(mech.act_v) if mech.task is not None else None,
                     n, max_condition, locate, T_start)
+        # redundant coordinates (fewer freedoms than coordinates, at every configuration:
+        # loopdyn.mechanism.dynamics.coordinate_rank): κ over T's rank (σ_rank of T̂_a),
+        # and no comparison of modes (T's null directions have no continuous basis)
+        self.rank = rank
 
     @classmethod
     def measure(cls, rows: Array, cols: Array, act: Array | None) -> Conditioning:
@@ -134,6 +139,7 @@ class Conditioning:
         self.locate = locate
         self.last = None if T_start is None else self.scaled(np.asarray(T_start, float))
         self._one: tuple | None = None  # the stream's buffers (see one)
+        self.rank: int | None = None
 
     def scaled(self, T: Array) -> Array:
         """T̂ = D_v T D_u of T (…, nv, n_u)."""
@@ -151,12 +157,15 @@ class Conditioning:
         with np.errstate(divide="ignore", invalid="ignore"):
             k = np.linalg.svd(Th, compute_uv=False)[:, 0]
             if self.act is not None:
-                k = k / np.linalg.svd(Th[:, self.act], compute_uv=False)[:, -1]
+                sa = np.linalg.svd(Th[:, self.act], compute_uv=False)
+                k = k / (sa[:, -1] if self.rank is None else sa[:, self.rank - 1])
         return np.where(np.isfinite(k), k, np.inf)
 
     def same_mode(self, A: Array, B: Array) -> Array:
         """Per pair of stacked T̂ (m, nv, n_u): whether no singular configuration lies
         between them (det(Aᵀ B) > 0, and det of the actuated rows of the same sign)."""
+        if self.rank is not None:
+            return np.ones(len(A), dtype=bool)
         same = np.linalg.det(np.matmul(A.transpose(0, 2, 1), B)) > 0
         if self.square:
             same &= np.linalg.det(A[:, self.act]) * np.linalg.det(B[:, self.act]) > 0

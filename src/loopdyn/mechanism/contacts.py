@@ -158,15 +158,16 @@ def contact_wrenches(mech: Mechanism, result, ud: Array, udd: Array, weights=Non
     inverse-dynamics result (its q and v), each sample's τ from the reference
     (:func:`loopdyn.mechanism.dynamics.inverse_sample`); ``every``: every closure's
     (n, closures, 6)."""
-    from .dynamics import inverse_sample
+    from .dynamics import coordinate_rank, inverse_sample
     from .kinematics import Scratch
 
     s = Scratch.of(mech)
     which = list(range(len(mech.closures))) if every else contact_closures(mech)
     out = np.zeros((len(result.t), len(which), 6))
+    rank = coordinate_rank(mech, s, result.q[0]) if len(result.t) else None
     for i in range(len(result.t)):
         res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
-                             idle_rates=result.v[i], wrench=wrench)
+                             idle_rates=result.v[i], wrench=wrench, rank=rank)
         out[i] = closure_wrenches(mech, s, res.q, res.tau, result.phi[i])[which]
     return out
 
@@ -190,7 +191,7 @@ def friction_efforts(mech: Mechanism, result, ud: Array, udd: Array, mu: float,
     from scipy.optimize import minimize
 
     from ..errors import TrajectoryError
-    from .dynamics import inverse_sample
+    from .dynamics import coordinate_rank, inverse_sample
     from .kinematics import Scratch, constraint_jacobian
 
     s = Scratch.of(mech)
@@ -201,11 +202,12 @@ def friction_efforts(mech: Mechanism, result, ud: Array, udd: Array, mu: float,
     rows = [int(starts[k]) for k in contacts]
     c_mu = float(mu) / np.sqrt(2.0)
     n = len(result.t)
+    rank = coordinate_rank(mech, s, result.q[0]) if n else None
     phi = np.empty((n, n_a))
     out = np.zeros((n, len(rows), 6))
     for i in range(n):
         res = inverse_sample(mech, s, result.q[i], ud[i], udd[i], weights=weights,
-                             idle_rates=result.v[i], wrench=wrench)
+                             idle_rates=result.v[i], wrench=wrench, rank=rank)
         K = constraint_jacobian(mech, s, res.q)
         m = len(K)
         A = np.hstack([mech.S, K.T])

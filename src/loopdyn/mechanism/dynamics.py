@@ -46,6 +46,7 @@ from .kinematics import (
     Scratch,
     Shaping,
     blocked_direction,
+    coordinate_direction,
     not_closed,
     shaping,
     solve_positions,
@@ -79,20 +80,25 @@ class SampleEfforts:
 
 def actuator_efforts(mech: Mechanism, shp: Shaping, tau: Array,
                      weights: Array | None = None) -> tuple[Array, bool]:
-    """φ from Tᵀ S φ = Tᵀ τ: (efforts, whether the actuation is redundant).
+    """φ from Tᵀ S φ = Tᵀ τ: (efforts, whether the actuation is redundant). With more
+    coordinates than the freedoms they fix (redundant coordinates, e.g. a stance's
+    joints), the same equations on a basis B of T's range: Bᵀ S φ = Bᵀ τ.
 
     Raises:
         LoopdynError: The actuators do not drive every independent motion (the motion
             is named by its largest tree coordinates).
     """
-    A = shp.T.T @ mech.S
-    b = shp.T.T @ tau
+    B = shp.T
+    if shp.rank_UN < shp.T.shape[1]:  # more coordinates than they fix: T's range
+        B = np.linalg.svd(shp.T, full_matrices=False)[0][:, :shp.rank_UN]
+    A = B.T @ mech.S
+    b = B.T @ tau
     n_u, n_a = A.shape
     Uq, sv, Vt = np.linalg.svd(A)
     rank = int(np.sum(sv > RANK_TOL * max(sv[0] if len(sv) else 0.0, 1e-300)))
     if rank < n_u:
         y = Uq[:, rank] if rank < Uq.shape[1] else Uq[:, -1]
-        motion = shp.T @ y
+        motion = B @ y
         names = largest_coordinates(mech, motion)
         raise LoopdynError(f"{mech.source}: the actuators ({', '.join(mech.actuated)}) do "
                            f"not drive every motion: no actuator moves the motion along "
@@ -109,7 +115,7 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
                    weights: Array | None = None, idle_rates: Array | None = None,
                    wrench: tuple[int, Array] | None = None,
                    shp: Shaping | None = None, closure_inv: Array | None = None,
-                   idle: str = "passive") -> SampleEfforts:
+                   idle: str = "passive", rank: int | None = None) -> SampleEfforts:
     """Inverse dynamics at an assembled configuration q for coordinate rates u̇ and
     accelerations ü; ``idle_rates`` (a velocity of the tree, projected on the idle
     modes; zero by default) is the idle modes' motion at this instant; ``shp`` and
@@ -117,13 +123,17 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     closure_inverse` at q, if the caller has them (several states at one configuration).
     ``idle``: ``"passive"``, the idle modes move by their own dynamics (no force on
     them); ``"held"``, they are held at rest (no rate, no acceleration: the force that
-    holds them is the idle force).
+    holds them is the idle force). ``rank``: the freedoms the coordinates fix along the
+    run (:func:`coordinate_rank`; None: as many as there are coordinates): with fewer
+    (redundant coordinates) the rates and accelerations must be those of a motion the
+    closures allow.
 
     Raises:
-        LoopdynError: The coordinates or the actuators do not determine the motion here.
+        LoopdynError: The coordinates or the actuators do not determine the motion here,
+            or redundant coordinates ask for a motion the closures do not allow.
     """
     shp = shaping(mech, s, q) if shp is None else shp
-    if shp.rank_UN < shp.UN.shape[0]:
+    if shp.rank_UN < (shp.UN.shape[0] if rank is None else rank):
         blocked = blocked_direction(mech, s, q, None, None)
         raise LoopdynError("singular configuration: the independent coordinates fix only "
                            f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here"
@@ -133,16 +143,71 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     if idle_rates is not None and Ni.shape[1]:
         v = v + Ni @ (Ni.T @ idle_rates)
     vdot, tau = motion(mech, s, q, v, uddot, shp, closure_inv, wrench, idle)
+    if shp.rank_UN < shp.UN.shape[0]:
+        _consistent(mech, s, q, v, vdot, np.asarray(udot, dtype=float),
+                    np.asarray(uddot, dtype=float))
     phi, redundant = actuator_efforts(mech, shp, tau, weights)
     idle_force = Ni.T @ (tau - mech.S @ phi)
     return SampleEfforts(q, v, vdot, tau, phi, idle_force, redundant, shp.T)
+
+
+def _consistent(mech: Mechanism, s: Scratch, q: Array, v: Array, vdot: Array, udot: Array,
+                uddot: Array) -> None:
+    """Redundant coordinates: their rates and accelerations are those of the motion
+    (U v = u̇, U v̇ + U̇ v = ü, to 1e-6 of their size).
+
+    Raises:
+        LoopdynError: Not: naming the directions the coordinates cannot move along."""
+    from .kinematics import coordinate_drift, coordinate_map
+
+    U = coordinate_map(mech, s, q)
+    for what, got, want in (("rates", U @ v, udot),
+                            ("accelerations", U @ vdot + coordinate_drift(mech, s, q, v),
+                             uddot)):
+        off = float(np.abs(got - want).max(initial=0.0))
+        if not off <= 1e-6 * max(1.0, float(np.abs(want).max(initial=0.0))):
+            raise LoopdynError(f"the coordinates' {what} are not those of a motion the "
+                               f"closures allow (off by {off:.3g}): "
+                               f"{'the joints' if mech.task is None else 'the task'} "
+                               f"cannot move along {coordinate_direction(mech, want - got)}")
+
+
+def coordinate_rank(mech: Mechanism, s: Scratch, q_start: Array) -> int | None:
+    """The freedoms the coordinates fix along a run from ``q_start`` when that is fewer
+    than there are coordinates at every configuration nearby (redundant coordinates: a
+    stance's joints, a pose task the contacts restrict), else None (as many as there
+    are; a singular start, where the rank drops at that configuration only, is None:
+    the run refuses it). The generic rank is the largest at the start and at two
+    configurations moved a little along the admissible motions."""
+    q0 = np.asarray(q_start, dtype=float)
+    try:
+        shp = shaping(mech, s, q0)
+    except (LoopdynError, np.linalg.LinAlgError):
+        return None
+    n_u = shp.UN.shape[0]
+    if not 0 < shp.rank_UN < n_u:
+        return None
+    rank = shp.rank_UN
+    rng = np.random.default_rng(0)
+    for _ in range(2):
+        step = shp.N @ rng.normal(size=shp.N.shape[1])
+        q1 = pin.integrate(mech.model, q0, 1e-3 * step / max(np.abs(step).max(), 1e-300))
+        q1, err, _ = solve_positions(mech, s, q1, None)
+        if not err < 1e-9:
+            continue
+        try:
+            rank = max(rank, shaping(mech, s, q1).rank_UN)
+        except (LoopdynError, np.linalg.LinAlgError):
+            continue
+    return rank if rank < n_u else None
 
 
 def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Array,
                       uddot: Array, i: int, q_prev: Array, v_prev: Array, vdot_prev: Array,
                       t_prev: float | None, weights: Array | None, source: object,
                       wrench: tuple[int, Array] | None = None, idle: str = "passive",
-                      idle_rtol: float | None = None) -> SampleEfforts:
+                      idle_rtol: float | None = None, rank: int | None = None
+                      ) -> SampleEfforts:
     """Sample i of a trajectory from the previous sample's state (its q, v, v̇ and time;
     ``t_prev`` None for the first sample, ``q_prev`` then the start): the closure solve
     from a prediction, the branch check, the inverse dynamics with the idle modes'
@@ -150,6 +215,7 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
     the tree's motion integrated from the previous sample (:func:`loopdyn.mechanism.
     idle.advance`); None: the first-order prediction and explicit Euler on the samples
     (the compiled kernels' scheme, for motions without idle modes of any inertia).
+    ``rank``: redundant coordinates' (:func:`coordinate_rank`).
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -181,7 +247,7 @@ def trajectory_sample(mech: Mechanism, s: Scratch, t: Array, u: Array, udot: Arr
                               source=source)
     try:
         res = inverse_sample(mech, s, q, udot[i], uddot[i], weights=weights,
-                             idle_rates=rates, wrench=wrench, idle=idle)
+                             idle_rates=rates, wrench=wrench, idle=idle, rank=rank)
     except LoopdynError as err:
         raise SingularConfigurationError(float(t[i]), str(err), index=i,
                                          source=source) from None
@@ -264,7 +330,8 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
         raise InputError(source, "idle", f"'{idle}' is not one of {', '.join(IDLE)}")
     n = len(t)
     s = Scratch.of(mech)
-    cond = conditioning_of(mech, s, t, u, q_start, max_condition, lambda i: Q[i])
+    rank = coordinate_rank(mech, s, q_start)
+    cond = conditioning_of(mech, s, t, u, q_start, max_condition, lambda i: Q[i], rank)
     model = mech.model
     phi = np.empty((n, mech.S.shape[1]))
     Q = np.empty((n, model.nq))
@@ -278,7 +345,7 @@ def inverse_trajectory(mech: Mechanism, t: Array, u: Array, udot: Array, uddot: 
         integrates_idle(mech, s, q_prev) else None
     for i in range(n):
         res = trajectory_sample(mech, s, t, u, udot, uddot, i, q_prev, v_prev, vdot_prev,
-                                t_prev, weights, source, wrench, idle, rtol)
+                                t_prev, weights, source, wrench, idle, rtol, rank)
         q = res.q
         phi[i], Q[i], V[i] = res.phi, q, res.v
         past = limits.first_past(q, LIMIT_SLACK)
@@ -306,10 +373,12 @@ def integrates_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
 
 
 def conditioning_of(mech: Mechanism, s: Scratch, t: Array, u: Array, q_start: Array,
-                    max_condition: float | None, configuration) -> "Conditioning":
+                    max_condition: float | None, configuration,
+                    rank: int | None = None) -> "Conditioning":
     """The conditioning rule for a run of ``mech`` from ``q_start`` along coordinates
     ``u`` (n, n_u); ``configuration(i)`` is sample i's solved configuration (asked for
-    only once it is). The crossings are located on the reference's closure solve."""
+    only once it is). The crossings are located on the reference's closure solve.
+    ``rank``: redundant coordinates' (:func:`coordinate_rank`)."""
     from .conditioning import shaping_between
     from .kinematics import coordinates
 
@@ -323,18 +392,20 @@ def conditioning_of(mech: Mechanism, s: Scratch, t: Array, u: Array, q_start: Ar
             u0, q0 = coordinates(mech, s, q_start), q_start
         return shaping_between(mech, s, q0 if q_guess is None else q_guess, u0, u[i], frac)
 
-    return start_conditioning(mech, s, q_start, max_condition, len(t), locate)
+    return start_conditioning(mech, s, q_start, max_condition, len(t), locate, rank)
 
 
 def start_conditioning(mech: Mechanism, s: Scratch, q_start: Array,
-                       max_condition: float | None, n: int = 0, locate=None
-                       ) -> "Conditioning":
-    """The conditioning rule from ``q_start`` (its T the first mode compared with)."""
+                       max_condition: float | None, n: int = 0, locate=None,
+                       rank: int | None = None) -> "Conditioning":
+    """The conditioning rule from ``q_start`` (its T the first mode compared with);
+    ``rank``: redundant coordinates' (:func:`coordinate_rank`)."""
     from .conditioning import Conditioning
 
     try:
         shp = shaping(mech, s, np.asarray(q_start, dtype=float))
-        T_start = shp.T if shp.rank_UN == shp.UN.shape[0] else None
+        full = shp.UN.shape[0] if rank is None else rank
+        T_start = shp.T if shp.rank_UN == full else None
     except (LoopdynError, np.linalg.LinAlgError):
         T_start = None
-    return Conditioning(mech, n, max_condition, locate, T_start)
+    return Conditioning(mech, n, max_condition, locate, T_start, rank=rank)

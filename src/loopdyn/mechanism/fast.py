@@ -84,6 +84,7 @@ from .dynamics import (
     MechanismInverse,
     SampleEfforts,
     conditioning_of,
+    coordinate_rank,
     external_forces,
     inverse_trajectory,
     trajectory_sample,
@@ -199,9 +200,11 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
     dmax = _idle_width(fm, mech, scratch[1], q_start)
     if dmax and (len(mech.springs[0]) or idle != "passive" or (
-            idle_rtol is not None and integrated_idle(mech, scratch[1], q_start))):
+            idle_rtol is not None and integrated_idle(mech, scratch[1], q_start))) or \
+            coordinate_rank(mech, scratch[1], q_start) is not None:
         # the kernels' idle modes move by their own dynamics, without springs, explicitly
-        # on the samples: else the reference
+        # on the samples, and their coordinates fix as many freedoms as there are of
+        # them: else the reference
         return inverse_trajectory(mech, t, u, ud, udd, q_start=q_start, weights=weights,
                                   max_condition=max_condition, wrench=wrench, source=source,
                                   idle=idle, idle_rtol=idle_rtol)
@@ -377,12 +380,12 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
 def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: Array,
               k: int, weights: Array | None, source: object | None,
               state: tuple[Array, ...], wrench: tuple[int, Array] | None = None,
-              idle_rtol: float | None = None) -> SampleEfforts:
+              idle_rtol: float | None = None, rank: int | None = None) -> SampleEfforts:
     """Sample k, which the chain handed back, by the reference from the chain's state
     (``state``: its q, v, v̇, [t, 1 if any] and factorization info, as
     :func:`tree_kernels.chain` carries them), and the chain's state moved on to it (no
     factorization to reuse). An error of the reference leaves the state as it was.
-    ``idle_rtol``: as :func:`loopdyn.mechanism.dynamics.trajectory_sample`.
+    ``idle_rtol``, ``rank``: as :func:`loopdyn.mechanism.dynamics.trajectory_sample`.
 
     Raises:
         WorkspaceError, BranchLostError, SingularConfigurationError, TrajectoryError:
@@ -391,7 +394,7 @@ def hand_back(mech: Mechanism, s: Scratch, t: Array, u: Array, ud: Array, udd: A
     sq, sv, svd, st, finfo = state
     res = trajectory_sample(mech, s, t, u, ud, udd, k, sq.copy(), sv.copy(), svd.copy(),
                             float(st[0]) if st[1] else None, weights, source, wrench,
-                            idle_rtol=idle_rtol)
+                            idle_rtol=idle_rtol, rank=rank)
     sq[:], sv[:], svd[:] = res.q, res.v, res.vdot
     st[0], st[1] = t[k], 1.0
     finfo[0] = 0  # no factorization at the reference's sample

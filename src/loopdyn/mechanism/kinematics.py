@@ -385,16 +385,21 @@ def blocked_direction(mech: Mechanism, s: Scratch, q: Array, q_from: Array | Non
         if not size > 0.1 * float(np.linalg.norm(step)):
             return None
         directions = [along / size]
+    what = "the joints" if mech.task is None else "the task"
+    return f"{what} cannot move along " + ", nor along ".join(
+        coordinate_direction(mech, d) for d in directions)
+
+
+def coordinate_direction(mech: Mechanism, d: Array) -> str:
+    """A direction d (n_u,) of the coordinates by its components of at least 0.1 of the
+    unit vector, largest first, the largest positive (a line: its sign is free):
+    joints by name, a task's x y z and rotations about the world axes."""
     labels = ([f"'{mech.model.names[int(j)]}'" for j in mech.act_j] if mech.task is None
               else [("x", "y", "z", "rot x", "rot y", "rot z")[i] for i in mech.task_rows])
-
-    def named(d: Array) -> str:
-        d = d if d[int(np.argmax(np.abs(d)))] > 0 else -d  # (a line: its sign is free)
-        return " ".join(f"{d[k]:+.2f} {labels[k]}" for k in np.argsort(-np.abs(d))
-                        if abs(d[k]) >= 0.1)
-
-    what = "the joints" if mech.task is None else "the task"
-    return f"{what} cannot move along " + ", nor along ".join(named(d) for d in directions)
+    d = np.asarray(d, dtype=float) / max(float(np.linalg.norm(d)), 1e-300)
+    d = d if d[int(np.argmax(np.abs(d)))] > 0 else -d
+    return " ".join(f"{d[k]:+.2f} {labels[k]}" for k in np.argsort(-np.abs(d))
+                    if abs(d[k]) >= 0.1)
 
 
 def assemble(mech: Mechanism, s: Scratch | None = None, q0: Array | None = None,

@@ -34,7 +34,7 @@ from ..defaults import DEFAULT_MAX_CONDITION, LIMIT_SLACK, MAX_MAGNITUDE
 from ..dynamics.packing import Pack, places
 from ..errors import JointLimitError, LoopdynError, TrajectoryError
 from ..spatial import Array
-from .dynamics import integrates_idle, start_conditioning
+from .dynamics import coordinate_rank, integrates_idle, start_conditioning
 from .fast import FastModel, _Block, _idle_width, fast_model, hand_back, kernels, integrated_idle
 from .idle import RTOL
 from .kinematics import Scratch
@@ -82,7 +82,9 @@ class MechanismStream:
         if q0.shape != (nq,):
             raise LoopdynError(f"q_start must have {nq} values, got {q0.shape}")
         self._scratch = Scratch.of(mech)
-        self._cond = start_conditioning(mech, self._scratch, q0, max_condition)
+        # redundant coordinates (a stance's joints): the reference, every step
+        self._rank = coordinate_rank(mech, self._scratch, q0)
+        self._cond = start_conditioning(mech, self._scratch, q0, max_condition, rank=self._rank)
         self._limits = position_limits(mech.model)
         self.condition = math.nan  # κ of the last good sample
         self._fm: FastModel | None = fast_model(mech)
@@ -92,6 +94,8 @@ class MechanismStream:
         if self._fm is not None and (self._idle_rtol is not None or len(mech.springs[0])
                                      and _idle_width(self._fm, mech, self._scratch, q0)):
             self._fm = None  # (the kernels' idle modes have no springs)
+        if self._rank is not None:
+            self._fm = None
         if self._fm is None and integrates_idle(mech, self._scratch, q0):
             self._idle_rtol = RTOL  # the reference alone: as its batched runs
         self.n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
@@ -239,7 +243,7 @@ class MechanismStream:
             res = hand_back(self.mech, self._scratch, self._t, self._u, self._ud, self._udd,
                             0, self.weights, None,
                             (self._sq, self._sv, self._svd, self._st, self._finfo),
-                            idle_rtol=self._idle_rtol)
+                            idle_rtol=self._idle_rtol, rank=self._rank)
         except TrajectoryError as err:
             raise err.at(self.count, None) from None
         self._conditioned(t, res.T[None])
