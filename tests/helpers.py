@@ -311,3 +311,19 @@ def mechanism_condition(robot, pose, theta, with_T: bool = False):
     T = kin.shaping(mech, kin.Scratch.of(mech), q).T
     kappa = float(Conditioning(mech, 1, None).condition(T[None])[0])
     return (kappa, T) if with_T else kappa
+
+
+def constraint_dynamics(model: pin.Model, constraints: list[tuple]):
+    """Pinocchio's closed-loop forward dynamics set up for ``constraints``: each a
+    (contact type, joint 1, placement 1, joint 2, placement 2), LOCAL. Returns
+    (models, datas, data) ready for ``pin.constraintDynamics``."""
+    cms = pin.StdVec_RigidConstraintModel()
+    for kind, j1, p1, j2, p2 in constraints:
+        cms.append(pin.RigidConstraintModel(kind, model, j1, p1, j2, p2,
+                                            pin.ReferenceFrame.LOCAL))
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    data = model.createData()
+    pin.initConstraintDynamics(model, data, cms, cds)
+    return cms, cds, data

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_refused
+from helpers import assert_refused, constraint_dynamics
 
 import loopdyn
 from loopdyn.cli import main
@@ -242,18 +242,13 @@ def _constraint_dynamics_agree(mech, t, res, u0) -> None:
     kg m², accelerates on next to nothing) at three samples."""
     model = mech.model.copy()
     model.armature = np.asarray(mech.armature, dtype=float)
-    cms = pin.StdVec_RigidConstraintModel()
+    points = []
     for c in mech.closures:
         assert c.kind == "point"
         fa, fb = (model.frames[model.getFrameId(n)] for n in (c.frame_a, c.frame_b))
-        cms.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, fa.parentJoint,
-                                            fa.placement, fb.parentJoint, fb.placement,
-                                            pin.ReferenceFrame.LOCAL))
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in cms:
-        cds.append(cm.createData())
-    data = model.createData()
-    pin.initConstraintDynamics(model, data, cms, cds)
+        points.append((pin.ContactType.CONTACT_3D, fa.parentJoint, fa.placement,
+                       fb.parentJoint, fb.placement))
+    cms, cds, data = constraint_dynamics(model, points)
     prox = pin.ProximalSettings(1e-14, 1e-10, 100)
     sc = kin.Scratch.of(mech)
     w = np.pi  # the swing: u0 + 0.1 sin(π t) on every motor

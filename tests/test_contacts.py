@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_refused
+from helpers import assert_refused, constraint_dynamics
 
 import loopdyn
 from loopdyn.cli import main
@@ -345,18 +345,12 @@ def test_contact_wrenches_are_pinocchios_constraint_dynamics(stance) -> None:
     from loopdyn.mechanism.dynamics import inverse_sample
     from loopdyn.mechanism.kinematics import Scratch
 
-    cms = pin.StdVec_RigidConstraintModel()
+    soles = []
     for name in mech.contacts:
         f = model.frames[model.getFrameId(name)]
         g = model.frames[model.getFrameId(f"{name}@world")]
-        cms.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, f.parentJoint,
-                                            f.placement, 0, g.placement,
-                                            pin.ReferenceFrame.LOCAL))
-    cds = pin.StdVec_RigidConstraintData()
-    for cm in cms:
-        cds.append(cm.createData())
-    data = model.createData()
-    pin.initConstraintDynamics(model, data, cms, cds)
+        soles.append((pin.ContactType.CONTACT_6D, f.parentJoint, f.placement, 0, g.placement))
+    cms, cds, data = constraint_dynamics(model, soles)
     prox = pin.ProximalSettings(1e-14, 1e-12, 50)
     sc = Scratch.of(mech)
     for i in (5, 25, 45):
