@@ -232,7 +232,7 @@ def test_rss_power_balance_and_the_rods_do_not_spin(rss) -> None:
     The rods are capsules (axisymmetric) with undamped balls: nothing turns them about
     their axes, so from rest their absolute spin (angular velocity along the rod, world)
     stays zero, up to the tolerance of the idle modes' integration between the samples
-    (measured 5e-8 rad/s at 801 samples, 3e-8 at 401, against rods swinging at 0.36
+    (measured 4e-12 rad/s at 801 samples, 1e-11 at 401, against rods swinging at 0.36
     rad/s; explicit Euler on the samples left 3.2e-4 and 6.5e-4, first order). The balls' own rates about the rods, loopdyn's idle rates, do not stay
     zero: they cancel the cranks' rotation about the rods' axes (a few % of the crank
     rates here)."""

@@ -125,12 +125,14 @@ def advance(mech: Mechanism, s: Scratch, q0: Array, v0: Array, vdot0: Array, h: 
     J[nv:, nv:] = -A * mech.damping[None, :]
     y0 = np.concatenate([np.zeros(nv), np.asarray(v0, dtype=float)])
     # stiff over this interval (the damping's and springs' rates times h beyond 1):
-    # Radau with that Jacobian; else an explicit Runge-Kutta pair (cheaper steps)
+    # Radau with that Jacobian; else an explicit Runge-Kutta pair (cheaper steps), tried
+    # first over the whole interval (its error estimate then shortens it if need be)
     if h * np.abs(J[nv:]).sum(axis=1).max(initial=0.0) > 1.0:
         sol = solve_ivp(rhs, (0.0, h), y0, method="Radau", rtol=rtol, atol=rtol * 1e-3,
                         jac=lambda tau, y: J)
     else:
-        sol = solve_ivp(rhs, (0.0, h), y0, method="RK45", rtol=rtol, atol=rtol * 1e-3)
+        sol = solve_ivp(rhs, (0.0, h), y0, method="RK45", rtol=rtol, atol=rtol * 1e-3,
+                        first_step=h)
     if not sol.success:
         raise RuntimeError(f"the idle modes' integration failed: {sol.message}")
     y = sol.y[:, -1]
