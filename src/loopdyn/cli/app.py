@@ -30,13 +30,24 @@ from .util import (
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every command (built once per process; each command module
     registers its own)."""
-    from . import assemble, envelope, export, info, inverse, preview, rolling, simulate
+    from . import (
+        assemble,
+        envelope,
+        export,
+        info,
+        inverse,
+        preview,
+        retime,
+        rolling,
+        simulate,
+    )
 
     p = Parser(prog="loopdyn", description="Dynamics of parallel robots "
                                 "(Angeles, ch. 12) on Pinocchio.")
     p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in (inverse, simulate, export, info, assemble, preview, rolling, envelope):
+    for command in (inverse, simulate, export, info, assemble, preview, rolling, envelope,
+                    retime):
         command.register(sub)
     _add_debug(p)
     return p

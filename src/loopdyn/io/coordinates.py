@@ -98,3 +98,23 @@ def write_joint_efforts(path: str | Path, t: Array, joints: tuple[str, ...], phi
         header.append(name)
         cols.append(np.asarray(col, dtype=float)[:, None])
     _write_table(path, header, cols)
+
+
+def write_coordinates(path: str | Path, t: Array, u: Array, ud: Array, udd: Array, *,
+                      joints: tuple[str, ...] | None = None, rows: list[int] | None = None
+                      ) -> None:
+    """A trajectory of a mechanism's coordinates, as :func:`read_joint_trajectory`
+    (``joints``: t, the joints, ``<name>_d``, ``<name>_dd``) or
+    :func:`read_task_trajectory` (``rows``: the task's columns, then the rates
+    ``vx … wz`` and the accelerations ``ax … dwz`` of the mask) read it."""
+    from .tables import _write_table
+
+    if joints is not None:
+        header = ["t", *joints, *(f"{n}_d" for n in joints), *(f"{n}_dd" for n in joints)]
+    else:
+        header = ["t", *(TASK_COLUMNS[i] for i in rows), *(TASK_RATES[i] for i in rows),
+                  *(TASK_ACCELERATIONS[i] for i in rows)]
+    columns = [np.asarray(t, dtype=float)] + [np.asarray(x, dtype=float)[:, k]
+                                              for x in (u, ud, udd) for k in range(u.shape[1])]
+    _write_table(path, header, columns)
+

@@ -1,0 +1,85 @@
+"""Time-optimal retiming (issue 23, item 1; loopdyn.retime): the fastest traversal of a
+path within the ratings, checked by the Stewart engine's own inverse dynamics of the
+retimed motion (a different engine from the one the retiming used), and against the
+fastest uniform time-scaling of the path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from helpers import assert_refused
+
+import loopdyn
+from loopdyn.cli import main
+
+SERVO = Path(__file__).resolve().parents[1] / "urdf" / "servo-rus" / "trajectory.csv"
+
+
+def _fractions(efforts: Path, robot) -> tuple[np.ndarray, np.ndarray]:
+    """Per sample the largest |effort| / rating and |rate| / rating of a Stewart
+    efforts file (t, f1..f6, q1..q6, qd1..qd6)."""
+    rows = np.loadtxt(efforts, delimiter=",", skiprows=1)
+    f, qd = rows[:, 1:7], rows[:, 13:19]
+    effort = np.array([leg.effort_limit[leg.k] for leg in robot.legs])
+    rate = np.array([leg.velocity_limit[leg.k] for leg in robot.legs])
+    return np.abs(f / effort).max(axis=1), np.abs(qd / rate).max(axis=1)
+
+
+def test_the_retimed_servo_path_keeps_the_ratings_and_beats_uniform_scaling(
+        tmp_path: Path) -> None:
+    """The servo platform's sample path (4 s as given) retimed: the Stewart engine's
+    efforts and rates along the retimed motion stay within the ratings to 1e-6 and
+    touch one within 1e-2 on most samples (measured 86 %; within 1e-3: 14 %, the
+    grid's 2000 points leave the samples between them short of the bound); the motion is faster than the
+    fastest uniform time-scaling of the given trajectory that keeps the ratings."""
+    out, eff = tmp_path / "fast.csv", tmp_path / "e.csv"
+    assert main(["retime", "servo-rus", str(SERVO), "-o", str(out), "--quiet"]) == 0
+    assert main(["inverse", "servo-rus", str(out), "-o", str(eff), "--quiet"]) == 0
+    robot = loopdyn.load("servo-rus")
+    frac, rates = _fractions(eff, robot)
+    worst = np.maximum(frac, rates)
+    assert worst.max() <= 1 + 1e-6
+    assert np.mean(worst > 1 - 1e-2) > 0.8, np.mean(worst > 1 - 1e-2)
+    duration = float(np.loadtxt(out, delimiter=",", skiprows=1)[-1, 0])
+    # the given motion, scaled uniformly: rates scale by k, the efforts' motion terms
+    # by k² (gravity not): the largest k that keeps every sample within the ratings
+    given = tmp_path / "given.csv"
+    assert main(["inverse", "servo-rus", str(SERVO), "-o", str(given), "--quiet"]) == 0
+    rows = np.loadtxt(SERVO, delimiter=",", skiprows=1)
+    _, r0 = _fractions(given, robot)
+    k_rate = 1.0 / r0.max()  # the rates alone bound k from above
+    assert duration < rows[-1, 0] / k_rate
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--rating", "f1=-3"], "--rating"),
+])
+def test_bad_options_are_one_line(tmp_path: Path, capsys, argv, words) -> None:
+    out = tmp_path / "x.csv"
+    line = assert_refused(capsys, ["retime", "servo-rus", str(SERVO), "-o", str(out),
+                                   *argv], out)
+    assert words in line
+
+
+def test_a_path_with_a_repeated_point_is_refused(tmp_path: Path, capsys) -> None:
+    rows = np.loadtxt(SERVO, delimiter=",", skiprows=1)[:20, :7]
+    rows[5, 1:] = rows[4, 1:]
+    path = tmp_path / "p.csv"
+    np.savetxt(path, rows, delimiter=",", comments="", fmt="%.17g",
+               header="t,x,y,z,roll,pitch,yaw")
+    out = tmp_path / "x.csv"
+    line = assert_refused(capsys, ["retime", "servo-rus", str(path), "-o", str(out)], out)
+    assert "are the same" in line
+
+
+def test_a_path_the_actuators_cannot_hold_is_named(tmp_path: Path, capsys) -> None:
+    """The five-bar of example-parallel-robots weighs far more than its 1 N m motors
+    hold: refused in one line naming where on the path and which motor."""
+    folder = Path(__file__).resolve().parent / "data" / "example-parallel-robots"
+    out = tmp_path / "x.csv"
+    line = assert_refused(capsys, ["retime", str(folder / "5bar_linkage" / "robot.urdf"),
+                                   str(folder / "5bar_linkage" / "motors.csv"), "-o",
+                                   str(out)], out)
+    assert "held still at s = 0 of the path, 'mot" in line and "past its rating 1" in line
