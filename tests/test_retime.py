@@ -83,3 +83,82 @@ def test_a_path_the_actuators_cannot_hold_is_named(tmp_path: Path, capsys) -> No
                                    str(folder / "5bar_linkage" / "motors.csv"), "-o",
                                    str(out)], out)
     assert "held still at s = 0 of the path, 'mot" in line and "past its rating 1" in line
+
+
+def test_an_open_chain_is_toppras_own_torque_constraint(tmp_path: Path) -> None:
+    """A UR5 (example-robot-data) as a mechanism without closures, its six joints
+    actuated (150 and 28 N m), along a joint-space path: loopdyn's retiming is TOPP-RA's
+    own JointTorqueConstraint fed Pinocchio's RNEA on the same grid: the path speeds
+    agree to 1e-10 of the largest (measured 2e-15), the durations to 1e-10."""
+    import json
+
+    import pinocchio as pin
+    import toppra
+    from test_real_urdf import _ur5_urdf
+
+    from loopdyn.limits import rated_mechanism
+    from loopdyn.retime import retime
+
+    urdf = _ur5_urdf()
+    joints = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+              "wrist_2_joint", "wrist_3_joint"]
+    spec = tmp_path / "ur5.json"
+    spec.write_text(json.dumps({"format": "loopdyn-mechanism/1", "name": "ur5",
+                                "urdf": str(urdf), "closures": [], "actuated": joints}))
+    asm = loopdyn.load(spec)
+    tau = np.array([150.0, 150.0, 150.0, 28.0, 28.0, 28.0])
+    asm = asm.with_mechanism(rated_mechanism(asm.mech, [(k, tau[k], 1e6) for k in range(6)]))
+    qa, qb = np.array([0.0, -1.2, 1.0, -1.0, -1.5, 0.0]), np.array([1.2, -0.5, 2.0, -2.0,
+                                                                     -0.8, 1.0])
+    x = np.linspace(0.0, 1.0, 60)
+    u = qa + np.outer(x, qb - qa) + np.outer(np.sin(np.pi * x), [0.3, 0.2, -0.2, 0.1, 0.3,
+                                                                 -0.4])
+    ours = retime(asm, u)
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    step = np.linalg.norm(np.diff(u, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(step)])
+    s = s / s[-1]  # (as retime parameterizes the path: the chord length)
+    torque = toppra.constraint.JointTorqueConstraint(
+        lambda q, qd, qdd: pin.rnea(model, data, q, qd, qdd), np.column_stack([-tau, tau]),
+        np.zeros(6), discretization_scheme=toppra.constraint.DiscretizationType.Interpolation)
+    algo = toppra.algorithm.TOPPRA([torque], toppra.SplineInterpolator(s, u),
+                                   gridpoints=ours.s, solver_wrapper="seidel")
+    sd = algo.compute_parameterization(0.0, 0.0)[1]
+    assert np.abs(sd - ours.sd).max() < 1e-10 * sd.max()
+    assert abs(algo.compute_trajectory(0.0, 0.0).duration - ours.duration) < 1e-10
+
+
+def test_the_flight_simulator_beats_every_uniform_time_scaling(tmp_path: Path) -> None:
+    """The flight simulator's sample path (4 s as given) retimed: within the ratings
+    on the Stewart engine (1e-6), and shorter than the given trajectory sped up
+    uniformly by the largest factor that keeps its efforts and rates within the
+    ratings (found by bisection on the Stewart engine: the rates scale by k, the
+    accelerations by k²)."""
+    import dataclasses
+
+    traj = SERVO.parents[1] / "flight-simulator" / "trajectory.csv"
+    out, eff = tmp_path / "fast.csv", tmp_path / "e.csv"
+    assert main(["retime", "flight-simulator", str(traj), "-o", str(out), "--quiet"]) == 0
+    assert main(["inverse", "flight-simulator", str(out), "-o", str(eff), "--quiet"]) == 0
+    robot = loopdyn.load("flight-simulator")
+    frac, rates = _fractions(eff, robot)
+    assert max(frac.max(), rates.max()) <= 1 + 1e-6
+    duration = float(np.loadtxt(out, delimiter=",", skiprows=1)[-1, 0])
+    given = loopdyn.read_trajectory(traj)
+    effort = np.array([leg.effort_limit[leg.k] for leg in robot.legs])
+    rate = np.array([leg.velocity_limit[leg.k] for leg in robot.legs])
+
+    def fits(k: float) -> bool:
+        fast = dataclasses.replace(given, t=given.t / k, omega=given.omega * k,
+                                   v=given.v * k, domega=given.domega * k * k,
+                                   a=given.a * k * k)
+        res = loopdyn.inverse(robot, fast)
+        return bool(np.all(np.abs(res.efforts) <= effort) and np.all(np.abs(res.qd) <= rate))
+
+    lo, hi = 1.0, 20.0
+    assert fits(lo) and not fits(hi)
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    assert duration < given.t[-1] / lo, (duration, given.t[-1] / lo)
