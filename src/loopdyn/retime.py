@@ -93,9 +93,10 @@ def coefficients(asm, s: Array, p: Array, dp: Array, ddp: Array, wrench=None
 
         if integrated_idle(mech, Scratch.of(mech), asm.q_home):
             raise LoopdynError(f"{mech.source}: its idle modes move by their own dynamics "
-                               "(their efforts depend on the motion's history, not on the "
-                               "path's state): retime needs them held (--idle held) or "
-                               "locked (--lock)")
+                               "(damped, sprung or coupled to the motion: the efforts then "
+                               "depend on the motion's history, not on the path's state), "
+                               "which retime cannot take; lock the passive joints that move "
+                               "them (--lock)")
     a_u, b_u, v_u = _rates(mech, p, dp, ddp)
     zero = np.zeros_like(p)
 

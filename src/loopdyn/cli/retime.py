@@ -38,7 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_retime(args: argparse.Namespace) -> int:
-    from ..errors import InputError
     from ..fileutil import write_atomic, write_together
     from ..io.coordinates import write_coordinates
     from ..limits import mechanism_sizing, rated_mechanism, rating_option
@@ -60,8 +59,6 @@ def _cmd_retime(args: argparse.Namespace) -> int:
                                                      list(model.mech.actuated)))
     use, samples = read_coordinates(args.path, mech)
     asm = model.with_mechanism(use)
-    if getattr(args, "idle", "passive") != "passive":
-        raise InputError(None, "--idle", "retime holds no idle modes")
     res = retime(asm, samples.u, rate=args.rate)
     rows = None if use.task is None else list(use.task_rows)
     with write_together():
