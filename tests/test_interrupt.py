@@ -39,13 +39,19 @@ def _default_sigint() -> None:
 
 
 def _catches_stop_signals(pid: int) -> bool:
-    """Whether the process has handlers for SIGINT, SIGTERM and SIGHUP (SigCgt)."""
+    """Whether the process has handlers for SIGINT, SIGTERM and SIGHUP (SigCgt), but
+    for those it was started ignoring (SigIgn: a run under nohup keeps SIGHUP ignored,
+    as it should)."""
     try:
         status = Path(f"/proc/{pid}/status").read_text()
     except OSError:
         return False
-    mask = int(next(l for l in status.splitlines() if l.startswith("SigCgt:")).split()[1], 16)
-    return all(mask >> (s - 1) & 1 for s in STOP)
+
+    def mask(name: str) -> int:
+        return int(next(l for l in status.splitlines() if l.startswith(name)).split()[1], 16)
+
+    caught, ignored = mask("SigCgt:"), mask("SigIgn:")
+    return all(caught >> (s - 1) & 1 or ignored >> (s - 1) & 1 for s in STOP)
 
 
 def _wait_for(condition, proc: subprocess.Popen, what: str) -> bool:
