@@ -49,7 +49,7 @@ def main() -> int:
         t0 = time.perf_counter()
         r = R.retime(asm, u)
         took = time.perf_counter() - t0
-        frac, rates = R._fractions(asm, r, R._ratings(asm.mech), None)
+        frac, rates = R._fractions(asm, r, R._ratings(asm.mech, u.shape[1]), None)
         w = np.maximum(frac, rates)
         print(f"| {name} | {given:.3g} | {r.duration:.4g} | {np.mean(w > 1 - 1e-2):.0%} / "
               f"{np.mean(w > 1 - 1e-3):.0%} | {w.max():.7f} | {took:.2f} |")

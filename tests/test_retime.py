@@ -55,6 +55,10 @@ def test_the_retimed_servo_path_keeps_the_ratings_and_beats_uniform_scaling(
 
 @pytest.mark.parametrize("argv, words", [
     (["--rating", "f1=-3"], "--rating"),
+    (["--max-rate", "q=1"], "not a coordinate of the path (x, y, z, roll, pitch, yaw)"),
+    (["--max-rate", "x=0"], "not a positive number"),
+    (["--max-acceleration", "x=1,x=2"], "given twice"),
+    (["--max-acceleration", "x"], "NAME=VALUE"),
 ])
 def test_bad_options_are_one_line(tmp_path: Path, capsys, argv, words) -> None:
     out = tmp_path / "x.csv"
@@ -162,3 +166,23 @@ def test_the_flight_simulator_beats_every_uniform_time_scaling(tmp_path: Path) -
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     assert duration < given.t[-1] / lo, (duration, given.t[-1] / lo)
+
+
+def test_the_coordinates_own_bounds_are_kept(tmp_path: Path) -> None:
+    """--max-rate and --max-acceleration on the servo platform's z and yaw: the retimed
+    motion keeps them (to 1e-6) and the ratings too, touches the acceleration bound, and
+    takes longer than without them."""
+    out, free = tmp_path / "bounded.csv", tmp_path / "free.csv"
+    assert main(["retime", "servo-rus", str(SERVO), "-o", str(free), "--quiet"]) == 0
+    assert main(["retime", "servo-rus", str(SERVO), "-o", str(out), "--quiet",
+                 "--max-rate", "z=0.05,yaw=0.5", "--max-acceleration", "z=0.5"]) == 0
+    head = out.read_text().split("\n", 1)[0].split(",")
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    vz, wz, az = (rows[:, head.index(c)] for c in ("vz", "wz", "az"))
+    assert np.abs(vz).max() <= 0.05 * (1 + 1e-6) and np.abs(wz).max() <= 0.5 * (1 + 1e-6)
+    assert 0.5 * (1 - 1e-2) < np.abs(az).max() <= 0.5 * (1 + 1e-6)
+    assert rows[-1, 0] > np.loadtxt(free, delimiter=",", skiprows=1)[-1, 0]
+    eff = tmp_path / "e.csv"
+    assert main(["inverse", "servo-rus", str(out), "-o", str(eff), "--quiet"]) == 0
+    frac, rates = _fractions(eff, loopdyn.load("servo-rus"))
+    assert max(frac.max(), rates.max()) <= 1 + 1e-6

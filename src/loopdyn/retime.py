@@ -117,13 +117,17 @@ def coefficients(asm, s: Array, p: Array, dp: Array, ddp: Array, wrench=None
 
 
 def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
-           sd_start: float = 0.0, sd_end: float = 0.0, wrench=None) -> Retimed:
+           sd_start: float = 0.0, sd_end: float = 0.0, wrench=None,
+           max_rates: Array | None = None, max_accelerations: Array | None = None
+           ) -> Retimed:
     """The fastest traversal of the path through the samples ``u`` (N, n_u) of the
     independent coordinates (at path parameters ``s``, default the chord length: the
     samples' times, if any, are not used, so that a path given at rest at its ends
     keeps a parameter rate) within the ratings of ``asm``'s actuators
     (joint side: the model's effort and rate limits, ``--rating``'s), sampled at
-    ``rate`` [Hz].
+    ``rate`` [Hz]. ``max_rates``, ``max_accelerations`` (n_u,): bounds on the
+    coordinates' own rates and accelerations (inf: none; a pose's orientation as ω and
+    ω̇, world axes), kept as the ratings are.
 
     Raises:
         InputError: Fewer than three points, parameters that do not increase, no rating.
@@ -148,7 +152,7 @@ def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
         raise InputError(None, "path", "its parameters must increase")
     s = (s - s[0]) / (s[-1] - s[0])
     spline = CubicSpline(s, u, bc_type="not-a-knot")
-    ratings = _ratings(mech)
+    ratings = _ratings(mech, u.shape[1], max_rates, max_accelerations)
     # the grid: the path's points, and evenly in s between them up to GRID points (the
     # efforts between two grid points are checked at the ends only)
     grid = np.union1d(s, np.linspace(0.0, 1.0, max(GRID - len(s), 0)))
@@ -169,9 +173,11 @@ REFINE = 6  # grid refinements at most, where the sampled motion passes a rating
 GRID = 2000  # grid points at least
 
 
-def _ratings(mech):
-    """(F, g, effort rating, lower rating, rate rating, rated) of the actuators, joint
-    side (F v ≤ g on the actuator-side efforts v)."""
+def _ratings(mech, n_u: int, max_rates: Array | None = None,
+             max_accelerations: Array | None = None):
+    """(F, g, effort rating, lower rating, rate rating, rated, the coordinates' rate
+    bounds, their acceleration bounds) of the actuators, joint side (F v ≤ g on the
+    actuator-side efforts v), and of the ``n_u`` coordinates (inf: none)."""
     from .limits import mechanism_negative_ratings, mechanism_ratings
 
     effort, speed = mechanism_ratings(mech)
@@ -187,7 +193,14 @@ def _ratings(mech):
     F = np.vstack([np.diag(gear), -np.diag(gear)])[both]
     g = np.concatenate([effort, lower])[both]
     speed = np.where(np.isfinite(speed) & (speed > 0) & (speed < 1e300), speed, np.inf)
-    return F, g, effort, lower, speed, rated
+    bounds = []
+    for what, x in (("max_rates", max_rates), ("max_accelerations", max_accelerations)):
+        x = np.full(n_u, np.inf) if x is None else np.asarray(x, dtype=float)
+        if x.shape != (n_u,) or not np.all(x > 0):
+            raise InputError(None, what, f"expected {n_u} positive bounds, one per "
+                             "coordinate (inf: none)")
+        bounds.append(x)
+    return (F, g, effort, lower, speed, rated, *bounds)
 
 
 def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
@@ -196,9 +209,10 @@ def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
     import toppra
 
     mech = asm.mech
-    F, g, _, _, speed, _ = ratings
+    F, g, _, _, speed, _, max_rates, max_acc = ratings
     p, dp, ddp = spline(s), spline(s, 1), spline(s, 2)
     a, b, c, d, theta = coefficients(asm, s, p, dp, ddp, wrench)
+    a_u, b_u, v_u = _rates(mech, p, dp, ddp)
     past = (F @ c.T).T > g[None, :]  # held still (gravity, springs) past a rating
     if past.any():
         i, r = np.argwhere(past)[0]
@@ -209,6 +223,19 @@ def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
                            "the ratings")
     with np.errstate(divide="ignore"):
         xmax = np.min((speed[None, :] / np.abs(theta)) ** 2, axis=1)
+        xmax = np.minimum(xmax, np.min((max_rates[None, :] / np.abs(v_u)) ** 2, axis=1))
+    # the coordinates' accelerations a_u s̈ + b_u ṡ² as more rows of the constraint
+    bound = np.isfinite(max_acc)
+    if bound.any():
+        m = F.shape[1]
+        k = int(bound.sum())
+        F = np.block([[F, np.zeros((len(F), k))],
+                      [np.zeros((k, m)), np.eye(k)], [np.zeros((k, m)), -np.eye(k)]])
+        g = np.concatenate([g, max_acc[bound], max_acc[bound]])
+        a = np.hstack([a, a_u[:, bound]])
+        b = np.hstack([b, b_u[:, bound]])
+        c = np.hstack([c, np.zeros((len(s), k))])
+        d = np.hstack([d, np.zeros((len(s), k))])
     # ṡ² is linear in s between two grid points: bounded by both ends' bounds there
     xmax = np.minimum(xmax, np.minimum(np.r_[xmax[1:], np.inf], np.r_[np.inf, xmax[:-1]]))
     path = toppra.SplineInterpolator(s, p)
@@ -250,13 +277,16 @@ def _fractions(asm, out: Retimed, ratings, wrench) -> tuple[Array, Array]:
     from .mechanism.fast import inverse_trajectory_fast
 
     mech = asm.mech
-    _, _, effort, lower, speed, rated = ratings
+    _, _, effort, lower, speed, rated, max_rates, max_acc = ratings
     res = inverse_trajectory_fast(mech, out.t, out.u, out.ud, out.udd, q_start=asm.q_home,
                                   wrench=wrench, idle="passive", idle_rtol=None)
     f = res.phi * mech.gear
     bound = np.where(f >= 0, effort, lower)
     frac = np.where(rated[None, :], np.abs(f) / bound, 0.0).max(axis=1)
     rates = (np.abs(res.v[:, mech.act_v]) / speed[None, :]).max(axis=1)
+    # the coordinates' own bounds count as rates do
+    rates = np.maximum(rates, (np.abs(out.ud) / max_rates[None, :]).max(axis=1))
+    rates = np.maximum(rates, (np.abs(out.udd) / max_acc[None, :]).max(axis=1))
     return frac, rates
 
 

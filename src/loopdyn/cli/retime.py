@@ -30,6 +30,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "100; the last sample at the end of the motion)")
     rt.add_argument("--rating", metavar="NAME=EFFORT[:VELOCITY],...", help="the actuators' "
                     "ratings (joint side), in place of the model's")
+    rt.add_argument("--max-rate", metavar="NAME=RATE,...", help="bounds on the path "
+                    "coordinates' own rates (NAME an actuated joint, or x y z roll pitch "
+                    "yaw of the task: m/s, and rad/s about the world axes)")
+    rt.add_argument("--max-acceleration", metavar="NAME=ACC,...", help="bounds on the "
+                    "path coordinates' own accelerations (the same names; m/s², rad/s²)")
     rt.add_argument("--report", metavar="FILE.json", help="the sizing report of the "
                     "retimed motion (as inverse --report)")
     rt.add_argument("--quiet", action="store_true", help="no closing line")
@@ -39,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _cmd_retime(args: argparse.Namespace) -> int:
     from ..fileutil import write_atomic, write_together
-    from ..io.coordinates import write_coordinates
+    from ..io.coordinates import TASK_COLUMNS, write_coordinates
     from ..limits import mechanism_sizing, rated_mechanism, rating_option
     from ..mechanism.fast import inverse_trajectory_fast
     from ..mechanism.trajectory import read_coordinates
@@ -59,8 +64,12 @@ def _cmd_retime(args: argparse.Namespace) -> int:
                                                      list(model.mech.actuated)))
     use, samples = read_coordinates(args.path, mech)
     asm = model.with_mechanism(use)
-    res = retime(asm, samples.u, rate=args.rate)
     rows = None if use.task is None else list(use.task_rows)
+    names = list(use.actuated) if rows is None else [TASK_COLUMNS[i] for i in rows]
+    res = retime(asm, samples.u, rate=args.rate,
+                 max_rates=_bounds(args.max_rate, names, "--max-rate"),
+                 max_accelerations=_bounds(args.max_acceleration, names,
+                                           "--max-acceleration"))
     with write_together():
         write_coordinates(out, res.t, res.u, res.ud, res.udd,
                           joints=tuple(use.actuated) if rows is None else None, rows=rows)
@@ -74,3 +83,42 @@ def _cmd_retime(args: argparse.Namespace) -> int:
         f"{res.duration:.6g} s within the ratings"
         + ("" if report is None else f" and {shown(Path(report))}"))
     return 0
+
+
+def _bounds(text: str | None, names: list[str], option: str):
+    """``NAME=VALUE,...`` as one bound per coordinate (inf where not named).
+
+    Raises:
+        InputError: Not NAME=VALUE, a name that is not a coordinate of the path, a value
+            not positive and finite, a name given twice.
+    """
+    import math
+
+    import numpy as np
+
+    from ..errors import InputError
+
+    if text is None:
+        return None
+    out = np.full(len(names), np.inf)
+    seen = set()
+    for part in text.split(","):
+        name, eq, value = part.partition("=")
+        name = name.strip()
+        try:
+            x = float(value)
+        except ValueError:
+            x = math.nan
+        if not eq or not name:
+            raise InputError(None, option, f"expected NAME=VALUE,..., got {part!r}")
+        if name not in names:
+            raise InputError(None, option, f"'{name}' is not a coordinate of the path "
+                             f"({', '.join(names)})")
+        if not (math.isfinite(x) and x > 0):
+            raise InputError(None, option, f"{name}: {value!r} is not a positive number")
+        if name in seen:
+            raise InputError(None, option, f"'{name}' is given twice")
+        seen.add(name)
+        out[names.index(name)] = x
+    return out
+
