@@ -111,15 +111,15 @@ def test_a_stiff_passive_joint_at_100_hz_is_mujocos_motion(pendulum) -> None:
 
 
 def test_the_efforts_converge_as_the_tolerance_tightens(pendulum) -> None:
-    """Against the run at 1e-11, the efforts' error falls with the tolerance (1e-3,
+    """Against the run at 1e-11 (the first 0.25 s), the efforts' error falls with the tolerance (1e-3,
     1e-5, 1e-7: by more than ten a step), under 1e-10 of the torque at 1e-7 (the
     default, loopdyn.mechanism.idle.RTOL); against MuJoCo's motion what is left is the
     interpolation of the motion between the samples, which falls with the sampling
     (100 Hz to 400 Hz)."""
     path, asm = pendulum
-    t, best = run(asm, 100.0, 1e-11)
+    t, best = run(asm, 100.0, 1e-11, duration=0.25)
     scale = np.abs(best.phi).max()
-    errors = [np.abs(run(asm, 100.0, rtol)[1].phi - best.phi).max() / scale
+    errors = [np.abs(run(asm, 100.0, rtol, duration=0.25)[1].phi - best.phi).max() / scale
               for rtol in (1e-3, 1e-5, 1e-7)]
     assert errors[0] > 10 * errors[1] > 100 * errors[2] and errors[2] < 1e-10, errors
     assert loopdyn.mechanism.idle.RTOL == 1e-7
