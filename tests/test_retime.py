@@ -186,3 +186,41 @@ def test_the_coordinates_own_bounds_are_kept(tmp_path: Path) -> None:
     assert main(["inverse", "servo-rus", str(out), "-o", str(eff), "--quiet"]) == 0
     frac, rates = _fractions(eff, loopdyn.load("servo-rus"))
     assert max(frac.max(), rates.max()) <= 1 + 1e-6
+
+
+def test_a_delta_beats_its_uniform_time_scaling() -> None:
+    """The Delta of the tests (MJCF, task xyz, its rods' free spins), 5 N m and 10 rad/s
+    motors, the first half of its benchmark path (out to where it turns back): the
+    retimed motion keeps the ratings (the engine's inverse of its samples, 1e-6), touches
+    one within 1e-2 on most samples, and is faster than the given motion sped up
+    uniformly as far as the ratings allow."""
+    import sys
+
+    sys.path.insert(0, str(SERVO.parents[2] / "scripts"))
+    import bench_mechanism as b
+
+    from loopdyn.limits import rated_mechanism
+    from loopdyn.mechanism.fast import inverse_trajectory_fast
+    from loopdyn.model.assembled import Assembled
+    from loopdyn.retime import _fractions, _ratings, retime
+
+    mech, t, u, ud, udd, q0 = b.model_case("delta", 400)
+    mech = rated_mechanism(mech, [(k, 5.0, 10.0) for k in range(3)])
+    asm = Assembled(mech, q0, np.zeros(0))
+    t, u, ud, udd = t[:200], u[:200], ud[:200], udd[:200]
+    out = retime(asm, u)
+    frac, rates = _fractions(asm, out, _ratings(mech, 3), None)
+    worst = np.maximum(frac, rates)
+    assert worst.max() <= 1 + 1e-6 and np.mean(worst > 1 - 1e-2) > 0.8
+
+    def fits(k: float) -> bool:
+        res = inverse_trajectory_fast(mech, t / k, u, ud * k, udd * k * k, q_start=q0)
+        return bool(np.all(np.abs(res.phi * mech.gear) <= 5.0)
+                    and np.all(np.abs(res.v[:, mech.act_v]) <= 10.0))
+
+    lo, hi = 1.0, 100.0
+    assert fits(lo) and not fits(hi)
+    for _ in range(25):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    assert out.duration < t[-1] / lo, (out.duration, t[-1] / lo)
