@@ -10,7 +10,7 @@ u̇ = u' ṡ and ü = u' s̈ + u'' ṡ², the efforts are exactly
 
 a the inertia along the path, b the velocity products, c gravity (and springs), d the
 joints' damping (Eq. 12.31 is affine in the accelerations and quadratic in the rates,
-the damping linear): three runs of the compiled engine over all the grid points give
+the damping linear): four runs of the compiled engine over all the grid points give
 them, φ(u, 0, 0) = c, φ(u, 0, u') = a + c, φ(u, ±u', u'') = b + c ± d. For a pose task
 the orientation's rates are the angular velocity, ω = E(r) r' ṡ, and ω̇ = E r' s̈ + (E r''
 + Ė r') ṡ². TOPP-RA (the ``toppra`` package) then finds the fastest ṡ(s) on the grid,
@@ -18,9 +18,10 @@ x = ṡ² and s̈ its unknowns, against a b c; the damping's d ṡ, linear in �
 by iterating: c + d ṡ with the previous ṡ, until ṡ stops changing. The actuators'
 rates, θ' ṡ (θ' from the same run), bound x from above.
 
-The motion is checked by the caller (:func:`retime` returns it; ``loopdyn retime
---report`` runs ``inverse`` on it). Idle modes that move by their own dynamics, and so
-depend on the history, not on the path's state, are refused (hold them: ``idle``).
+The motion sampled at the rate is checked by the engine's inverse dynamics of its
+samples, and the grid refined where a sample passes a rating (:func:`retime`). Idle
+modes that move by their own dynamics (damped, sprung or coupled: their efforts depend
+on the motion's history, not on the path's state) are refused.
 """
 
 from __future__ import annotations
@@ -241,7 +242,7 @@ def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
     path = toppra.SplineInterpolator(s, p)
     sd = np.zeros(len(s))
     for _ in range(ITERATIONS):
-        constraint = _Constraint(a, b, c + d * sd[:, None], F, g, xmax)
+        constraint = _constraint(a, b, c + d * sd[:, None], F, g, xmax)
         algo = toppra.algorithm.TOPPRA([constraint], path, gridpoints=s,
                                        solver_wrapper="seidel")
         new = algo.compute_parameterization(sd_start, sd_end)[1]
@@ -306,31 +307,25 @@ def _slowed(asm, out: Retimed, ratings, wrench) -> Retimed:
                    out.ud / k, out.udd / k**2, out.s_t)
 
 
-class _Constraint:
+def _constraint(a: Array, b: Array, c: Array, F: Array, g: Array, xmax: Array):
     """TOPP-RA's canonical linear constraint a s̈ + b ṡ² + c = v, F v ≤ g, with the
     coefficients computed by loopdyn at the grid points (and a bound on ṡ²), in
-    TOPP-RA's interpolation scheme."""
+    TOPP-RA's interpolation scheme: each interval's s̈ checked at both its ends (no
+    effort past its rating where s̈ switches)."""
+    import toppra
+    from toppra.constraint.linear_constraint import canlinear_colloc_to_interpolate
 
-    def __new__(cls, a, b, c, F, g, xmax):
-        import toppra
+    class Constraint(toppra.constraint.LinearConstraint):
+        def __init__(self) -> None:
+            super().__init__()
+            self.identical = True
+            self.set_discretization_type(toppra.constraint.DiscretizationType.Interpolation)
 
-        class Constraint(toppra.constraint.LinearConstraint):
-            def __init__(self):
-                super().__init__()
-                self.identical = True
-                self.set_discretization_type(toppra.constraint.DiscretizationType.Interpolation)
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            xb = np.column_stack([np.zeros(len(gridpoints)),
+                                  np.where(np.isfinite(xmax), xmax, 1e12)])
+            ai, bi, ci, Fi, gi, _, _ = canlinear_colloc_to_interpolate(
+                a, b, c, F, g, None, None, gridpoints, identical=True)
+            return ai, bi, ci, Fi, gi, None, xb
 
-            def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-                from toppra.constraint.linear_constraint import (
-                    canlinear_colloc_to_interpolate,
-                )
-
-                xb = np.column_stack([np.zeros(len(gridpoints)),
-                                      np.where(np.isfinite(xmax), xmax, 1e12)])
-                # each interval's s̈ checked at both its ends (TOPP-RA's first-order
-                # interpolation: no effort past its rating where s̈ switches)
-                ai, bi, ci, Fi, gi, _, _ = canlinear_colloc_to_interpolate(
-                    a, b, c, F, g, None, None, gridpoints, identical=True)
-                return ai, bi, ci, Fi, gi, None, xb
-
-        return Constraint()
+    return Constraint()
