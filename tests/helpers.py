@@ -327,3 +327,22 @@ def constraint_dynamics(model: pin.Model, constraints: list[tuple]):
     data = model.createData()
     pin.initConstraintDynamics(model, data, cms, cds)
     return cms, cds, data
+
+
+def kkt_forward(mech, q, v, phi):
+    """The forward dynamics of the efforts phi at (q, v) by the KKT system of the
+    closures (M v̇ + b = S φ + Kᵀ λ, K v̇ + k̇ = 0), solved whole by least squares
+    (redundant closures: λ is then not unique, v̇ is): (v̇, λ)."""
+    from loopdyn.mechanism import kinematics as kin
+
+    s = kin.Scratch.of(mech)
+    model, data = mech.model, s.data
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
+    b = pin.rnea(model, data, q, v, np.zeros(model.nv)) + mech.damping * v
+    K = kin.constraint_jacobian(mech, s, q)
+    m = len(K)
+    A = np.block([[M, -K.T], [K, np.zeros((m, m))]])
+    x = np.linalg.lstsq(A, np.concatenate([mech.S @ phi - b, -kin.drift(mech, s, q, v)]),
+                        rcond=1e-12)[0]
+    return x[:model.nv], x[model.nv:]

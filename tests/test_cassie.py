@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_refused, constraint_dynamics
+from helpers import assert_refused, constraint_dynamics, kkt_forward
 
 import loopdyn
 from loopdyn.cli import main
@@ -58,23 +58,6 @@ def _read(path: Path) -> tuple[list[str], np.ndarray]:
             np.loadtxt(path, delimiter=",", skiprows=1))
 
 
-def _kkt_accelerations(mech, q, v, phi) -> np.ndarray:
-    """v̇ of the efforts φ at (q, v) from the closures' KKT system (M v̇ + b = S φ + Kᵀλ,
-    K v̇ = -k̇), solved whole by least squares (Cassie's closures are redundant: λ is not
-    unique, v̇ is)."""
-    s = kin.Scratch.of(mech)
-    model, data = mech.model, s.data
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
-    b = pin.rnea(model, data, q, v, np.zeros(model.nv)) + mech.damping * v
-    K = kin.constraint_jacobian(mech, s, q)
-    m = len(K)
-    A = np.block([[M, -K.T], [K, np.zeros((m, m))]])
-    x = np.linalg.lstsq(A, np.concatenate([mech.S @ phi - b, -kin.drift(mech, s, q, v)]),
-                        rcond=1e-12)[0]
-    return x[:model.nv]
-
-
 def test_standing_efforts_carry_the_motion(standing) -> None:
     """Both runs' efforts, fed to the closures' KKT forward dynamics, give the motion's
     accelerations (M Δv̇ within 1e-7 of the largest generalized force); the least-norm run's are the least-norm
@@ -100,7 +83,7 @@ def test_standing_efforts_carry_the_motion(standing) -> None:
         scale = np.abs(motion.tau).max()
         for phi in (rows[i, 1:1 + n_a], rows_f[i, 1:1 + n_a]):
             # (as forces: a rod's spin, 3.75e-6 kg m², accelerates on next to nothing)
-            gap = M @ (_kkt_accelerations(use, q, v, phi) - motion.vdot)
+            gap = M @ (kkt_forward(use, q, v, phi)[0] - motion.vdot)
             assert np.abs(gap).max() < 1e-7 * scale, np.abs(gap).max() / scale
         K = kin.constraint_jacobian(use, sc, q)
         P = np.eye(nv) - K.T @ np.linalg.pinv(K.T, rcond=1e-10)

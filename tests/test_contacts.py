@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_refused, constraint_dynamics
+from helpers import assert_refused, constraint_dynamics, kkt_forward
 
 import loopdyn
 from loopdyn.cli import main
@@ -167,24 +167,6 @@ def test_a_hinge_contact_lets_the_foot_roll(stance) -> None:
         np.testing.assert_allclose(R @ np.array(c.axis), [1.0, 0.0, 0.0], atol=1e-12)
 
 
-def _kkt(mech, q, v, phi, wrench=None):
-    """The forward dynamics of the efforts phi at (q, v) by the KKT system of the
-    closures (M v̇ + b = S φ + Kᵀ λ, K v̇ + k̇ = 0), solved whole: (v̇, λ)."""
-    from loopdyn.mechanism import kinematics as kin
-
-    s = kin.Scratch.of(mech)
-    model, data = mech.model, s.data
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T + np.diag(mech.armature)
-    b = pin.rnea(model, data, q, v, np.zeros(model.nv)) + mech.damping * v
-    K = kin.constraint_jacobian(mech, s, q)
-    kd = kin.drift(mech, s, q, v)
-    m = len(K)
-    A = np.block([[M, -K.T], [K, np.zeros((m, m))]])
-    x = np.linalg.solve(A, np.concatenate([mech.S @ phi - b, -kd]))
-    return x[:model.nv], x[model.nv:]
-
-
 def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
     """--reactions on the flight simulator as a mechanism: each leg's weld carries the
     wrench that the closures' KKT system, solved whole with the efforts written, puts
@@ -209,7 +191,7 @@ def test_reactions_are_the_kkt_multipliers(tmp_path: Path, capsys) -> None:
     assert len(names) == 6 and all(f"{n}.mz" in header for n in names)
     sc = Scratch.of(mech)
     for i in (0, 150, 400):
-        vdot, lam = _kkt(use, res.q[i], res.v[i], res.phi[i])
+        vdot, lam = kkt_forward(use, res.q[i], res.v[i], res.phi[i])
         ref = inverse_sample(use, sc, res.q[i], s.ud[i], s.udd[i], idle_rates=res.v[i])
         assert np.abs(vdot - ref.vdot).max() < 1e-8 * max(1.0, np.abs(ref.vdot).max())
         got = np.concatenate([rows[i, [header.index(f"{n}.{a}") for a in

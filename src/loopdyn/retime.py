@@ -84,28 +84,23 @@ def coefficients(asm, s: Array, p: Array, dp: Array, ddp: Array, wrench=None
         LoopdynError: The engine's errors along the path (a point out of reach, …), or
             idle modes that move by their own dynamics.
     """
-    from .mechanism.dynamics import integrates_idle
-    from .mechanism.fast import inverse_trajectory_fast
+    from .mechanism.fast import integrated_idle, inverse_trajectory_fast
     from .mechanism.kinematics import Scratch
 
     mech = asm.mech
-    if integrates_idle(mech, Scratch.of(mech), asm.q_home):
-        from .mechanism.fast import integrated_idle
-
-        if integrated_idle(mech, Scratch.of(mech), asm.q_home):
-            raise LoopdynError(f"{mech.source}: its idle modes move by their own dynamics "
-                               "(damped, sprung or coupled to the motion: the efforts then "
-                               "depend on the motion's history, not on the path's state), "
-                               "which retime cannot take; lock the passive joints that move "
-                               "them (--lock)")
+    if integrated_idle(mech, Scratch.of(mech), asm.q_home):
+        raise LoopdynError(f"{mech.source}: its idle modes move by their own dynamics "
+                           "(damped, sprung or coupled to the motion: the efforts then "
+                           "depend on the motion's history, not on the path's state), "
+                           "which retime cannot take; lock the passive joints that move "
+                           "them (--lock)")
     a_u, b_u, v_u = _rates(mech, p, dp, ddp)
     zero = np.zeros_like(p)
 
     def run(ud, udd):
-        res = inverse_trajectory_fast(mech, s, p, ud, udd, q_start=asm.q_home,
-                                      wrench=wrench, idle="passive", idle_rtol=None,
-                                      max_condition=None)
-        return res
+        return inverse_trajectory_fast(mech, s, p, ud, udd, q_start=asm.q_home,
+                                       wrench=wrench, idle="passive", idle_rtol=None,
+                                       max_condition=None)
 
     rest = run(zero, zero)
     c = rest.phi

@@ -378,6 +378,7 @@ def _note_idle_start(args: argparse.Namespace, mech, q_home, wrench) -> None:
     at rest with the coordinates held, beyond 1e-3 rad/s² (or m/s²)."""
     import numpy as np
 
+    from ..errors import LoopdynError
     from ..mechanism.conditioning import linear_velocities
     from ..mechanism.dynamics import integrates_idle, inverse_sample
     from ..mechanism.kinematics import Scratch, shaping
@@ -391,7 +392,7 @@ def _note_idle_start(args: argparse.Namespace, mech, q_home, wrench) -> None:
         n_u = len(mech.act_v) if mech.task is None else len(mech.task_rows)
         first = inverse_sample(mech, sc, q_home, np.zeros(n_u), np.zeros(n_u), wrench=wrench)
         Ni = shaping(mech, sc, q_home).idle
-    except Exception:  # the run itself says what is wrong there
+    except (LoopdynError, np.linalg.LinAlgError):  # the run itself says what is wrong
         return
     a = Ni @ (Ni.T @ first.vdot)
     k = int(np.argmax(np.abs(a)))

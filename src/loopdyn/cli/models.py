@@ -95,30 +95,48 @@ def say_if_compiling_mechanism(args: argparse.Namespace, mech, samples: int) -> 
 
 
 def weights_of(text: str | None, actuated: tuple[str, ...]):
+    """``--weights name=w,...``: one weight per actuated joint (1 where not named)."""
+    return named_values(text, actuated, "--weights", default=1.0,
+                        noun="an actuated joint", expected="name=weight",
+                        positive="a weight is positive and finite")
+
+
+def named_values(text: str | None, names, option: str, *, default: float, noun: str,
+                 expected: str, positive: str):
+    """``NAME=VALUE,...``: one positive, finite value per name of ``names`` (``default``
+    where not named); None without the option.
+
+    Raises:
+        InputError: A name not among ``names`` (``noun`` says what they are), a name
+            given twice, a part not ``expected``, a value not positive and finite
+            (``positive`` says so).
+    """
     if text is None:
         return None
     import numpy as np
 
     from ..errors import did_you_mean
 
-    w = np.ones(len(actuated))
+    names = tuple(names)
+    out = np.full(len(names), float(default))
     seen: set[str] = set()
     for part in text.split(","):
         name, _, value = part.partition("=")
         name = name.strip()
-        if name not in actuated:
-            raise InputError(None, "--weights", f"'{name}' is not an actuated joint"
-                             + did_you_mean(name, actuated))
+        if name not in names:
+            raise InputError(None, option, f"'{name}' is not {noun}"
+                             + did_you_mean(name, names))
         if name in seen:
-            raise InputError(None, "--weights", f"'{name}' is given twice")
+            raise InputError(None, option, f"'{name}' is given twice")
         seen.add(name)
         try:
-            w[actuated.index(name)] = float(value)
+            x = float(value)
         except ValueError:
-            raise InputError(None, "--weights", f"{part!r}: expected name=weight") from None
-        if not (np.isfinite(w[actuated.index(name)]) and w[actuated.index(name)] > 0):
-            raise InputError(None, "--weights", f"{part!r}: a weight is positive and finite")
-    return w
+            raise InputError(None, option, f"{part!r}: expected {expected}") from None
+        if not (np.isfinite(x) and x > 0):
+            raise InputError(None, option, f"{part!r}: {positive}")
+        out[names.index(name)] = x
+    return out
 
 
 def samples_of(path: str, mech):

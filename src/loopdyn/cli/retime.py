@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .models import MODEL_HELP, add_model_options, load_model, report_target
+from .models import MODEL_HELP, add_model_options, load_model, named_values, report_target
 from .util import check_output, rate, say, shown
 
 
@@ -86,39 +86,11 @@ def _cmd_retime(args: argparse.Namespace) -> int:
 
 
 def _bounds(text: str | None, names: list[str], option: str):
-    """``NAME=VALUE,...`` as one bound per coordinate (inf where not named).
+    """``NAME=VALUE,...`` as one bound per coordinate of the path (inf where not named).
 
     Raises:
-        InputError: Not NAME=VALUE, a name that is not a coordinate of the path, a value
-            not positive and finite, a name given twice.
+        InputError: as :func:`loopdyn.cli.models.named_values`.
     """
-    import math
-
-    import numpy as np
-
-    from ..errors import InputError
-
-    if text is None:
-        return None
-    out = np.full(len(names), np.inf)
-    seen = set()
-    for part in text.split(","):
-        name, eq, value = part.partition("=")
-        name = name.strip()
-        try:
-            x = float(value)
-        except ValueError:
-            x = math.nan
-        if not eq or not name:
-            raise InputError(None, option, f"expected NAME=VALUE,..., got {part!r}")
-        if name not in names:
-            raise InputError(None, option, f"'{name}' is not a coordinate of the path "
-                             f"({', '.join(names)})")
-        if not (math.isfinite(x) and x > 0):
-            raise InputError(None, option, f"{name}: {value!r} is not a positive number")
-        if name in seen:
-            raise InputError(None, option, f"'{name}' is given twice")
-        seen.add(name)
-        out[names.index(name)] = x
-    return out
-
+    return named_values(text, names, option, default=float("inf"),
+                        noun=f"a coordinate of the path ({', '.join(names)})",
+                        expected="NAME=VALUE", positive="not a positive number")

@@ -51,7 +51,7 @@ from .kinematics import (
     shaping,
     solve_positions,
 )
-from .idle import RTOL, advance, has_inertia
+from .idle import RTOL, advance, coordinate_rates, has_inertia
 from .mobility import largest_coordinates
 from .model import Mechanism, position_limits
 from .motion import MASSLESS, external_forces, motion  # noqa: F401 (MASSLESS: its API)
@@ -158,12 +158,8 @@ def _consistent(mech: Mechanism, s: Scratch, q: Array, v: Array, vdot: Array, ud
 
     Raises:
         LoopdynError: Not: naming the directions the coordinates cannot move along."""
-    from .kinematics import coordinate_drift, coordinate_map
-
-    U = coordinate_map(mech, s, q)
-    for what, got, want in (("rates", U @ v, udot),
-                            ("accelerations", U @ vdot + coordinate_drift(mech, s, q, v),
-                             uddot)):
+    rates, accelerations = coordinate_rates(mech, s, q, v, vdot)
+    for what, got, want in (("rates", rates, udot), ("accelerations", accelerations, uddot)):
         off = float(np.abs(got - want).max(initial=0.0))
         if not off <= 1e-6 * max(1.0, float(np.abs(want).max(initial=0.0))):
             raise LoopdynError(f"the coordinates' {what} are not those of a motion the "

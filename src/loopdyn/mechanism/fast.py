@@ -198,10 +198,10 @@ def inverse_trajectory_fast(mech: Mechanism, t: Array, u: Array, udot: Array, ud
     width = 0
     nb = min(block, max(n, 1))
     scratch = [Scratch.of(mech), Scratch.of(mech)]  # (the chain's thread, this one)
-    dmax = _idle_width(fm, mech, scratch[1], q_start)
+    dmax, short = _start_shape(fm, mech, scratch[1], q_start)
     if dmax and (len(mech.springs[0]) or idle != "passive" or (
             idle_rtol is not None and integrated_idle(mech, scratch[1], q_start))) or \
-            coordinate_rank(mech, scratch[1], q_start) is not None:
+            short and coordinate_rank(mech, scratch[1], q_start) is not None:
         # the kernels' idle modes move by their own dynamics, without springs, explicitly
         # on the samples, and their coordinates fix as many freedoms as there are of
         # them: else the reference
@@ -417,7 +417,15 @@ def integrated_idle(mech: Mechanism, s: Scratch, q_start: Array) -> bool:
 def _idle_width(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array) -> int:
     """The idle modes the work arrays make room for: as many as at the start (a sample
     with more, a singular configuration, goes to the reference)."""
+    return _start_shape(fm, mech, s, q_start)[0]
+
+
+def _start_shape(fm: FastModel, mech: Mechanism, s: Scratch, q_start: Array
+                 ) -> tuple[int, bool]:
+    """(:func:`_idle_width`, whether the coordinates fix fewer freedoms than there are
+    of them at the start: redundant coordinates, or a singular start) from one shaping."""
     try:
-        return min(fm.dmax, shaping(mech, s, np.asarray(q_start, dtype=float)).idle.shape[1])
+        shp = shaping(mech, s, np.asarray(q_start, dtype=float))
     except (LoopdynError, np.linalg.LinAlgError, ValueError):
-        return fm.dmax
+        return fm.dmax, False
+    return min(fm.dmax, shp.idle.shape[1]), shp.rank_UN < shp.UN.shape[0]

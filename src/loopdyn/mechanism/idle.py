@@ -44,11 +44,7 @@ def is_stiff(mech: Mechanism, s: Scratch, q: Array) -> bool:
     Ni = shaping(mech, s, q).idle
     if not Ni.shape[1]:
         return False
-    k = np.zeros(mech.nv)
-    iv, _, k_s, _ = mech.springs
-    if len(iv):
-        k[list(iv)] = k_s
-    weight = np.abs(mech.damping) + np.abs(k)
+    weight = np.abs(mech.damping) + np.abs(_stiffness(mech))
     felt = np.abs(Ni.T @ (weight[:, None] * Ni)).max()
     return bool(felt > 1e-9 * weight.max(initial=0.0)) and bool(felt > 0.0)
 
@@ -63,6 +59,15 @@ def is_coupled(mech: Mechanism, s: Scratch, q: Array, tol: float = 1e-9) -> bool
         return False
     M, _, _ = idle_inertia(mech, s, q, Ni, MASSLESS)
     return bool(np.linalg.norm(T.T @ M @ Ni, 2) > tol * np.linalg.norm(T.T @ M @ T, 2))
+
+
+def _stiffness(mech: Mechanism) -> Array:
+    """(nv,) the joints' spring stiffness at their velocity slots (0 elsewhere)."""
+    k = np.zeros(mech.nv)
+    iv, _, k_s, _ = mech.springs
+    if len(iv):
+        k[list(iv)] = k_s
+    return k
 
 
 def _rates_at(h: float, ud0: Array, udd0: Array, ud1: Array, udd1: Array):
@@ -115,10 +120,7 @@ def advance(mech: Mechanism, s: Scratch, q0: Array, v0: Array, vdot0: Array, h: 
     Ni = shaping(mech, s, q0).idle
     _, lam, E = idle_inertia(mech, s, q0, Ni, MASSLESS)
     A = (Ni @ E) @ ((E.T @ Ni.T) / lam[:, None]) if lam.size else np.zeros((nv, nv))
-    k = np.zeros(nv)
-    iv, _, k_s, _ = mech.springs
-    if len(iv):
-        k[list(iv)] = k_s
+    k = _stiffness(mech)
     J = np.zeros((2 * nv, 2 * nv))
     J[:nv, nv:] = np.eye(nv)
     J[nv:, :nv] = -A * k[None, :]
