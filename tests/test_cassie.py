@@ -368,3 +368,13 @@ def test_a_start_off_the_springs_equilibrium_is_noted(tmp_path: Path, capsys) ->
         assert main(["inverse", str(CASSIE), str(traj), "-o", str(out), "--fix-base",
                      *extra]) == 0
         assert "equilibrium" not in capsys.readouterr().err
+
+
+def test_contacts_that_leave_nothing_to_move_are_named(tmp_path: Path, capsys) -> None:
+    """A Stewart robot whose platform is welded to the world by --contacts: no degree
+    of freedom is left, and the one line says so (exit 2, no output)."""
+    traj = Path(__file__).resolve().parents[1] / "urdf" / "flight-simulator" / "trajectory.csv"
+    out = tmp_path / "e.csv"
+    line = assert_refused(capsys, ["inverse", "flight-simulator", str(traj), "-o", str(out),
+                                   "--contacts", "platform"], out)
+    assert "no degree of freedom" in line and "sample 1" in line, line

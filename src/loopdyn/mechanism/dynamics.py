@@ -134,6 +134,9 @@ def inverse_sample(mech: Mechanism, s: Scratch, q: Array, udot: Array, uddot: Ar
     """
     shp = shaping(mech, s, q) if shp is None else shp
     if shp.rank_UN < (shp.UN.shape[0] if rank is None else rank):
+        if not shp.N.shape[1]:
+            raise LoopdynError("the closures (and contacts) leave the mechanism no degree "
+                               "of freedom here: nothing can move")
         blocked = blocked_direction(mech, s, q, None, None)
         raise LoopdynError("singular configuration: the independent coordinates fix only "
                            f"{shp.rank_UN} of the {shp.N.shape[1]} degrees of freedom here"
