@@ -45,6 +45,8 @@ _WHERE = {
     "Jacobians": ".kinematics.jacobians",
     "jacobians": ".kinematics.jacobians",
     "inverse": ".api",
+    "derivatives": ".api",
+    "EffortDerivatives": ".mechanism.derivatives",
     "Stream": ".api",
     "load": ".api",
     "load_description": ".loading",
@@ -75,7 +77,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
     # ruff: noqa: F401  (names for type checkers; __all__ is built from _WHERE)
-    from .api import Stream, inverse, load, read_trajectory
+    from .api import Stream, derivatives, inverse, load, read_trajectory
     from .dynamics.combined import InverseStream
     from .dynamics.parallel import (
         ForwardSample,

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from .description.schema import RobotDescription
     from .io.csvfiles import Trajectory
     from .mechanism.dynamics import MechanismInverse
+    from .mechanism.derivatives import EffortDerivatives
     from .mechanism.model import Task
     from .model.assembled import Assembled
     from .mechanism.trajectory import MechanismTrajectory
@@ -120,6 +121,62 @@ def inverse(model: Assembled, trajectory: Trajectory | MechanismTrajectory,
     from .platform_inverse import inverse_trajectory
 
     return inverse_trajectory(model, trajectory, **options)
+
+
+def derivatives(model: Assembled, trajectory: Trajectory | MechanismTrajectory, *,
+                weights=None, wrench=None, wrench_frame: str | None = None,
+                max_condition: float | None = ..., idle: str = "passive"
+                ) -> EffortDerivatives:
+    """The actuator efforts along ``trajectory`` and, per sample, their analytic first
+    derivatives with respect to the independent coordinates, their rates and their
+    accelerations (:mod:`loopdyn.mechanism.derivatives`): ``du``, ``dud``, ``dudd``
+    (n, n_a, n_u). For every model: a Stewart robot's platform-pose trajectory is its
+    mechanism's x y z roll pitch yaw (rates: the origin's velocity and ω, world axes);
+    a mechanism's, its actuated joints or its task frame's masked pose, as
+    :func:`read_trajectory` reads them. Options as :func:`inverse`'s for a mechanism
+    (``weights``, ``wrench`` on ``wrench_frame``, default the task frame or the
+    platform; ``max_condition``), and ``idle`` (``"passive"`` or ``"held"``).
+
+    Raises:
+        InputError: A trajectory of another model or kind, bad options; the inverse
+            dynamics' errors, naming the sample.
+    """
+    import numpy as np
+
+    from .defaults import DEFAULT_MAX_CONDITION
+    from .errors import InputError
+    from .io.csvfiles import Trajectory
+    from .io.derivatives import with_derivatives
+    from .mechanism import wrench_on
+    from .mechanism.derivatives import derivatives_trajectory
+    from .mechanism.trajectory import MechanismTrajectory
+    from .model.assembled import Assembled
+
+    if not isinstance(model, Assembled):
+        raise InputError(None, "model", "expected a model from loopdyn.load")
+    mech, source = model.mech, None
+    if isinstance(trajectory, MechanismTrajectory):
+        mech, source = trajectory.mech, trajectory.source
+        t, u, ud, udd = trajectory.t, trajectory.u, trajectory.ud, trajectory.udd
+    elif isinstance(trajectory, Trajectory):
+        if mech.task is None or mech.task.mask != "xyzrpy":
+            raise InputError(trajectory.source, "trajectory", "a platform pose trajectory "
+                             "needs a model whose task is a whole pose (a Stewart robot, "
+                             "or task=FRAME): read a mechanism's with "
+                             "loopdyn.read_trajectory(path, model)")
+        traj = with_derivatives(trajectory)
+        source = traj.source
+        t, u = traj.t, np.column_stack([traj.xyz, traj.rpy])
+        ud = np.column_stack([traj.v, traj.omega])
+        udd = np.column_stack([traj.a, traj.domega])
+    else:
+        raise InputError(None, "trajectory", "expected loopdyn.read_trajectory(path, model)'s "
+                         "result")
+    loads = wrench_on(mech, wrench, wrench_frame)
+    bound = DEFAULT_MAX_CONDITION if max_condition is ... else max_condition
+    return derivatives_trajectory(mech, t, u, ud, udd, q_start=model.q_home,
+                                  weights=weights, wrench=loads, source=source, idle=idle,
+                                  max_condition=bound)
 
 
 class Stream:
