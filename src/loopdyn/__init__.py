@@ -46,6 +46,10 @@ _WHERE = {
     "jacobians": ".kinematics.jacobians",
     "inverse": ".api",
     "derivatives": ".api",
+    "identify": ".api",
+    "read_measurements": ".api",
+    "Identification": ".identification",
+    "Measurements": ".identification",
     "EffortDerivatives": ".mechanism.derivatives",
     "Stream": ".api",
     "load": ".api",
@@ -77,7 +81,8 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eagerly
     # ruff: noqa: F401  (names for type checkers; __all__ is built from _WHERE)
-    from .api import Stream, derivatives, inverse, load, read_trajectory
+    from .api import (Stream, derivatives, identify, inverse, load, read_measurements,
+                      read_trajectory)
     from .dynamics.combined import InverseStream
     from .dynamics.parallel import (
         ForwardSample,

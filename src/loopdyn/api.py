@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from .description.schema import RobotDescription
     from .io.csvfiles import Trajectory
     from .mechanism.dynamics import MechanismInverse
+    from .identification import Identification, Measurements
     from .mechanism.derivatives import EffortDerivatives
     from .mechanism.model import Task
     from .model.assembled import Assembled
@@ -177,6 +178,52 @@ def derivatives(model: Assembled, trajectory: Trajectory | MechanismTrajectory, 
     return derivatives_trajectory(mech, t, u, ud, udd, q_start=model.q_home,
                                   weights=weights, wrench=loads, source=source, idle=idle,
                                   max_condition=bound)
+
+
+def read_measurements(path: str | Path, model: Assembled) -> Measurements:
+    """Measured motion and efforts for :func:`identify`: the efforts file's columns
+    (``t``, one per actuator, ``<name>.q``, optionally ``<name>.qd`` and
+    ``<name>.qdd``; a Stewart robot's ``f1 …``, ``q1 …``, ``qd1 …``), the rates and
+    accelerations from a cubic spline when absent (:mod:`loopdyn.io.measurements`).
+
+    Raises:
+        InputError: A bad file (file and line named).
+    """
+    from .identification import Measurements
+    from .io.measurements import read_measurements as read
+    from .model.robot import ParallelRobot
+
+    cols = read(path, tuple(model.mech.actuated), version1=isinstance(model, ParallelRobot))
+    return Measurements(cols.t, cols.q, cols.qd, cols.qdd, cols.phi, cols.source,
+                        cols.derived)
+
+
+def identify(model: Assembled, data: Measurements, *, noise=None) -> Identification:
+    """The model's identifiable inertial and friction parameters from measured motion
+    and efforts (:func:`read_measurements`), weighted by the efforts' ``noise`` per
+    actuator (standard deviations; default: estimated): an :class:`~loopdyn.
+    identification.Identification` (base parameters, their standard deviations, the
+    identified full parameters, residuals, condition number).
+
+    Raises:
+        InputError: Data that do not determine the parameters, bad noise; the inverse
+            dynamics' errors along the measured motion, naming the sample.
+    """
+    import numpy as np
+
+    from .errors import InputError
+    from .identification import check_samples
+    from .identification import identify as run
+
+    check_samples(data)
+    sigma = None
+    if noise is not None:
+        sigma = np.asarray(noise, dtype=float).reshape(-1)
+        if sigma.shape != (len(model.mech.actuated),) or not np.all(sigma > 0) or \
+                not np.all(np.isfinite(sigma)):
+            raise InputError(None, "noise", "one positive, finite standard deviation per "
+                             "actuator")
+    return run(model.mech, model.q_home, data, noise=sigma)
 
 
 class Stream:

@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
         assemble,
         envelope,
         export,
+        identify,
         info,
         inverse,
         preview,
@@ -47,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in (inverse, simulate, export, info, assemble, preview, rolling, envelope,
-                    retime):
+                    retime, identify):
         command.register(sub)
     _add_debug(p)
     return p

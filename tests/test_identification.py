@@ -1,0 +1,228 @@
+"""Identification (issue 23, item 3; loopdyn identify, loopdyn.identification): synthetic
+measurements made by the inverse dynamics of a model whose inertias, viscous and
+Coulomb friction differ from the file's (the engine's efforts plus the friction, an
+independent computation from the regressor's) give the true base parameters back
+without noise, and within the reported standard deviations with noise (over many
+seeds); the identified model, written in the input's format and read back, predicts the
+efforts of another trajectory. On the Delta (MJCF), the flight simulator (a Stewart
+robot: its v1 columns) and the two arms holding a box (redundant coordinates and
+actuation; a mechanism file and its URDF)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from helpers import assert_refused
+
+import loopdyn
+from loopdyn.cli import main
+from loopdyn.identification import (Measurements, fit, joint_mechanism, physical,
+                                    prior_parameters, regressor, structural_base)
+from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
+from loopdyn.mechanism.kinematics import Scratch, coordinates, joint_values
+
+REPO = Path(__file__).resolve().parents[1]
+DELTA = REPO / "urdf" / "delta" / "delta.xml"
+TWO_ARMS = REPO / "urdf" / "two-arms" / "two-arms.json"
+
+
+def excitation(u0, n: int, duration: float, amplitude: float, seed: int = 0):
+    """Three harmonics per coordinate about u0, random phases: (t, u, u̇, ü)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, duration, n)
+    k = len(u0)
+    u, ud, udd = np.tile(u0, (n, 1)).astype(float), np.zeros((n, k)), np.zeros((n, k))
+    for j in range(k):
+        for h in range(1, 4):
+            w = 2 * np.pi * h / duration
+            a, b = rng.normal(size=2) * amplitude / h
+            u[:, j] += a * np.sin(w * t) + b * (np.cos(w * t) - 1)
+            ud[:, j] += a * w * np.cos(w * t) - b * w * np.sin(w * t)
+            udd[:, j] -= w * w * (a * np.sin(w * t) + b * np.cos(w * t))
+    return t, u, ud, udd
+
+
+def perturbed(mech, seed: int = 1, friction: bool = True):
+    """The true robot: every body's mass, mass centre and inertia moved from the file's
+    (a physical body still), the actuated joints' viscous and Coulomb friction set."""
+    rng = np.random.default_rng(seed)
+    model = pin.Model(mech.model)
+    for j in range(1, model.njoints):
+        I = model.inertias[j]
+        model.inertias[j] = pin.Inertia(I.mass * rng.uniform(0.8, 1.3),
+                                        I.lever + rng.normal(size=3) * 0.01,
+                                        I.inertia * rng.uniform(0.8, 1.3))
+    damping = mech.damping.copy()
+    damping[mech.act_v] = rng.uniform(0.05, 0.3, len(mech.act_v))
+    fr = np.zeros(model.nv)
+    if friction:
+        fr[mech.act_v] = rng.uniform(0.1, 0.5, len(mech.act_v))
+    return dataclasses.replace(mech, model=model, damping=damping, friction=fr)
+
+
+def measured(true, q_home, t, u, ud, udd):
+    """The true robot's efforts (the reference inverse dynamics, idle modes held) plus
+    its Coulomb friction on the actuator side."""
+    res = inverse_trajectory(true, t, u, ud, udd, q_start=q_home, idle="held",
+                             max_condition=None)
+    return res.phi + true.friction[true.act_v] * np.sign(ud) / true.gear
+
+
+def write_data(path: Path, names, t, phi, q, qd=None, qdd=None, version1=False) -> Path:
+    k = len(names)
+    if version1:
+        cols = ([f"f{i + 1}" for i in range(k)] + [f"q{i + 1}" for i in range(k)]
+                + ([f"qd{i + 1}" for i in range(k)] if qd is not None else [])
+                + ([f"qdd{i + 1}" for i in range(k)] if qdd is not None else []))
+    else:
+        cols = (list(names) + [f"{n}.q" for n in names]
+                + ([f"{n}.qd" for n in names] if qd is not None else [])
+                + ([f"{n}.qdd" for n in names] if qdd is not None else []))
+    rows = np.column_stack([t, phi, q] + [x for x in (qd, qdd) if x is not None])
+    path.write_text(",".join(["t", *cols]) + "\n" + "".join(
+        ",".join(repr(float(a)) for a in r) + "\n" for r in rows))
+    return path
+
+
+@pytest.fixture(scope="module")
+def delta():
+    asm = loopdyn.load(DELTA)
+    mech = joint_mechanism(asm.mech)
+    true = perturbed(mech)
+    u0 = coordinates(mech, Scratch.of(mech), asm.q_home)
+    t, u, ud, udd = excitation(u0, 400, 4.0, 0.3)
+    return asm, mech, true, (t, u, ud, udd, measured(true, asm.q_home, t, u, ud, udd))
+
+
+def _base_error(ident, true) -> float:
+    want = ident.base_of(prior_parameters(true))
+    return float(np.abs(ident.base - want).max() / np.abs(want).max())
+
+
+def test_the_deltas_base_parameters_come_back_and_its_model_predicts(delta, tmp_path
+                                                                     ) -> None:
+    """Noiseless: the base parameters to 1e-8 of the largest (measured 2e-13); the
+    identified MJCF, read back by loopdyn, gives another trajectory's efforts to 1e-9
+    of their size (measured 2e-13), where the file's own is 15 % off."""
+    asm, mech, true, (t, u, ud, udd, phi) = delta
+    data = write_data(tmp_path / "data.csv", mech.actuated, t, phi, u, ud, udd)
+    out = tmp_path / "out"
+    assert main(["identify", str(DELTA), str(data), "-o", str(out), "--quiet"]) == 0
+    report = json.loads((out / "identification.json").read_text())
+    assert len(report["base_parameters"]) == 40 and report["condition_number"] < 1e4
+    ident = loopdyn.identify(asm, loopdyn.read_measurements(data, asm))
+    assert _base_error(ident, true) < 1e-8
+    assert np.allclose([b["value"] for b in report["base_parameters"]], ident.base,
+                       rtol=1e-12, atol=1e-15)
+    new = loopdyn.load(out / "delta.xml")
+    t2, u2, ud2, udd2 = excitation(u[0], 200, 2.0, 0.2, seed=5)
+    want = measured(true, asm.q_home, t2, u2, ud2, udd2)
+    got = measured(joint_mechanism(new.mech), new.q_home, t2, u2, ud2, udd2)
+    old = measured(mech, asm.q_home, t2, u2, ud2, udd2)
+    scale = np.abs(want).max()
+    assert np.abs(got - want).max() < 1e-9 * scale
+    assert np.abs(old - want).max() > 0.1 * scale
+
+
+def test_with_noise_the_estimates_fall_within_their_standard_deviations(delta) -> None:
+    """Noise of 0.5–2 % of the largest effort, different per motor, 200 seeds: the
+    errors over their reported standard deviations have a mean square of 1 (within
+    [0.85, 1.15]; measured 0.96) and 95 % of them lie within two (measured 95.9 %); the
+    noise per motor is estimated to within 15 %."""
+    asm, mech, true, (t, u, ud, udd, phi) = delta
+    base = structural_base(mech, asm.q_home)
+    R, y0, Bs = regressor(mech, asm.q_home, Measurements(t, u, ud, udd, phi))
+    sigma = np.array([0.01, 0.02, 0.005]) * np.abs(phi).max()
+    rng = np.random.default_rng(0)
+    z, est = [], []
+    for _ in range(200):
+        noise = rng.normal(size=phi.shape) * sigma
+        ident = fit(mech, R, y0 + np.einsum("nij,nj->ni", Bs, noise), Bs, base, full=False)
+        z.append((ident.base - ident.base_of(prior_parameters(true))) / ident.std)
+        est.append(ident.sigma / sigma)
+    z = np.array(z)
+    assert 0.85 < np.mean(z**2) < 1.15
+    assert 0.93 < np.mean(np.abs(z) < 2) < 0.97
+    assert np.abs(np.mean(est, axis=0) - 1).max() < 0.15
+
+
+def test_the_flight_simulators_base_parameters_come_back() -> None:
+    """A Stewart robot's v1 efforts file (f1…, q1…, qd1…, qdd1…): 172 base parameters,
+    back to 1e-8 of the largest (measured 1.2e-10, condition number 1e7); its
+    description keeps its own inertias, so the command writes the report only, and
+    says so when asked for the model."""
+    robot = loopdyn.load("flight-simulator")
+    mech = joint_mechanism(robot.mech)
+    true = perturbed(mech)
+    u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
+    t, u, ud, udd = excitation(u0, 400, 2.0, 0.1, seed=2)
+    phi = measured(true, robot.q_home, t, u, ud, udd)
+    data = Measurements(t, u, ud, udd, phi)
+    ident = loopdyn.identify(robot, data)
+    assert len(ident.base) == 172
+    assert _base_error(ident, true) < 1e-8
+    assert all(physical(ident.parameters[10 * b:10 * b + 10])
+               for b in range(mech.model.njoints - 1))
+
+
+def test_the_flight_simulators_file_and_the_command(tmp_path, capsys) -> None:
+    """The v1 columns read as the Stewart engine writes them; the model's description
+    is refused in one line unless --report-only."""
+    robot = loopdyn.load("flight-simulator")
+    mech = joint_mechanism(robot.mech)
+    u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
+    t, u, ud, udd = excitation(u0, 200, 2.0, 0.05, seed=2)
+    phi = measured(perturbed(mech), robot.q_home, t, u, ud, udd)
+    data = write_data(tmp_path / "d.csv", mech.actuated, t, phi, u, ud, udd, version1=True)
+    out = tmp_path / "out"
+    assert_refused(capsys, ["identify", "flight-simulator", str(data), "-o", str(out)],
+                   out, "report-only")
+    assert main(["identify", "flight-simulator", str(data), "-o", str(out),
+                 "--report-only", "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["identification.json"]
+
+
+def test_the_two_arms_are_identified_through_their_mechanism_file(tmp_path) -> None:
+    """Twelve measured joints for six freedoms, twelve motors (least-norm efforts):
+    86 base parameters back to 1e-8 (measured 1e-10); the identified mechanism file
+    and URDF, read back, give another motion's least-norm efforts to 1e-8 of their
+    size, where the file's own are 5 % off."""
+    asm = loopdyn.load(TWO_ARMS)
+    task = asm.mech
+    true = perturbed(task, friction=False)
+    u0 = coordinates(task, Scratch.of(task), asm.q_home)
+
+    def joints_of(mech, seed, n, duration, amplitude):
+        t, u, ud, udd = excitation(u0, n, duration, amplitude, seed)
+        res = inverse_trajectory(mech, t, u, ud, udd, q_start=asm.q_home, idle="held",
+                                 max_condition=None)
+        s = Scratch.of(mech)
+        vd = np.array([inverse_sample(mech, s, res.q[i], ud[i], udd[i], idle="held").vdot
+                       for i in range(n)])
+        jm = joint_mechanism(mech)
+        q = np.array([joint_values(jm, x) for x in res.q])
+        return t, q, res.v[:, jm.act_v], vd[:, jm.act_v], res.phi, res
+
+    t, q, qd, qdd, phi, _ = joints_of(true, 0, 300, 3.0, 0.05)
+    jm = joint_mechanism(task)
+    data = write_data(tmp_path / "d.csv", jm.actuated, t, phi, q, qd, qdd)
+    out = tmp_path / "out"
+    assert main(["identify", str(TWO_ARMS), str(data), "-o", str(out), "--quiet"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["identification.json",
+                                                     "two-arms.json", "two-arms.urdf"]
+    ident = loopdyn.identify(asm, loopdyn.read_measurements(data, asm))
+    assert len(ident.base) == 86
+    assert _base_error(ident, joint_mechanism(true)) < 1e-8
+    new = loopdyn.load(out / "two-arms.json")
+    t2, u2, ud2, udd2 = excitation(u0, 60, 1.5, 0.03, seed=4)
+    want, got, old = (inverse_trajectory(m, t2, u2, ud2, udd2, q_start=asm.q_home,
+                                         idle="held", max_condition=None).phi
+                      for m in (true, new.mech, task))
+    scale = np.abs(want).max()
+    assert np.abs(got - want).max() < 1e-8 * scale
+    assert np.abs(old - want).max() > 0.05 * scale
