@@ -21,8 +21,9 @@ from helpers import assert_refused
 
 import loopdyn
 from loopdyn.cli import main
-from loopdyn.identification import (Measurements, fit, joint_mechanism, physical,
+from loopdyn.identification import (Measurements, fit, joint_mechanism,
                                     prior_parameters, regressor, structural_base)
+from loopdyn.inertia import physical
 from loopdyn.mechanism.dynamics import inverse_sample, inverse_trajectory
 from loopdyn.mechanism.kinematics import Scratch, coordinates, joint_values
 
@@ -226,3 +227,70 @@ def test_the_two_arms_are_identified_through_their_mechanism_file(tmp_path) -> N
     scale = np.abs(want).max()
     assert np.abs(got - want).max() < 1e-8 * scale
     assert np.abs(old - want).max() > 0.05 * scale
+
+
+def test_excite_then_inverse_then_identify_on_a_stewart_robot(tmp_path) -> None:
+    """loopdyn excite on the flight simulator (a small search budget): a platform pose
+    trajectory, from rest at home to rest at home, that ``inverse --strict`` takes
+    (every joint within its range, every actuator within its ratings), with a
+    condition number below the search's start (measured 3.5e5 against 3.8e6); its
+    efforts file identifies the model back (the report's residual no worse than the
+    model's own: both the spline's)."""
+    traj, eff, out = tmp_path / "x.csv", tmp_path / "e.csv", tmp_path / "id"
+    assert main(["excite", "flight-simulator", "-o", str(traj), "--evaluations", "20",
+                 "--duration", "4", "--samples", "30", "--quiet"]) == 0
+    rows = np.loadtxt(traj, delimiter=",", skiprows=1)
+    assert rows.shape == (401, 19)
+    assert np.abs(rows[[0, -1], 1:7] - rows[0, 1:7]).max() < 1e-9
+    assert np.abs(rows[[0, -1], 7:]).max() < 1e-9  # at rest, no acceleration
+    assert np.abs(rows[:, 1:7] - rows[0, 1:7]).max() > 0.01  # it moves
+    assert main(["inverse", "flight-simulator", str(traj), "-o", str(eff), "--strict",
+                 "--quiet"]) == 0
+    assert main(["identify", "flight-simulator", str(eff), "-o", str(out), "--report-only",
+                 "--quiet"]) == 0
+    report = json.loads((out / "identification.json").read_text())
+    assert report["derived"] == ["accelerations"]
+    got, model = (np.array(list(report[k].values()))
+                  for k in ("residual_rms", "residual_rms_model"))
+    assert np.all(got <= model * (1 + 1e-6))
+
+
+def test_excite_improves_the_condition_number_within_the_ranges() -> None:
+    """The search's result against its start on the Delta (60 evaluations): a lower
+    condition number (measured 208 against 3.8e3), the motion periodic and from rest."""
+    from loopdyn.excitation import excite
+
+    asm = loopdyn.load(DELTA)
+    res = excite(asm.mech, asm.q_home, duration=4.0, evaluations=60, rate=50.0)
+    assert res.condition < res.condition_start / 5
+    assert np.abs(res.u[-1] - res.u[0]).max() < 1e-9
+    assert np.abs(res.ud[[0, -1]]).max() < 1e-9 and np.abs(res.udd[[0, -1]]).max() < 1e-9
+
+
+def test_bad_data_and_options_are_refused_in_one_line(delta, tmp_path, capsys) -> None:
+    """A data file without a joint's values, a partial rates group, a noise for an
+    unknown actuator or not for every one, and --task: exit 2, one line naming what is
+    wrong, nothing written."""
+    asm, mech, true, (t, u, ud, udd, phi) = delta
+    names = mech.actuated
+    good = write_data(tmp_path / "good.csv", names, t[:50], phi[:50], u[:50], ud[:50])
+    lines = good.read_text().splitlines()
+    header = lines[0].split(",")
+    drop = header.index(f"{names[1]}.q")
+    no_q = tmp_path / "no_q.csv"
+    no_q.write_text("\n".join(",".join(c for k, c in enumerate(line.split(",")) if k != drop)
+                              for line in lines) + "\n")
+    drop = header.index(f"{names[2]}.qd")
+    partial = tmp_path / "partial.csv"
+    partial.write_text("\n".join(",".join(c for k, c in enumerate(line.split(",")) if k != drop)
+                                 for line in lines) + "\n")
+    out = tmp_path / "out"
+    base = ["identify", str(DELTA)]
+    assert_refused(capsys, base + [str(no_q), "-o", str(out)], out, f"{names[1]}.q")
+    assert_refused(capsys, base + [str(partial), "-o", str(out)], out, f"{names[2]}.qd")
+    assert_refused(capsys, base + [str(good), "-o", str(out), "--noise", "nope=1"], out,
+                   "'nope'")
+    assert_refused(capsys, base + [str(good), "-o", str(out), "--noise", f"{names[0]}=1"],
+                   out, "missing")
+    assert_refused(capsys, base + [str(good), "-o", str(out), "--task", "tcp:xyz"], out,
+                   "--task")

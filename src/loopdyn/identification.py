@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError, LoopdynError, SingularConfigurationError
+from .errors import InputError, LoopdynError
+from .inertia import consistent_parameters
 from .spatial import Array
 
 PARAMS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")  # Pinocchio's
@@ -87,8 +88,9 @@ class Identification:
     samples: int
     columns: list[str] = field(default_factory=list)  # the rows' names (actuators)
     combination: Array | None = None  # C (r, p): base = C @ parameters
-    # the largest |C parameters - base| / std: how far the physically consistent full
-    # parameters are from the estimate (0 when a physical body matches it exactly)
+    # √((C parameters - base)ᵀ cov⁻¹ (…)): how far the physically consistent full
+    # parameters are from the estimate, in standard deviations (0 when physical bodies
+    # match it exactly)
     mismatch: float = 0.0
 
     def base_of(self, parameters: Array) -> Array:
@@ -145,15 +147,17 @@ def joint_mechanism(mech):
     return mech if mech.task is None else dataclasses.replace(mech, task=None, task_id=-1)
 
 
-def regressor(mech, q_start: Array, data: Measurements, wrench=None
+def regressor(mech, q_start: Array, data: Measurements, wrench=None, *, limits=None
               ) -> tuple[Array, Array, Array]:
     """(R, y, B): per sample the projected regressor rows R (n, k, p), the measured side
     y = Pᵀ S φ - Pᵀ τ_known (n, k) and B = Pᵀ S (n, k, n_a), along the measured motion
     followed from ``q_start``; P is T, or with redundant coordinates an orthonormal
-    basis of T's range (k its rank).
+    basis of T's range (k its rank). ``limits`` (:func:`loopdyn.mechanism.model.
+    position_limits`): a tree joint past them is refused.
 
     Raises:
-        WorkspaceError, BranchLostError, SingularConfigurationError: naming the sample.
+        WorkspaceError, BranchLostError, SingularConfigurationError, JointLimitError:
+            naming the sample.
     """
     from .mechanism.dynamics import trajectory_sample
     from .mechanism.kinematics import Scratch
@@ -173,6 +177,14 @@ def regressor(mech, q_start: Array, data: Measurements, wrench=None
                                 np.zeros(model.nv) if vd_prev is None else vd_prev,
                                 t_prev, None, data.source, wrench, "held", None, None)
         q, v, vd = res.q, res.v, res.vdot
+        if limits is not None:
+            from .defaults import LIMIT_SLACK
+            from .errors import JointLimitError
+
+            past = limits.first_past(q, LIMIT_SLACK)
+            if past is not None:
+                raise JointLimitError(float(t[i]), limits.message(q, past), index=i,
+                                      source=data.source)
         if coords is not mech:  # the rates and accelerations of every measured joint
             v, vd = _least_squares_motion(mech, s, q, data.qd[i], data.qdd[i])
         rows.append(sample_rows(mech, s, q, v, vd, data.phi[i], wrench,
@@ -306,23 +318,9 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
     names = parameter_names(mech)
     prior = prior_parameters(mech)
 
-    def whitened(sigma: Array) -> tuple[Array, Array]:
-        W = np.empty_like(R)
-        z = np.empty_like(y)
-        for i in range(n):
-            if square:  # the efforts' own equations, each over its noise
-                Binv = np.linalg.inv(Bs[i])
-                W[i] = (Binv @ R[i]) / sigma[:, None]
-                z[i] = (Binv @ y[i]) / sigma
-            else:  # the projection's: whitened by (B Σ Bᵀ)^(-1/2)
-                L = np.linalg.cholesky((Bs[i] * sigma**2) @ Bs[i].T)
-                W[i] = np.linalg.solve(L, R[i])
-                z[i] = np.linalg.solve(L, y[i])
-        return W.reshape(n * n_u, p), z.reshape(-1)
-
     n_a = Bs.shape[2]
     sigma = np.ones(n_a) if noise is None else np.asarray(noise, dtype=float)
-    W, z = whitened(sigma)
+    W, z = whitened(R, y, Bs, sigma)
     cols, K = base
     rank = len(cols)
     if n * n_u <= rank:
@@ -336,7 +334,7 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
         else:
             sigma = np.full(n_a, np.sqrt(np.sum(resid**2) / max(n * n_u - rank, 1)))
         sigma = np.maximum(sigma, 1e-12 * max(scale, 1e-300))
-        W, z = whitened(sigma)
+        W, z = whitened(R, y, Bs, sigma)
         beta = np.linalg.lstsq(W[:, cols], z, rcond=None)[0]
     WB = W[:, cols]
     resid = z - WB @ beta
@@ -349,91 +347,47 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
     C[:, others] = K
     base_prior = C @ prior
     if full:
-        parameters, mismatch = consistent_parameters(C, beta, std, prior,
+        parameters, mismatch = consistent_parameters(C, beta, WB.T @ WB / scale2, prior,
                                                      mech.model.njoints - 1)
     else:
         parameters, mismatch = prior + C.T @ np.linalg.solve(C @ C.T, beta - base_prior), 0.0
-    cn = WB / np.linalg.norm(WB, axis=0)
-    sv = np.linalg.svd(cn, compute_uv=False)
     rms, rms_prior = _residuals(R, y, Bs, parameters, prior, square)
     return Identification(names, prior, parameters, _combinations(names, cols, others, K),
                           beta, base_prior, std, rms, rms_prior, sigma,
-                          float(sv[0] / sv[-1]), n,
+                          condition_number(WB), n,
                           list(mech.actuated) if square else
                           [f"projection {k + 1}" for k in range(n_u)], C, mismatch)
 
 
-def _pseudo_inertia_basis() -> Array:
-    """A (10, 4, 4): the pseudo-inertia J = [Σ h; hᵀ m] (Σ = ½ tr(I) 1 - I) of ten
-    inertial parameters is Σ_k π_k A_k."""
-    A = np.zeros((10, 4, 4))
-    for k in range(10):
-        e = np.zeros(10)
-        e[k] = 1.0
-        m, h, I = e[0], e[1:4], _inertia_matrix(e)
-        Sigma = 0.5 * np.trace(I) * np.eye(3) - I
-        A[k] = np.block([[Sigma, h[:, None]], [h[None, :], np.array([[m]])]])
-    return A
-
-
-def consistent_parameters(C: Array, beta: Array, std: Array, prior: Array, n_bodies: int
-                          ) -> tuple[Array, float]:
-    """(the full parameters, mismatch): every body physically consistent (its
-    pseudo-inertia positive semi-definite) and the friction not negative, the base
-    parameters the estimate β (if a
-    physical model has them; else as near as one can, in standard deviations), and
-    otherwise the nearest the model's own (each parameter relative to its size): a
-    semidefinite program (cvxpy, Clarabel). The mismatch is max |C π - β| / std."""
-    import warnings
-
-    import cvxpy as cp
-
-    p = len(prior)
-    scale = np.abs(prior) + 1e-3 * max(float(np.abs(prior).max()), 1e-300)
-    tol = np.maximum(std, 1e-12 * max(float(np.abs(beta).max()), 1e-300))
-    A = _pseudo_inertia_basis()
-    x = cp.Variable(p)  # (π - prior) / scale
-    pi = prior + cp.multiply(scale, x)
-    lmis = []
-    for b in range(n_bodies):
-        J = sum(pi[10 * b + k] * A[k] for k in range(10))
-        lmis.append(0.5 * (J + J.T) >> 0)
-    if p > 10 * n_bodies:  # viscous and Coulomb friction dissipate
-        lmis.append(pi[10 * n_bodies:] >= 0)
-    out = None
-    for exact in (True, False):
-        if exact:
-            problem = cp.Problem(cp.Minimize(cp.sum_squares(x)),
-                                 [C @ pi == beta] + lmis)
+def whitened(R: Array, y: Array, Bs: Array, sigma: Array) -> tuple[Array, Array]:
+    """:func:`regressor`'s rows and measured side stacked and weighted by the efforts'
+    noise ``sigma`` per actuator: with one actuator per freedom the efforts' own
+    equations (B⁻¹ R, B⁻¹ y) over their noise, else the projection's whitened by
+    (B Σ Bᵀ)^(-1/2)."""
+    n, n_u, p = R.shape
+    W = np.empty_like(R)
+    z = np.empty_like(y)
+    square = Bs.shape[1] == Bs.shape[2]
+    for i in range(n):
+        if square:
+            Binv = np.linalg.inv(Bs[i])
+            W[i] = (Binv @ R[i]) / sigma[:, None]
+            z[i] = (Binv @ y[i]) / sigma
         else:
-            problem = cp.Problem(cp.Minimize(1e6 * cp.sum_squares((C @ pi - beta) / tol)
-                                             + cp.sum_squares(x)), lmis)
-        try:
-            with warnings.catch_warnings():  # "may be inaccurate": the mismatch says
-                warnings.simplefilter("ignore")
-                problem.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            continue
-        if problem.status in ("optimal", "optimal_inaccurate") and x.value is not None:
-            out = prior + scale * x.value
-            break
-    if out is None:
-        raise LoopdynError("no physically consistent inertias were found for the estimate")
-    for b in range(n_bodies):  # the solver's last digits: onto the semidefinite cone
-        out[10 * b:10 * b + 10] = _psd_body(out[10 * b:10 * b + 10], A)
-    out[10 * n_bodies:] = np.maximum(out[10 * n_bodies:], 0.0)
-    return out, float(np.max(np.abs(C @ out - beta) / tol, initial=0.0))
+            L = np.linalg.cholesky((Bs[i] * sigma**2) @ Bs[i].T)
+            W[i] = np.linalg.solve(L, R[i])
+            z[i] = np.linalg.solve(L, y[i])
+    return W.reshape(n * n_u, p), z.reshape(-1)
 
 
-def _psd_body(dyn: Array, A: Array) -> Array:
-    """Ten parameters whose pseudo-inertia has its negative eigenvalues (rounding)
-    raised to zero."""
-    J = np.einsum("k,kij->ij", dyn, A)
-    w, V = np.linalg.eigh(0.5 * (J + J.T))
-    if w.min() >= 0:
-        return dyn
-    J = (V * np.maximum(w, 0.0)) @ V.T
-    return np.linalg.lstsq(A.reshape(10, 16).T, J.reshape(16), rcond=None)[0]
+def condition_number(WB: Array) -> float:
+    """The condition number of the weighted base regressor with its columns scaled to
+    unit norm (the excitation's quality: 1 is ideal)."""
+    norms = np.linalg.norm(WB, axis=0)
+    if not np.all(norms > 0):
+        return float("inf")
+    sv = np.linalg.svd(WB / norms, compute_uv=False)
+    return float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
 
 
 def _base_columns(W: Array, source, tol: float) -> tuple[list[int], Array, int]:
@@ -490,61 +444,6 @@ def _residuals(R, y, Bs, parameters, prior, square) -> tuple[Array, Array]:
     return out[0], out[1]
 
 
-def predicted_efforts(mech, q_start: Array, data: Measurements, parameters: Array,
-                      wrench=None) -> Array:
-    """The efforts (n, n_a) a parameter vector (:func:`parameter_names`' order) gives
-    along the measured motion (square actuation)."""
-    R, y, Bs = regressor(mech, q_start, data, wrench)
-    known = np.einsum("nij,nj->ni", Bs, data.phi) - y
-    if Bs.shape[1] != Bs.shape[2]:
-        raise LoopdynError("predicted efforts need one actuator per freedom")
-    return np.linalg.solve(Bs, (R @ parameters + known)[..., None])[..., 0]
-
-
-def with_parameters(mech, parameters: Array):
-    """A copy of ``mech`` with a parameter vector's inertias, viscous damping and
-    Coulomb friction on its actuated joints (:func:`parameter_names`' order).
-
-    Raises:
-        InputError: A body whose identified inertia is not physical (negative mass or a
-            pseudo-inertia that is not positive semi-definite), named."""
-    import dataclasses
-
-    model = pin.Model(mech.model)
-    n_b = model.njoints - 1
-    names = body_names(mech)
-    for j in range(1, model.njoints):
-        dyn = np.asarray(parameters[10 * (j - 1):10 * j], dtype=float)
-        if not physical(dyn):
-            raise InputError(None, names[j - 1], "the identified inertia is not physical "
-                             "(a negative mass or moment): excite it more, or identify "
-                             "with consistent inertias")
-        model.inertias[j] = pin.Inertia.FromDynamicParameters(dyn)
-    fric = np.asarray(parameters[10 * n_b:], dtype=float).reshape(-1, 2)
-    damping = mech.damping.copy()
-    friction = (np.zeros(model.nv) if mech.friction is None else mech.friction.copy())
-    damping[mech.act_v] = fric[:, 0]
-    friction[mech.act_v] = fric[:, 1]
-    return dataclasses.replace(mech, model=model, damping=damping, friction=friction)
-
-
-def physical(dyn: Array, tol: float = 1e-12) -> bool:
-    """Whether ten inertial parameters are a body's: mass ≥ 0 and the pseudo-inertia
-    [Σ h; hᵀ m] (Σ = ½ tr(I) 1 - I, h = m c) positive semi-definite."""
-    m, h, I = dyn[0], dyn[1:4], _inertia_matrix(dyn)
-    if m < -tol:
-        return False
-    Sigma = 0.5 * np.trace(I) * np.eye(3) - I
-    J = np.block([[Sigma, h[:, None]], [h[None, :], np.array([[m]])]])
-    scale = max(float(np.abs(J).max()), 1e-300)
-    return bool(np.linalg.eigvalsh(J).min() >= -tol * scale)
-
-
-def _inertia_matrix(dyn: Array) -> Array:
-    xx, xy, yy, xz, yz, zz = dyn[4:10]
-    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-
-
 def check_samples(data: Measurements) -> None:
     """Finite numbers of the right shapes.
 
@@ -560,5 +459,5 @@ def check_samples(data: Measurements) -> None:
                              ": not finite")
 
 
-__all__ = ["Identification", "Measurements", "SingularConfigurationError", "identify",
-           "parameter_names", "predicted_efforts", "prior_parameters", "with_parameters"]
+__all__ = ["Identification", "Measurements", "fit", "identify", "parameter_names",
+           "prior_parameters", "regressor", "structural_base"]

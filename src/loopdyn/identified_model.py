@@ -19,7 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InputError
-from .identification import body_names, physical
+from .identification import body_names
+from .inertia import physical
 from .spatial import Array, rotation_from_rpy
 
 

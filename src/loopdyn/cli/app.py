@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     from . import (
         assemble,
         envelope,
+        excite,
         export,
         identify,
         info,
@@ -48,7 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"loopdyn {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for command in (inverse, simulate, export, info, assemble, preview, rolling, envelope,
-                    retime, identify):
+                    retime, identify, excite):
         command.register(sub)
     _add_debug(p)
     return p
