@@ -44,14 +44,6 @@ def rotation_from_rpy(rpy: Array) -> Array:
         np.stack([-sp, cp * sr, cp * cr], -1)], -2)
 
 
-def rpy_rate_map(rpy: Array) -> Array:
-    """E (3, 3) with ω = E (roll, pitch, yaw)˙ for ``rotation_from_rpy``'s convention:
-    the angular velocity in world axes, ω = ẏ z + ṗ Rz(y) y + ṙ Rz(y) Ry(p) x."""
-    _, p, y = (float(a) for a in rpy)
-    cp, sp, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
-
-
 def rpy_from_rotation(R: Array) -> Array:
     """Inverse of :func:`rotation_from_rpy`, pitch in [-pi/2, pi/2]; (..., 3, 3) rotations
     give (..., 3) angles."""

@@ -42,7 +42,7 @@ import pinocchio as pin
 
 from ..defaults import DEFAULT_MAX_CONDITION
 from ..errors import LoopdynError
-from ..spatial import Array, rpy_rate_map, skew
+from ..spatial import Array, euler_rate_matrix, skew
 from .closure_derivatives import LOCAL, Rows
 from .kinematics import Scratch, shaping
 from .model import Mechanism
@@ -152,7 +152,7 @@ def sample_derivatives(mech: Mechanism, s: Scratch, q: Array, v: Array, udot: Ar
             from ..spatial import rpy_from_rotation
 
             rpy = rpy_from_rotation(s.data.oMf[mech.task_id].rotation)
-            Psi[np.ix_(rot, rot)] = rpy_rate_map(rpy)
+            Psi[np.ix_(rot, rot)] = euler_rate_matrix(rpy)
     # velocities: v = A⁺ [0; u̇] + the idle rates
     v_q = rows.pinv_derivative(v, A @ v, rows.T_d, udot)
     # accelerations
