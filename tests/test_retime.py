@@ -224,3 +224,62 @@ def test_a_delta_beats_its_uniform_time_scaling() -> None:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if fits(mid) else (lo, mid)
     assert out.duration < t[-1] / lo, (out.duration, t[-1] / lo)
+
+
+def test_given_end_speeds_are_kept(tmp_path: Path) -> None:
+    """--start-speed and --end-speed on the flight simulator's path: the retimed
+    motion's first and last samples move along the path at those speeds (the chord
+    length's: ‖u̇‖ of x y z and ω, to 1e-3; measured 5e-4), the ratings hold on the
+    Stewart engine (1e-6), and the motion is shorter than from rest to rest."""
+    traj = SERVO.parents[1] / "flight-simulator" / "trajectory.csv"
+    rest, moving, eff = tmp_path / "rest.csv", tmp_path / "moving.csv", tmp_path / "e.csv"
+    assert main(["retime", "flight-simulator", str(traj), "-o", str(rest), "--quiet"]) == 0
+    assert main(["retime", "flight-simulator", str(traj), "-o", str(moving), "--quiet",
+                 "--start-speed", "0.2", "--end-speed", "0.1"]) == 0
+    rows = np.loadtxt(moving, delimiter=",", skiprows=1)
+    speed = np.linalg.norm(rows[:, 7:13], axis=1)
+    assert speed[0] == pytest.approx(0.2, rel=1e-3)
+    assert speed[-1] == pytest.approx(0.1, rel=1e-3)
+    assert rows[-1, 0] < np.loadtxt(rest, delimiter=",", skiprows=1)[-1, 0]
+    assert main(["inverse", "flight-simulator", str(moving), "-o", str(eff), "--quiet"]) == 0
+    frac, rates = _fractions(eff, loopdyn.load("flight-simulator"))
+    assert max(frac.max(), rates.max()) <= 1 + 1e-6
+
+
+def test_coulomb_friction_counts_against_the_ratings(tmp_path: Path) -> None:
+    """The Delta (task xyz) with 1 N m of Coulomb friction on each motor (MJCF
+    frictionloss) and 5 N m, 10 rad/s ratings: the retimed motion keeps rigid-body
+    efforts plus the friction that inverse writes (its <name>.friction) within the
+    ratings (1e-6), within 1e-2 of one on most samples (measured 73 %: while it slows
+    down, the friction that helps is not counted on, as at rest inverse smooths it to
+    nothing), and takes longer than the same Delta without friction (measured 0.132 s
+    against 0.115 s), whose retimed motion would pass them by 5 % (measured 20 %)."""
+    import sys
+
+    sys.path.insert(0, str(SERVO.parents[2] / "scripts"))
+    import dataclasses
+
+    import bench_mechanism as b
+
+    from loopdyn.limits import mechanism_friction, rated_mechanism
+    from loopdyn.mechanism.fast import inverse_trajectory_fast
+    from loopdyn.model.assembled import Assembled
+    from loopdyn.retime import retime
+
+    mech, t, u, ud, udd, q0 = b.model_case("delta", 400)
+    mech = rated_mechanism(mech, [(k, 5.0, 10.0) for k in range(3)])
+    friction = np.zeros(mech.nv)
+    friction[mech.act_v] = 1.0
+    rough = dataclasses.replace(mech, friction=friction)
+    plain = retime(Assembled(mech, q0, np.zeros(0)), u[:200])
+    out = retime(Assembled(rough, q0, np.zeros(0)), u[:200])
+    assert out.duration > plain.duration * 1.02
+    res = inverse_trajectory_fast(rough, out.t, out.u, out.ud, out.udd, q_start=q0)
+    total = (res.phi + mechanism_friction(rough, res.q, res.v)) * rough.gear
+    worst = np.maximum(np.abs(total) / 5.0, np.abs(res.v[:, rough.act_v]) / 10.0)
+    assert worst.max() <= 1 + 1e-6
+    assert np.mean(worst.max(axis=1) > 1 - 1e-2) > 0.6
+    # the motion retimed without the friction would pass the ratings with it
+    res = inverse_trajectory_fast(rough, plain.t, plain.u, plain.ud, plain.udd, q_start=q0)
+    total = (res.phi + mechanism_friction(rough, res.q, res.v)) * rough.gear
+    assert np.abs(total).max() > 5.0 * 1.05

@@ -11,7 +11,11 @@ u̇ = u' ṡ and ü = u' s̈ + u'' ṡ², the efforts are exactly
 a the inertia along the path, b the velocity products, c gravity (and springs), d the
 joints' damping (Eq. 12.31 is affine in the accelerations and quadratic in the rates,
 the damping linear): four runs of the compiled engine over all the grid points give
-them, φ(u, 0, 0) = c, φ(u, 0, u') = a + c, φ(u, ±u', u'') = b + c ± d. For a pose task
+them, φ(u, 0, 0) = c, φ(u, 0, u') = a + c, φ(u, ±u', u'') = b + c ± d. The joints'
+Coulomb friction adds, once the path moves forward, the efforts e(s) that overcome it
+in the sense each joint then moves (constant in ṡ); as ``loopdyn inverse`` smooths it
+to nothing at rest, the ratings are kept both with c and with c + e (held still the
+check of c alone stays). For a pose task
 the orientation's rates are the angular velocity, ω = E(r) r' ṡ, and ω̇ = E r' s̈ + (E r''
 + Ė r') ṡ². TOPP-RA (the ``toppra`` package) then finds the fastest ṡ(s) on the grid,
 x = ṡ² and s̈ its unknowns, against a b c; the damping's d ṡ, linear in ṡ, is taken in
@@ -54,6 +58,7 @@ class Retimed:
     ud: Array
     udd: Array
     s_t: Array  # the path parameter at each sample
+    coefficients: tuple | None = None  # (grid, (a, b, c, d, θ')) the solve used
 
 
 def _rates(mech, p: Array, dp: Array, ddp: Array) -> tuple[Array, Array, Array]:
@@ -76,9 +81,13 @@ def _rates(mech, p: Array, dp: Array, ddp: Array) -> tuple[Array, Array, Array]:
 
 
 def coefficients(asm, s: Array, p: Array, dp: Array, ddp: Array, wrench=None
-                 ) -> tuple[Array, Array, Array, Array, Array]:
-    """(a, b, c, d, θ') (each (N, n_a)) of the efforts along the path at its grid points
-    (module docstring): actuator-side efforts, θ' the actuated joints' rates per unit ṡ.
+                 ) -> tuple[Array, Array, Array, Array, Array, Array]:
+    """(a, b, c, d, θ', e) (each (N, n_a)) of the efforts along the path at its grid
+    points (module docstring): actuator-side efforts, θ' the actuated joints' rates per
+    unit ṡ, e the efforts that overcome the joints' Coulomb friction moving forward
+    along the path (the friction's full value in the sense each joint moves: what
+    ``loopdyn inverse`` adds, :func:`loopdyn.limits.mechanism_friction`, once the
+    joints move faster than its smoothing width; zeros without friction).
 
     Raises:
         LoopdynError: The engine's errors along the path (a point out of reach, …), or
@@ -109,13 +118,16 @@ def coefficients(asm, s: Array, p: Array, dp: Array, ddp: Array, wrench=None
     b = 0.5 * (fwd.phi + back.phi) - c
     d = 0.5 * (fwd.phi - back.phi)
     theta = fwd.v[:, mech.act_v]
-    return a, b, c, d, theta
+    from .limits import mechanism_friction
+
+    e = mechanism_friction(mech, fwd.q, fwd.v, width=1e-12)
+    return a, b, c, d, theta, np.zeros_like(c) if e is None else e
 
 
 def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
            sd_start: float = 0.0, sd_end: float = 0.0, wrench=None,
-           max_rates: Array | None = None, max_accelerations: Array | None = None
-           ) -> Retimed:
+           max_rates: Array | None = None, max_accelerations: Array | None = None,
+           speeds: tuple[float, float] | None = None) -> Retimed:
     """The fastest traversal of the path through the samples ``u`` (N, n_u) of the
     independent coordinates (at path parameters ``s``, default the chord length: the
     samples' times, if any, are not used, so that a path given at rest at its ends
@@ -123,7 +135,10 @@ def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
     (joint side: the model's effort and rate limits, ``--rating``'s), sampled at
     ``rate`` [Hz]. ``max_rates``, ``max_accelerations`` (n_u,): bounds on the
     coordinates' own rates and accelerations (inf: none; a pose's orientation as ω and
-    ω̇, world axes), kept as the ratings are.
+    ω̇, world axes), kept as the ratings are. ``sd_start``, ``sd_end``: the path
+    parameter's rates at the ends (s runs from 0 to 1); ``speeds``: instead, the path's
+    speeds at its ends in the units of ``s`` per second (by default the chord length,
+    ‖Δu‖ summed: m/s for joints in m, rad/s in rad, a pose's mixing them).
 
     Raises:
         InputError: Fewer than three points, parameters that do not increase, no rating.
@@ -142,18 +157,33 @@ def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
             k = int(np.argmin(step))
             raise InputError(None, "path", f"points {k + 1} and {k + 2} are the same: a "
                              "path's points must differ")
-        s = np.concatenate([[0.0], np.cumsum(step)])
+        u = _spaced(u, CROWDED * float(step.sum()))
+        if len(u) < 3:
+            raise InputError(None, "path", "needs three points or more that are apart")
+        s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(u, axis=0), axis=1))])
     s = np.asarray(s, dtype=float)
     if s.shape != (len(u),) or not np.all(np.diff(s) > 0):
         raise InputError(None, "path", "its parameters must increase")
-    s = (s - s[0]) / (s[-1] - s[0])
+    length = float(s[-1] - s[0])
+    if speeds is not None:
+        start, end = (float(x) for x in speeds)
+        if not (start >= 0 and end >= 0 and np.isfinite(start) and np.isfinite(end)):
+            raise InputError(None, "speeds", "the path's speeds at its ends must be finite "
+                             "and not negative")
+        sd_start, sd_end = start / length, end / length
+    s = (s - s[0]) / length
     spline = CubicSpline(s, u, bc_type="not-a-knot")
     ratings = _ratings(mech, u.shape[1], max_rates, max_accelerations)
     # the grid: the path's points, and evenly in s between them up to GRID points (the
     # efforts between two grid points are checked at the ends only)
     grid = np.union1d(s, np.linspace(0.0, 1.0, max(GRID - len(s), 0)))
+    base_grid, out = grid, None
+    for _ in range(ALIGN):  # the samples on grid points: the ratings then hold, and are
+        # reached where a bound is active, at the samples themselves
+        out = _parameterize(asm, spline, grid, ratings, rate, sd_start, sd_end, wrench, out)
+        grid = _merged(base_grid, out.s_t)
     for _ in range(REFINE):
-        out = _parameterize(asm, spline, grid, ratings, rate, sd_start, sd_end, wrench)
+        out = _parameterize(asm, spline, grid, ratings, rate, sd_start, sd_end, wrench, out)
         over = _over(asm, out, ratings, wrench)
         if not over.size:
             return out
@@ -166,6 +196,34 @@ def retime(asm, u: Array, *, s: Array | None = None, rate: float = 100.0,
 
 
 REFINE = 6  # grid refinements at most, where the sampled motion passes a rating
+CROWDED = 1e-4  # path points nearer than this × the chord length to the last one kept:
+# left out (a trajectory sampled from rest crowds its ends with points whose directions
+# rounding sets, which a spline through them turns into a huge curvature)
+
+
+def _spaced(u: Array, gap: float) -> Array:
+    """The path's points, each at least ``gap`` from the one kept before it (the last
+    point kept in place of the one before it if those two are nearer)."""
+    keep = [0]
+    for i in range(1, len(u)):
+        if np.linalg.norm(u[i] - u[keep[-1]]) >= gap:
+            keep.append(i)
+    if keep[-1] != len(u) - 1:
+        if len(keep) > 1:
+            keep[-1] = len(u) - 1
+        else:
+            keep.append(len(u) - 1)
+    return u[keep]
+ALIGN = 1  # solves that move grid points onto the previous solve's samples
+
+
+def _merged(grid: Array, extra: Array) -> Array:
+    """The grid with the points ``extra`` (clipped inside, those nearer than 1e-9 to a
+    point of the grid left out: TOPP-RA needs distinct points)."""
+    extra = np.clip(np.asarray(extra, dtype=float), 0.0, 1.0)
+    k = np.clip(np.searchsorted(grid, extra), 1, len(grid) - 1)
+    near = np.minimum(np.abs(grid[k] - extra), np.abs(grid[k - 1] - extra)) < 1e-9
+    return np.union1d(grid, extra[~near])
 GRID = 2000  # grid points at least
 
 
@@ -199,15 +257,44 @@ def _ratings(mech, n_u: int, max_rates: Array | None = None,
     return (F, g, effort, lower, speed, rated, *bounds)
 
 
+def _grid_coefficients(asm, spline, s: Array, wrench, previous: Retimed | None):
+    """:func:`coefficients` at the grid points ``s``: those of ``previous``'s grid
+    reused (kept on it), the engine run on the new points alone (in order along the
+    path, from home; all of them again if that run fails)."""
+    old = None if previous is None else getattr(previous, "coefficients", None)
+    if old is not None:
+        s_old, values = old
+        k = np.searchsorted(s_old, s).clip(0, len(s_old) - 1)
+        known = np.abs(s_old[k] - s) <= 1e-15
+        new = s[~known]
+        try:
+            fresh = coefficients(asm, new, spline(new), spline(new, 1), spline(new, 2),
+                                 wrench) if len(new) else None
+        except LoopdynError:
+            fresh = None
+        if fresh is not None or not len(new):
+            out = []
+            for j, v in enumerate(values):
+                x = np.empty((len(s),) + v.shape[1:])
+                x[known] = v[k[known]]
+                if len(new):
+                    x[~known] = fresh[j]
+                out.append(x)
+            return tuple(out)
+    return coefficients(asm, s, spline(s), spline(s, 1), spline(s, 2), wrench)
+
+
 def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
-                  sd_end: float, wrench) -> Retimed:
-    """TOPP-RA on the grid ``s`` (module docstring), the motion sampled at ``rate``."""
+                  sd_end: float, wrench, previous: Retimed | None = None) -> Retimed:
+    """TOPP-RA on the grid ``s`` (module docstring), the motion sampled at ``rate``;
+    the damping's iteration starts from ``previous``'s speeds if given."""
     import toppra
 
     mech = asm.mech
     F, g, _, _, speed, _, max_rates, max_acc = ratings
     p, dp, ddp = spline(s), spline(s, 1), spline(s, 2)
-    a, b, c, d, theta = coefficients(asm, s, p, dp, ddp, wrench)
+    a, b, c, d, theta, e = _grid_coefficients(asm, spline, s, wrench, previous)
+    computed = (a, b, c, d, theta, e)  # the acceleration bounds extend a b c d below
     a_u, b_u, v_u = _rates(mech, p, dp, ddp)
     past = (F @ c.T).T > g[None, :]  # held still (gravity, springs) past a rating
     if past.any():
@@ -232,10 +319,17 @@ def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
         b = np.hstack([b, b_u[:, bound]])
         c = np.hstack([c, np.zeros((len(s), k))])
         d = np.hstack([d, np.zeros((len(s), k))])
+    if np.any(e):  # the friction anywhere from none (at rest, where inverse's smoothed
+        # friction vanishes) to its full value (moving): both ends of it kept
+        m = F.shape[1]
+        F = np.block([[F, np.zeros_like(F)], [np.zeros_like(F), F]])
+        g = np.concatenate([g, g])
+        a, b, d = (np.hstack([x, x]) for x in (a, b, d))
+        c = np.hstack([c, c + np.hstack([e, np.zeros((len(s), m - e.shape[1]))])])
     # ṡ² is linear in s between two grid points: bounded by both ends' bounds there
     xmax = np.minimum(xmax, np.minimum(np.r_[xmax[1:], np.inf], np.r_[np.inf, xmax[:-1]]))
     path = toppra.SplineInterpolator(s, p)
-    sd = np.zeros(len(s))
+    sd = np.zeros(len(s)) if previous is None else np.interp(s, previous.s, previous.sd)
     for _ in range(ITERATIONS):
         constraint = _constraint(a, b, c + d * sd[:, None], F, g, xmax)
         algo = toppra.algorithm.TOPPRA([constraint], path, gridpoints=s,
@@ -264,7 +358,8 @@ def _parameterize(asm, spline, s: Array, ratings, rate: float, sd_start: float,
     q = spline(s_t)
     a_u, b_u, v_u = _rates(mech, q, spline(s_t, 1), spline(s_t, 2))
     return Retimed(s, sd, t_s, duration, t, q, v_u * sd_t[:, None],
-                   a_u * accel[i][:, None] + b_u * sd_t[:, None] ** 2, s_t)
+                   a_u * accel[i][:, None] + b_u * sd_t[:, None] ** 2, s_t,
+                   (s, computed))
 
 
 def _fractions(asm, out: Retimed, ratings, wrench) -> tuple[Array, Array]:
@@ -274,9 +369,12 @@ def _fractions(asm, out: Retimed, ratings, wrench) -> tuple[Array, Array]:
 
     mech = asm.mech
     _, _, effort, lower, speed, rated, max_rates, max_acc = ratings
+    from .limits import mechanism_friction
+
     res = inverse_trajectory_fast(mech, out.t, out.u, out.ud, out.udd, q_start=asm.q_home,
                                   wrench=wrench, idle="passive", idle_rtol=None)
-    f = res.phi * mech.gear
+    friction = mechanism_friction(mech, res.q, res.v)  # as inverse adds it
+    f = (res.phi if friction is None else res.phi + friction) * mech.gear
     bound = np.where(f >= 0, effort, lower)
     frac = np.where(rated[None, :], np.abs(f) / bound, 0.0).max(axis=1)
     rates = (np.abs(res.v[:, mech.act_v]) / speed[None, :]).max(axis=1)
@@ -299,7 +397,7 @@ def _slowed(asm, out: Retimed, ratings, wrench) -> Retimed:
     frac, rates = _fractions(asm, out, ratings, wrench)
     k = max(1.0, float(rates.max()), float(np.sqrt(max(frac.max(), 1.0))) * (1 + 1e-6))
     return Retimed(out.s, out.sd / k, out.t_s * k, out.duration * k, out.t * k, out.u,
-                   out.ud / k, out.udd / k**2, out.s_t)
+                   out.ud / k, out.udd / k**2, out.s_t, out.coefficients)
 
 
 def _constraint(a: Array, b: Array, c: Array, F: Array, g: Array, xmax: Array):

@@ -7,7 +7,7 @@ import argparse
 from pathlib import Path
 
 from .models import MODEL_HELP, add_model_options, load_model, named_values, report_target
-from .util import check_output, rate, say, shown
+from .util import check_output, nonnegative, rate, say, shown
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,6 +35,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "yaw of the task: m/s, and rad/s about the world axes)")
     rt.add_argument("--max-acceleration", metavar="NAME=ACC,...", help="bounds on the "
                     "path coordinates' own accelerations (the same names; m/s², rad/s²)")
+    rt.add_argument("--start-speed", type=nonnegative, default=0.0, metavar="V",
+                    help="the path's speed at its start, along its chord length (the sum of "
+                    "the coordinates' steps: m/s, rad/s; default 0, from rest)")
+    rt.add_argument("--end-speed", type=nonnegative, default=0.0, metavar="V",
+                    help="the path's speed at its end (default 0, to rest)")
     rt.add_argument("--report", metavar="FILE.json", help="the sizing report of the "
                     "retimed motion (as inverse --report)")
     rt.add_argument("--quiet", action="store_true", help="no closing line")
@@ -66,7 +71,7 @@ def _cmd_retime(args: argparse.Namespace) -> int:
     asm = model.with_mechanism(use)
     rows = None if use.task is None else list(use.task_rows)
     names = list(use.actuated) if rows is None else [TASK_COLUMNS[i] for i in rows]
-    res = retime(asm, samples.u, rate=args.rate,
+    res = retime(asm, samples.u, rate=args.rate, speeds=(args.start_speed, args.end_speed),
                  max_rates=_bounds(args.max_rate, names, "--max-rate"),
                  max_accelerations=_bounds(args.max_acceleration, names,
                                            "--max-acceleration"))
