@@ -130,25 +130,66 @@ def test_the_deltas_base_parameters_come_back_and_its_model_predicts(delta, tmp_
     assert np.abs(old - want).max() > 0.1 * scale
 
 
-def test_with_noise_the_estimates_fall_within_their_standard_deviations(delta) -> None:
-    """Noise of 0.5–2 % of the largest effort, different per motor, 200 seeds: the
-    errors over their reported standard deviations have a mean square of 1 (within
-    [0.85, 1.15]; measured 0.96) and 95 % of them lie within two (measured 95.9 %); the
-    noise per motor is estimated to within 15 %."""
-    asm, mech, true, (t, u, ud, udd, phi) = delta
-    base = structural_base(mech, asm.q_home)
-    R, y0, Bs = regressor(mech, asm.q_home, Measurements(t, u, ud, udd, phi))
-    sigma = np.array([0.01, 0.02, 0.005]) * np.abs(phi).max()
+def _noise_case(name: str):
+    """(mechanism, q_home, true robot, t, u, ud, udd, efforts, noise per actuator) of a
+    model's synthetic measurements (the two arms: their joints along a box motion)."""
+    if name == "two-arms":
+        asm = loopdyn.load(TWO_ARMS)
+        task = asm.mech
+        true = perturbed(task, friction=False)
+        u0 = coordinates(task, Scratch.of(task), asm.q_home)
+        t, u, ud, udd = excitation(u0, 300, 3.0, 0.05)
+        res = inverse_trajectory(true, t, u, ud, udd, q_start=asm.q_home, idle="held",
+                                 max_condition=None)
+        s = Scratch.of(true)
+        vd = np.array([inverse_sample(true, s, res.q[i], ud[i], udd[i], idle="held").vdot
+                       for i in range(len(t))])
+        mech = joint_mechanism(task)
+        q = np.array([joint_values(mech, x) for x in res.q])
+        phi = res.phi
+        return (mech, asm.q_home, joint_mechanism(true), t, q, res.v[:, mech.act_v],
+                vd[:, mech.act_v], phi, np.full(12, 0.01 * np.abs(phi).max()))
+    if name == "flight-simulator":
+        robot = loopdyn.load(name)
+        mech = joint_mechanism(robot.mech)
+        true = perturbed(mech)
+        u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
+        t, u, ud, udd = excitation(u0, 400, 2.0, 0.1, seed=2)
+        phi = measured(true, robot.q_home, t, u, ud, udd)
+        return (mech, robot.q_home, true, t, u, ud, udd, phi,
+                np.linspace(0.005, 0.02, 6) * np.abs(phi).max())
+    asm = loopdyn.load(DELTA)
+    mech = joint_mechanism(asm.mech)
+    true = perturbed(mech)
+    u0 = coordinates(mech, Scratch.of(mech), asm.q_home)
+    t, u, ud, udd = excitation(u0, 400, 4.0, 0.3)
+    phi = measured(true, asm.q_home, t, u, ud, udd)
+    return (mech, asm.q_home, true, t, u, ud, udd, phi,
+            np.array([0.01, 0.02, 0.005]) * np.abs(phi).max())
+
+
+@pytest.mark.parametrize("name, seeds", [("delta", 200), ("flight-simulator", 60),
+                                         ("two-arms", 60)])
+def test_with_noise_the_estimates_fall_within_their_standard_deviations(name, seeds
+                                                                        ) -> None:
+    """Noise of 0.5–2 % of the largest effort (different per motor; the two arms', whose
+    least-norm efforts give one projection, the same), many seeds: the errors of the
+    base parameters over their reported standard deviations have a mean square of 1
+    (within [0.85, 1.15]; measured 0.96 on the Delta) and 95 % of them lie within two
+    (within [0.93, 0.97]; measured 95.9 %); the noise is estimated to within 15 %."""
+    mech, q_home, true, t, u, ud, udd, phi, sigma = _noise_case(name)
+    base = structural_base(mech, q_home)
+    R, y0, Bs = regressor(mech, q_home, Measurements(t, u, ud, udd, phi))
     rng = np.random.default_rng(0)
     z, est = [], []
-    for _ in range(200):
+    for _ in range(seeds):
         noise = rng.normal(size=phi.shape) * sigma
         ident = fit(mech, R, y0 + np.einsum("nij,nj->ni", Bs, noise), Bs, base, full=False)
         z.append((ident.base - ident.base_of(prior_parameters(true))) / ident.std)
         est.append(ident.sigma / sigma)
     z = np.array(z)
-    assert 0.85 < np.mean(z**2) < 1.15
-    assert 0.93 < np.mean(np.abs(z) < 2) < 0.97
+    assert 0.85 < np.mean(z**2) < 1.15, np.mean(z**2)
+    assert 0.93 < np.mean(np.abs(z) < 2) < 0.97, np.mean(np.abs(z) < 2)
     assert np.abs(np.mean(est, axis=0) - 1).max() < 0.15
 
 

@@ -365,18 +365,14 @@ def whitened(R: Array, y: Array, Bs: Array, sigma: Array) -> tuple[Array, Array]
     equations (B⁻¹ R, B⁻¹ y) over their noise, else the projection's whitened by
     (B Σ Bᵀ)^(-1/2)."""
     n, n_u, p = R.shape
-    W = np.empty_like(R)
-    z = np.empty_like(y)
-    square = Bs.shape[1] == Bs.shape[2]
-    for i in range(n):
-        if square:
-            Binv = np.linalg.inv(Bs[i])
-            W[i] = (Binv @ R[i]) / sigma[:, None]
-            z[i] = (Binv @ y[i]) / sigma
-        else:
-            L = np.linalg.cholesky((Bs[i] * sigma**2) @ Bs[i].T)
-            W[i] = np.linalg.solve(L, R[i])
-            z[i] = np.linalg.solve(L, y[i])
+    if Bs.shape[1] == Bs.shape[2]:  # all samples at once
+        Binv = np.linalg.inv(Bs) / sigma[None, :, None]
+        W = np.einsum("nij,njp->nip", Binv, R)
+        z = np.einsum("nij,nj->ni", Binv, y)
+    else:
+        L = np.linalg.cholesky(np.einsum("nia,a,nja->nij", Bs, sigma**2, Bs))
+        W = np.linalg.solve(L, R)
+        z = np.linalg.solve(L, y[..., None])[..., 0]
     return W.reshape(n * n_u, p), z.reshape(-1)
 
 
