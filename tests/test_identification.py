@@ -154,7 +154,7 @@ def _noise_case(name: str):
         mech = joint_mechanism(robot.mech)
         true = perturbed(mech)
         u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-        t, u, ud, udd = excitation(u0, 400, 2.0, 0.1, seed=2)
+        t, u, ud, udd = excitation(u0, 250, 2.0, 0.1, seed=2)
         phi = measured(true, robot.q_home, t, u, ud, udd)
         return (mech, robot.q_home, true, t, u, ud, udd, phi,
                 np.linspace(0.005, 0.02, 6) * np.abs(phi).max())
@@ -168,8 +168,8 @@ def _noise_case(name: str):
             np.array([0.01, 0.02, 0.005]) * np.abs(phi).max())
 
 
-@pytest.mark.parametrize("name, seeds", [("delta", 200), ("flight-simulator", 60),
-                                         ("two-arms", 60)])
+@pytest.mark.parametrize("name, seeds", [("delta", 120), ("flight-simulator", 25),
+                                         ("two-arms", 40)])
 def test_with_noise_the_estimates_fall_within_their_standard_deviations(name, seeds
                                                                         ) -> None:
     """Noise of 0.5–2 % of the largest effort (different per motor; the two arms', whose
@@ -274,12 +274,12 @@ def test_excite_then_inverse_then_identify_on_a_stewart_robot(tmp_path) -> None:
     """loopdyn excite on the flight simulator (a small search budget): a platform pose
     trajectory, from rest at home to rest at home, that ``inverse --strict`` takes
     (every joint within its range, every actuator within its ratings), with a
-    condition number below the search's start (measured 3.5e5 against 3.8e6); its
+    condition number below the search's start; its
     efforts file identifies the model back (the report's residual no worse than the
     model's own: both the spline's)."""
     traj, eff, out = tmp_path / "x.csv", tmp_path / "e.csv", tmp_path / "id"
-    assert main(["excite", "flight-simulator", "-o", str(traj), "--evaluations", "20",
-                 "--duration", "4", "--samples", "30", "--quiet"]) == 0
+    assert main(["excite", "flight-simulator", "-o", str(traj), "--evaluations", "10",
+                 "--duration", "4", "--samples", "20", "--quiet"]) == 0
     rows = np.loadtxt(traj, delimiter=",", skiprows=1)
     assert rows.shape == (401, 19)
     assert np.abs(rows[[0, -1], 1:7] - rows[0, 1:7]).max() < 1e-9

@@ -77,7 +77,6 @@ class Identification:
     names: list[str]
     prior: Array
     parameters: Array
-    base_names: list[str]
     base: Array
     base_prior: Array
     std: Array
@@ -88,10 +87,16 @@ class Identification:
     samples: int
     columns: list[str] = field(default_factory=list)  # the rows' names (actuators)
     combination: Array | None = None  # C (r, p): base = C @ parameters
+    base_columns: tuple[int, ...] = ()  # the parameter each base parameter leads with
     # √((C parameters - base)ᵀ cov⁻¹ (…)): how far the physically consistent full
     # parameters are from the estimate, in standard deviations (0 when physical bodies
     # match it exactly)
     mismatch: float = 0.0
+
+    @property
+    def base_names(self) -> list[str]:
+        """Each base parameter as its combination of the parameters, by name."""
+        return _combinations(self.names, self.combination, self.base_columns)
 
     def base_of(self, parameters: Array) -> Array:
         """The base parameters of a full parameter vector."""
@@ -352,11 +357,12 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
     else:
         parameters, mismatch = prior + C.T @ np.linalg.solve(C @ C.T, beta - base_prior), 0.0
     rms, rms_prior = _residuals(R, y, Bs, parameters, prior, square)
-    return Identification(names, prior, parameters, _combinations(names, cols, others, K),
-                          beta, base_prior, std, rms, rms_prior, sigma,
+    return Identification(names, prior, parameters, beta, base_prior, std, rms, rms_prior, sigma,
                           condition_number(WB), n,
                           list(mech.actuated) if square else
-                          [f"projection {k + 1}" for k in range(n_u)], C, mismatch)
+                          [f"projection {k + 1}" for k in range(n_u)],
+                          combination=C, mismatch=mismatch,
+                          base_columns=tuple(int(c) for c in cols))
 
 
 def whitened(R: Array, y: Array, Bs: Array, sigma: Array) -> tuple[Array, Array]:
@@ -415,14 +421,14 @@ def _base_columns(W: Array, source, tol: float) -> tuple[list[int], Array, int]:
     return [cols[k] for k in order], K[order], r
 
 
-def _combinations(names: list[str], cols: list[int], others: list[int], K: Array
-                  ) -> list[str]:
+def _combinations(names: list[str], C: Array, cols) -> list[str]:
+    """Each row of C (β = C π) by name, its base column (coefficient 1) first."""
     out = []
-    for i, c in enumerate(cols):
-        terms = [names[c]]
-        for k, j in enumerate(others):
-            a = K[i, k]
-            if abs(a) > TERM_TOL:
+    for row, first in zip(C, cols):
+        terms = [names[first]]
+        for j in np.flatnonzero(np.abs(row) > TERM_TOL):
+            if j != first:
+                a = row[j]
                 terms.append(f"{'+' if a > 0 else '-'} {abs(a):.6g} {names[j]}")
         out.append(" ".join(terms))
     return out
