@@ -193,40 +193,33 @@ def test_with_noise_the_estimates_fall_within_their_standard_deviations(name, se
     assert np.abs(np.mean(est, axis=0) - 1).max() < 0.15
 
 
-def test_the_flight_simulators_base_parameters_come_back() -> None:
+def test_the_flight_simulators_base_parameters_come_back(tmp_path, capsys) -> None:
     """A Stewart robot's v1 efforts file (f1…, q1…, qd1…, qdd1…): 172 base parameters,
-    back to 1e-8 of the largest (measured 1.2e-10, condition number 1e7); its
-    description keeps its own inertias, so the command writes the report only, and
-    says so when asked for the model."""
+    back to 1e-8 of the largest (measured 1e-10, condition number 1e7), physical full
+    parameters; its description keeps its own inertias, so the command is refused in
+    one line without --report-only, and with it writes the report alone, the API's
+    numbers."""
     robot = loopdyn.load("flight-simulator")
     mech = joint_mechanism(robot.mech)
     true = perturbed(mech)
     u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-    t, u, ud, udd = excitation(u0, 400, 2.0, 0.1, seed=2)
+    t, u, ud, udd = excitation(u0, 300, 2.0, 0.1, seed=2)
     phi = measured(true, robot.q_home, t, u, ud, udd)
-    data = Measurements(t, u, ud, udd, phi)
-    ident = loopdyn.identify(robot, data)
+    data = write_data(tmp_path / "d.csv", mech.actuated, t, phi, u, ud, udd, version1=True)
+    ident = loopdyn.identify(robot, loopdyn.read_measurements(data, robot))
     assert len(ident.base) == 172
     assert _base_error(ident, true) < 1e-8
     assert all(physical(ident.parameters[10 * b:10 * b + 10])
                for b in range(mech.model.njoints - 1))
-
-
-def test_the_flight_simulators_file_and_the_command(tmp_path, capsys) -> None:
-    """The v1 columns read as the Stewart engine writes them; the model's description
-    is refused in one line unless --report-only."""
-    robot = loopdyn.load("flight-simulator")
-    mech = joint_mechanism(robot.mech)
-    u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-    t, u, ud, udd = excitation(u0, 200, 2.0, 0.05, seed=2)
-    phi = measured(perturbed(mech), robot.q_home, t, u, ud, udd)
-    data = write_data(tmp_path / "d.csv", mech.actuated, t, phi, u, ud, udd, version1=True)
     out = tmp_path / "out"
     assert_refused(capsys, ["identify", "flight-simulator", str(data), "-o", str(out)],
                    out, "report-only")
     assert main(["identify", "flight-simulator", str(data), "-o", str(out),
                  "--report-only", "--quiet"]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["identification.json"]
+    report = json.loads((out / "identification.json").read_text())
+    assert np.allclose([b["value"] for b in report["base_parameters"]], ident.base,
+                       rtol=1e-9, atol=1e-12 * np.abs(ident.base).max())
 
 
 def test_the_two_arms_are_identified_through_their_mechanism_file(tmp_path) -> None:
@@ -279,9 +272,9 @@ def test_excite_then_inverse_then_identify_on_a_stewart_robot(tmp_path) -> None:
     model's own: both the spline's)."""
     traj, eff, out = tmp_path / "x.csv", tmp_path / "e.csv", tmp_path / "id"
     assert main(["excite", "flight-simulator", "-o", str(traj), "--evaluations", "10",
-                 "--duration", "4", "--samples", "20", "--quiet"]) == 0
+                 "--duration", "4", "--rate", "50", "--samples", "20", "--quiet"]) == 0
     rows = np.loadtxt(traj, delimiter=",", skiprows=1)
-    assert rows.shape == (401, 19)
+    assert rows.shape == (201, 19)
     assert np.abs(rows[[0, -1], 1:7] - rows[0, 1:7]).max() < 1e-9
     assert np.abs(rows[[0, -1], 7:]).max() < 1e-9  # at rest, no acceleration
     assert np.abs(rows[:, 1:7] - rows[0, 1:7]).max() > 0.01  # it moves
@@ -297,12 +290,13 @@ def test_excite_then_inverse_then_identify_on_a_stewart_robot(tmp_path) -> None:
 
 
 def test_excite_improves_the_condition_number_within_the_ranges() -> None:
-    """The search's result against its start on the Delta (60 evaluations): a lower
-    condition number (measured 208 against 3.8e3), the motion periodic and from rest."""
+    """The search's result against its start on the Delta (40 evaluations on 30
+    samples): a lower condition number (at least five times), the motion periodic and
+    from rest."""
     from loopdyn.excitation import excite
 
     asm = loopdyn.load(DELTA)
-    res = excite(asm.mech, asm.q_home, duration=4.0, evaluations=60, rate=50.0)
+    res = excite(asm.mech, asm.q_home, duration=4.0, evaluations=40, samples=30, rate=20.0)
     assert res.condition < res.condition_start / 5
     assert np.abs(res.u[-1] - res.u[0]).max() < 1e-9
     assert np.abs(res.ud[[0, -1]]).max() < 1e-9 and np.abs(res.udd[[0, -1]]).max() < 1e-9

@@ -13,6 +13,7 @@ from .models import MODEL_HELP, add_model_options, load_model, named_values
 from .util import check_output_folder, say, shown
 
 REPORT = "identification.json"
+WRITTEN = ("mjcf", "urdf-loops", "mechanism")  # the kinds identified_files writes
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,6 +56,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     if getattr(args, "task", None):
         raise InputError(None, "--task", "identify reads the actuated joints' measured "
                          "motion: a task frame does not apply")
+    kind = model_kind(args.robot, getattr(args, "loops", None))
+    if not args.report_only and kind not in WRITTEN:
+        raise InputError(None, "MODEL", "the identified model is written for MJCF, URDF "
+                         "with loops and mechanism files; a Stewart robot's description "
+                         "keeps its own inertias: give --report-only (the report has every "
+                         "parameter)")
     model = load_model(args)
     data = read_measurements(args.data, model)
     names = list(model.mech.actuated)
@@ -74,7 +81,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     report["derived"] = list(data.derived)
     files: list[tuple[Path, str]] = []
     if not args.report_only:
-        kind = model_kind(args.robot, getattr(args, "loops", None))
         files = identified_files(kind, Path(model.mech.source), model.mech, result.prior,
                                  result.parameters, out,
                                  None if getattr(args, "loops", None) is None
