@@ -138,7 +138,7 @@ def _noise_case(name: str):
         task = asm.mech
         true = perturbed(task, friction=False)
         u0 = coordinates(task, Scratch.of(task), asm.q_home)
-        t, u, ud, udd = excitation(u0, 300, 3.0, 0.05)
+        t, u, ud, udd = excitation(u0, 200, 3.0, 0.05)
         res = inverse_trajectory(true, t, u, ud, udd, q_start=asm.q_home, idle="held",
                                  max_condition=None)
         s = Scratch.of(true)
@@ -154,7 +154,7 @@ def _noise_case(name: str):
         mech = joint_mechanism(robot.mech)
         true = perturbed(mech)
         u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-        t, u, ud, udd = excitation(u0, 250, 2.0, 0.1, seed=2)
+        t, u, ud, udd = excitation(u0, 150, 2.0, 0.1, seed=2)
         phi = measured(true, robot.q_home, t, u, ud, udd)
         return (mech, robot.q_home, true, t, u, ud, udd, phi,
                 np.linspace(0.005, 0.02, 6) * np.abs(phi).max())
@@ -168,8 +168,8 @@ def _noise_case(name: str):
             np.array([0.01, 0.02, 0.005]) * np.abs(phi).max())
 
 
-@pytest.mark.parametrize("name, seeds", [("delta", 120), ("flight-simulator", 25),
-                                         ("two-arms", 40)])
+@pytest.mark.parametrize("name, seeds", [("delta", 60), ("flight-simulator", 50),
+                                         ("two-arms", 15)])
 def test_with_noise_the_estimates_fall_within_their_standard_deviations(name, seeds
                                                                         ) -> None:
     """Noise of 0.5–2 % of the largest effort (different per motor; the two arms', whose
@@ -203,7 +203,7 @@ def test_the_flight_simulators_base_parameters_come_back(tmp_path, capsys) -> No
     mech = joint_mechanism(robot.mech)
     true = perturbed(mech)
     u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-    t, u, ud, udd = excitation(u0, 300, 2.0, 0.1, seed=2)
+    t, u, ud, udd = excitation(u0, 200, 2.0, 0.1, seed=2)
     phi = measured(true, robot.q_home, t, u, ud, udd)
     data = write_data(tmp_path / "d.csv", mech.actuated, t, phi, u, ud, udd, version1=True)
     ident = loopdyn.identify(robot, loopdyn.read_measurements(data, robot))

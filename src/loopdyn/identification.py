@@ -331,8 +331,8 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
     if n * n_u <= rank:
         raise InputError(source, None, f"{n} samples give {n * n_u} equations for "
                          f"{rank} identifiable parameters: measure more")
-    beta = np.linalg.lstsq(W[:, cols], z, rcond=None)[0]
-    if noise is None:  # the noise per actuator from the unweighted fit, then weighted
+    if noise is None:  # the noise per actuator from an unweighted fit, then weighted
+        beta = _least_squares(W[:, cols], z)[0]
         resid = (z - W[:, cols] @ beta).reshape(n, n_u)
         if square:
             sigma = np.sqrt(np.sum(resid**2, axis=0) / max(n - rank / n_u, 1.0))
@@ -340,11 +340,11 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
             sigma = np.full(n_a, np.sqrt(np.sum(resid**2) / max(n * n_u - rank, 1)))
         sigma = np.maximum(sigma, 1e-12 * max(scale, 1e-300))
         W, z = whitened(R, y, Bs, sigma)
-        beta = np.linalg.lstsq(W[:, cols], z, rcond=None)[0]
     WB = W[:, cols]
+    beta, cov1, sv = _least_squares(WB, z)
     resid = z - WB @ beta
     scale2 = float(resid @ resid) / max(n * n_u - rank, 1) if noise is None else 1.0
-    cov = scale2 * np.linalg.inv(WB.T @ WB)
+    cov = scale2 * cov1
     std = np.sqrt(np.maximum(np.diag(cov), 0.0))
     C = np.zeros((rank, p))  # β = C π
     C[np.arange(rank), cols] = 1.0
@@ -358,11 +358,24 @@ def fit(mech, R: Array, y: Array, Bs: Array, base: tuple[list[int], Array], *,
         parameters, mismatch = prior + C.T @ np.linalg.solve(C @ C.T, beta - base_prior), 0.0
     rms, rms_prior = _residuals(R, y, Bs, parameters, prior, square)
     return Identification(names, prior, parameters, beta, base_prior, std, rms, rms_prior, sigma,
-                          condition_number(WB), n,
+                          float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"), n,
                           list(mech.actuated) if square else
                           [f"projection {k + 1}" for k in range(n_u)],
                           combination=C, mismatch=mismatch,
                           base_columns=tuple(int(c) for c in cols))
+
+
+def _least_squares(W: Array, z: Array) -> tuple[Array, Array, Array]:
+    """(x, (WᵀW)⁻¹, the singular values of W's columns scaled to unit norm) of
+    min ‖W x - z‖ by the SVD of W with its columns scaled to unit norm
+    (the columns' sizes differ by many orders: kg against kg m²), so that neither the
+    estimate nor its covariance loses the digits the normal equations would."""
+    norms = np.linalg.norm(W, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    U, sv, Vt = np.linalg.svd(W / norms, full_matrices=False)
+    x = (Vt.T @ ((U.T @ z) / sv)) / norms
+    cov = (Vt.T / sv**2) @ Vt / np.outer(norms, norms)
+    return x, cov, sv
 
 
 def whitened(R: Array, y: Array, Bs: Array, sigma: Array) -> tuple[Array, Array]:
