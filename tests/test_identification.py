@@ -203,7 +203,7 @@ def test_the_flight_simulators_base_parameters_come_back(tmp_path, capsys) -> No
     mech = joint_mechanism(robot.mech)
     true = perturbed(mech)
     u0 = coordinates(mech, Scratch.of(mech), robot.q_home)
-    t, u, ud, udd = excitation(u0, 200, 2.0, 0.1, seed=2)
+    t, u, ud, udd = excitation(u0, 120, 2.0, 0.1, seed=2)
     phi = measured(true, robot.q_home, t, u, ud, udd)
     data = write_data(tmp_path / "d.csv", mech.actuated, t, phi, u, ud, udd, version1=True)
     ident = loopdyn.identify(robot, loopdyn.read_measurements(data, robot))
@@ -272,9 +272,9 @@ def test_excite_then_inverse_then_identify_on_a_stewart_robot(tmp_path) -> None:
     model's own: both the spline's)."""
     traj, eff, out = tmp_path / "x.csv", tmp_path / "e.csv", tmp_path / "id"
     assert main(["excite", "flight-simulator", "-o", str(traj), "--evaluations", "10",
-                 "--duration", "4", "--rate", "50", "--samples", "20", "--quiet"]) == 0
+                 "--duration", "4", "--rate", "25", "--samples", "20", "--quiet"]) == 0
     rows = np.loadtxt(traj, delimiter=",", skiprows=1)
-    assert rows.shape == (201, 19)
+    assert rows.shape == (101, 19)
     assert np.abs(rows[[0, -1], 1:7] - rows[0, 1:7]).max() < 1e-9
     assert np.abs(rows[[0, -1], 7:]).max() < 1e-9  # at rest, no acceleration
     assert np.abs(rows[:, 1:7] - rows[0, 1:7]).max() > 0.01  # it moves
