@@ -194,9 +194,9 @@ def test_with_noise_the_estimates_fall_within_their_standard_deviations(name, se
 
 
 def test_the_flight_simulators_base_parameters_come_back(tmp_path, capsys) -> None:
-    """A Stewart robot's v1 efforts file (f1…, q1…, qd1…, qdd1…): 172 base parameters,
-    back to 1e-8 of the largest (measured 1e-10, condition number 1e7), physical full
-    parameters; its description keeps its own inertias, so the command is refused in
+    """A Stewart robot's v1 efforts file (f1…, q1…, qd1…, qdd1…), 120 samples: 172 base
+    parameters, back to 1e-8 of the largest (measured 9e-10, condition number 1e7),
+    physical full parameters; its description keeps its own inertias, so the command is refused in
     one line without --report-only, and with it writes the report alone, the API's
     numbers."""
     robot = loopdyn.load("flight-simulator")
