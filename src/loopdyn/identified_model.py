@@ -21,7 +21,7 @@ import pinocchio as pin
 from .errors import InputError
 from .identification import body_names
 from .inertia import physical
-from .spatial import Array, rotation_from_rpy
+from .spatial import Array, quaternion_from_rotation, rotation_from_wxyz
 
 
 def moved(dyn: Array, R: Array, p: Array) -> Array:
@@ -149,12 +149,12 @@ def _mjcf(source: Path, changes, friction) -> str:
         if b < 0 or element is None:
             raise InputError(source, name, "no body of that name in the file (an unnamed "
                              "body, or one in an included file, cannot be written back)")
-        Ri = _quat_rotation(compiled.body_iquat[b])
+        Ri = rotation_from_wxyz(compiled.body_iquat[b])
         own = pin.Inertia(float(compiled.body_mass[b]), np.array(compiled.body_ipos[b]),
                           Ri @ np.diag(compiled.body_inertia[b]) @ Ri.T)
         m, c, I_c = _inertial(own.toDynamicParameters() + delta, f"body '{name}'")
         moments, axes = principal(I_c)
-        quat = pin.Quaternion(axes).coeffs()[[3, 0, 1, 2]]  # w x y z
+        quat = quaternion_from_rotation(axes)[[3, 0, 1, 2]]  # MuJoCo's w x y z
         for old in element.findall("inertial"):
             element.remove(old)
         element.insert(0, ET.Element("inertial", pos=_text(c), quat=_text(quat),
@@ -191,39 +191,25 @@ def _text(values) -> str:
     return " ".join(repr(float(a)) for a in values)
 
 
-def _quat_rotation(q) -> Array:
-    w, x, y, z = (float(a) for a in q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-def _floats(text: str | None, n: int) -> Array:
-    return np.array([float(a) for a in (text or " ".join(["0"] * n)).split()])
-
-
 def _urdf(source: Path, changes, friction) -> str:
+    from .model.urdf_chain import link_inertials
+
     tree = ET.parse(source)
     root = tree.getroot()
     links = {e.get("name"): e for e in root.findall("link")}
+    inertials = link_inertials(root, source)
     for name, (delta, _) in changes.items():
         link = links.get(name)
         if link is None:
             raise InputError(source, name, "no link of that name in the file")
-        inertial = link.find("inertial")
         own = np.zeros(10)
-        if inertial is not None:
-            origin = inertial.find("origin")
-            xyz = _floats(origin.get("xyz") if origin is not None else None, 3)
-            rpy = _floats(origin.get("rpy") if origin is not None else None, 3)
-            mass = float(inertial.find("mass").get("value"))
-            e = inertial.find("inertia")
-            v = {k: float(e.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-            I = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]],
-                          [v["ixz"], v["iyz"], v["izz"]]])
-            R = rotation_from_rpy(rpy)
-            own = pin.Inertia(mass, xyz, R @ I @ R.T).toDynamicParameters()
-            link.remove(inertial)
+        if name in inertials:  # the file's, as loopdyn reads and checks it
+            given = inertials[name]
+            R = given.origin[:3, :3]
+            own = pin.Inertia(given.mass, given.origin[:3, 3],
+                              R @ given.inertia @ R.T).toDynamicParameters()
+        for old in link.findall("inertial"):
+            link.remove(old)
         m, c, I_c = _inertial(own + delta, f"link '{name}'")
         new = ET.Element("inertial")
         ET.SubElement(new, "origin", xyz=" ".join(repr(float(a)) for a in c), rpy="0 0 0")
